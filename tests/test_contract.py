@@ -1,0 +1,118 @@
+"""The command-line contract: exit codes, one-line errors, JSON report shape (CONTRACT.md)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from click.testing import CliRunner
+
+from hwtool import formats
+from hwtool.cli import main
+from hwtool.errors import ExitCode, FormatError, UnsupportedError
+from hwtool.model.scene import Scene
+
+
+def invoke(*args):
+    return CliRunner().invoke(main, [str(a) for a in args], catch_exceptions=False)
+
+
+def test_exit_codes_are_the_published_ones():
+    assert [int(c) for c in ExitCode] == [0, 1, 2, 3, 4, 5]
+
+
+def test_help_lists_every_command():
+    result = invoke("--help")
+    assert result.exit_code == 0
+    for name in ("convert", "inspect", "validate", "text2bin", "bin2text", "preview", "diff"):
+        assert name in result.output
+
+
+def test_missing_input_is_an_io_error(tmp_path):
+    result = invoke("convert", tmp_path / "nope.glb", "-o", tmp_path / "out.hwb")
+    assert result.exit_code == ExitCode.IO
+    assert result.stderr.startswith("error: ") and "[HW-E-IO-MISSING]" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_missing_output_option_is_a_usage_error(tmp_path):
+    assert invoke("convert", tmp_path / "a.glb").exit_code == ExitCode.USAGE
+
+
+def test_unknown_output_type_is_a_usage_error_before_reading(tmp_path):
+    source = tmp_path / "a.glb"
+    source.write_bytes(b"glTF")
+    result = invoke("convert", source, "-o", tmp_path / "out.xyz")
+    assert result.exit_code == ExitCode.USAGE
+    assert "HW-E-FORMAT-UNKNOWN" in result.stderr
+
+
+@pytest.fixture
+def fake_reader(monkeypatch):
+    """Route every reader to a function the test chooses."""
+    real_load = formats.load
+
+    def install(func):
+        monkeypatch.setattr(formats, "load", lambda spec: func if ":read" in spec else real_load(spec))
+
+    return install
+
+
+def test_rejected_input_exits_1_with_one_line_and_location(tmp_path, fake_reader):
+    def reader(path, options, diag):
+        raise FormatError("declared 4294967296 objects, 12 bytes remain", code="HW-E-COUNT", where="byte 8")
+
+    fake_reader(reader)
+    source = tmp_path / "bad.hwb"
+    source.write_bytes(b"HWB\x00garbage")
+    result = invoke("convert", source, "-o", tmp_path / "out.hwt")
+    assert result.exit_code == ExitCode.INPUT_REJECTED
+    assert result.stderr == f"error: {source}: declared 4294967296 objects, 12 bytes remain [HW-E-COUNT] at byte 8\n"
+    assert not (tmp_path / "out.hwt").exists()
+
+
+def test_unsupported_feature_exits_4(tmp_path, fake_reader):
+    def reader(path, options, diag):
+        raise UnsupportedError("KHR_materials_volume is not supported", code="HW-E-UNSUPPORTED-EXT")
+
+    fake_reader(reader)
+    source = tmp_path / "a.glb"
+    source.write_bytes(b"glTF")
+    assert invoke("convert", source, "-o", tmp_path / "o.hwb").exit_code == ExitCode.UNSUPPORTED
+
+
+def test_a_bug_is_an_internal_error_without_traceback(tmp_path, fake_reader):
+    def reader(path, options, diag):
+        raise ZeroDivisionError("boom")
+
+    fake_reader(reader)
+    source = tmp_path / "a.glb"
+    source.write_bytes(b"glTF")
+    result = invoke("convert", source, "-o", tmp_path / "o.hwb")
+    assert result.exit_code == ExitCode.INTERNAL
+    assert "Traceback" not in result.stderr
+    assert result.stderr.strip() == "error: internal error: ZeroDivisionError: boom [HW-E-INTERNAL]"
+
+
+def test_json_report_has_the_stable_keys(tmp_path, fake_reader, monkeypatch):
+    def reader(path, options, diag):
+        diag.warn("HW-W-TEST", "dropped something", "node /a")
+        return Scene()
+
+    def writer(scene, path, options, diag):
+        path.write_bytes(b"x")
+        return {"nodes": 0}
+
+    monkeypatch.setattr(formats, "load", lambda spec: reader if ":read" in spec else writer)
+    source = tmp_path / "a.glb"
+    source.write_bytes(b"glTF")
+    result = invoke("convert", source, "-o", tmp_path / "o.hwb", "--json")
+    assert result.exit_code == 0
+    doc = json.loads(result.stdout)
+    assert set(doc) >= {"schema_version", "tool", "input", "output", "stats", "issues", "timings_ms"}
+    assert doc["issues"]["counts"]["warning"] == 1
+    assert doc["issues"]["messages"][0] == {"code": "HW-W-TEST", "severity": "warning",
+                                            "message": "dropped something", "where": "node /a"}
+    assert doc["issues"]["truncated"] is False
+    assert doc["stats"] == {"nodes": 0}
+    assert "warning: dropped something [HW-W-TEST] at node /a" in result.stderr
