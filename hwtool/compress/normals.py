@@ -1,0 +1,224 @@
+"""Deering's folded normal table, both directions (spec 12.7, 12.11.5-6, 12.13.4;
+compressed-geometry.md section 8).
+
+A normal travels as (sextant, octant, u, v): the octant holds the three sign bits,
+the sextant the order of |x|, |y|, |z|, and (u, v) index a regular grid of two
+angles over the remaining 1/48 of the sphere (u + v <= 64 on the 6-bit grid).
+Sextants 6 and 7 code the 14 special normals (6 axes + 8 octant diagonals).
+
+Decoding follows Java 3D exactly (table entries truncated to s1.14, reverse-order
+un-swap, the three wrap rules for relative normals).  Encoding picks the nearest
+table entry (largest cosine) at a given bit count and substitutes special codes
+for axes and diagonals, as Java 3D's compressor does.  All functions are
+vectorized over numpy arrays.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+# asin(1/sqrt(3)): the largest inclination inside the canonical patch (Java 3D's constant).
+MAX_ANGLE = 0.615479709
+GRID = 64
+
+# Wrap rules for relative normals (compressed-geometry.md 8.3), indexed by sextant 0..5.
+FLIP_U = np.array([4, 5, 3, 2, 0, 1], dtype=np.int64)        # u < 0: u = -u
+FLIP_UV = np.array([2, 3, 0, 1, 5, 4], dtype=np.int64)       # u + v > 64: u, v = 64 - u, 64 - v
+FLIP_V_OCTANT = np.array([2, 4, 1, 1, 2, 4], dtype=np.int64)  # v < 0: v = -v, octant ^= mask
+
+INV_SQRT3 = 1.0 / np.sqrt(3.0)
+
+
+@functools.lru_cache(maxsize=1)
+def normal_table() -> np.ndarray:
+    """(65, 65, 3) float64 table indexed [u, v] (entries with u + v > 64 are zero).
+
+    nx = cos(theta) cos(psi), ny = sin(psi), nz = sin(theta) cos(psi) with
+    psi = MAX_ANGLE v / 64 and theta = asin(tan(MAX_ANGLE (64 - u) / 64)), each
+    truncated to s1.14, evaluated in the same order as Java 3D.
+    """
+    u = np.arange(GRID + 1, dtype=np.float64)[:, None]
+    v = np.arange(GRID + 1, dtype=np.float64)[None, :]
+    psi = MAX_ANGLE * (v / 64.0)
+    theta = np.arcsin(np.tan(MAX_ANGLE * ((64.0 - u) / 64.0)))
+    comps = [np.cos(theta) * np.cos(psi), np.sin(psi) + 0.0 * theta, np.sin(theta) * np.cos(psi)]
+    table = np.stack([np.trunc(c * 16384.0) / 16384.0 for c in comps], axis=-1)
+    table[(u + v) > GRID] = 0.0
+    table.setflags(write=False)
+    return table
+
+
+def _as_int(*arrays):
+    return [np.asarray(a, dtype=np.int64) for a in arrays]
+
+
+def decode_normals(sextant, octant, u, v) -> np.ndarray:
+    """Rectilinear normals (N, 3) float64 of encoded normals (spec 12.11.6).
+
+    u, v are on the 6-bit grid; entries outside the patch must have been
+    rejected by the caller (the decoder does).  Special normals come out with
+    Java 3D's signed zeros.
+    """
+    sextant, octant, u, v = _as_int(sextant, octant, u, v)
+    uc = np.clip(u, 0, GRID)
+    vc = np.clip(v, 0, GRID)
+    t = normal_table()[uc, vc]
+    x, y, z = t[..., 0].copy(), t[..., 1].copy(), t[..., 2].copy()
+    m = (sextant & 4) != 0
+    x[m], z[m] = z[m], x[m].copy()
+    m = (sextant & 2) != 0
+    y[m], z[m] = z[m], y[m].copy()
+    m = (sextant & 1) != 0
+    x[m], y[m] = y[m], x[m].copy()
+    z = np.where((octant & 1) != 0, -z, z)
+    y = np.where((octant & 2) != 0, -y, y)
+    x = np.where((octant & 4) != 0, -x, x)
+    out = np.stack([x, y, z], axis=-1)
+    special = sextant >= 6
+    if special.any():
+        out[special] = special_normals(sextant[special], octant[special])
+    return out
+
+
+def special_normals(sextant, octant) -> np.ndarray:
+    """The special normals of sextants 6 and 7 (compressed-geometry.md 8.2)."""
+    sextant, octant = _as_int(sextant, octant)
+    out = np.zeros(sextant.shape + (3,), dtype=np.float64)
+    axis = (octant & 1) == 0
+    which = ((sextant & 1) << 1) | ((octant >> 2) & 1)     # 0 x, 1 y, 2/3 z
+    sign = np.where((octant & 2) != 0, -1.0, 1.0)
+    for k in range(3):
+        hit = (which == k) if k < 2 else (which >= 2)
+        out[..., k] = np.where(axis, np.where(hit, 1.0, 0.0) * sign, out[..., k])
+    diag = ~axis
+    sx = np.where((sextant & 1) != 0, -1.0, 1.0)
+    sy = np.where((octant & 4) != 0, -1.0, 1.0)
+    sz = np.where((octant & 2) != 0, -1.0, 1.0)
+    out[..., 0] = np.where(diag, sx * INV_SQRT3, out[..., 0])
+    out[..., 1] = np.where(diag, sy * INV_SQRT3, out[..., 1])
+    out[..., 2] = np.where(diag, sz * INV_SQRT3, out[..., 2])
+    return out
+
+
+def fold(normals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(sextant, octant, folded) with folded x >= z >= y >= 0 (spec 12.13.4)."""
+    n = np.array(normals, dtype=np.float64, copy=True).reshape(-1, 3)
+    octant = ((n[:, 0] < 0) * 4 + (n[:, 1] < 0) * 2 + (n[:, 2] < 0) * 1).astype(np.int64)
+    x, y, z = np.abs(n[:, 0]), np.abs(n[:, 1]), np.abs(n[:, 2])
+    sextant = np.zeros(len(n), dtype=np.int64)
+    m = x < y
+    x, y = np.where(m, y, x), np.where(m, x, y)
+    sextant |= m * 1
+    m = z < y
+    y, z = np.where(m, z, y), np.where(m, y, z)
+    sextant |= m * 2
+    m = x < z
+    x, z = np.where(m, z, x), np.where(m, x, z)
+    sextant |= m * 4
+    return sextant, octant, np.stack([x, y, z], axis=-1)
+
+
+def encode_normals(normals, bits: int = 6) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Nearest table entry of each normal at `bits` (0..6) bits per angle.
+
+    Returns int64 arrays (sextant, octant, u, v) with u, v on the 6-bit grid
+    (multiples of 2^(6 - bits)); axes and octant diagonals come back as special
+    codes (sextant 6/7, u = v = 0).  Normals need not be unit length; a zero
+    normal encodes as +x.
+    """
+    if not 0 <= bits <= 6:
+        raise ValueError("normal bits must be 0..6")
+    sextant, octant, f = fold(normals)
+    length = np.linalg.norm(f, axis=1)
+    f = np.where(length[:, None] > 0, f / np.where(length > 0, length, 1.0)[:, None], [1.0, 0.0, 0.0])
+    steps = 1 << bits
+    step = GRID // steps
+    # Continuous inverse of the parameterization, then a local search on the grid.
+    psi = np.arcsin(np.clip(f[:, 1], 0.0, 1.0))
+    theta = np.arctan2(f[:, 2], f[:, 0])
+    v_cont = psi / MAX_ANGLE * steps
+    u_cont = (1.0 - np.arctan(np.sin(theta)) / MAX_ANGLE) * steps
+    table = normal_table()
+    best_dot = np.full(len(f), -np.inf)
+    best_i = np.zeros(len(f), dtype=np.int64)
+    best_j = np.zeros(len(f), dtype=np.int64)
+    i0 = np.floor(u_cont).astype(np.int64)
+    j0 = np.floor(v_cont).astype(np.int64)
+    for di in (-1, 0, 1, 2):
+        for dj in (-1, 0, 1, 2):
+            i = np.clip(i0 + di, 0, steps)
+            j = np.clip(j0 + dj, 0, steps)
+            over = i + j > steps
+            i = np.where(over, steps - j, i)
+            t = table[i * step, j * step]
+            dot = np.einsum("ij,ij->i", t, f) / np.linalg.norm(t, axis=1)
+            better = dot > best_dot
+            best_dot = np.where(better, dot, best_dot)
+            best_i = np.where(better, i, best_i)
+            best_j = np.where(better, j, best_j)
+    u = best_i * step
+    v = best_j * step
+    # Special normals (compressed-geometry.md 8.2): axes at (64, 0), diagonals at (0, 64).
+    axis = (u == GRID) & (v == 0)
+    which = np.select([(sextant == 0) | (sextant == 2), (sextant == 1) | (sextant == 3)], [0, 1], 2)
+    negative = np.where(which == 0, octant & 4, np.where(which == 1, octant & 2, octant & 1)) != 0
+    axis_sextant = np.where(which == 2, 7, 6)
+    axis_octant = np.where(which == 1, 4, 0) | np.where(negative, 2, 0)
+    diag = (u == 0) & (v == GRID)
+    diag_sextant = 6 + ((octant >> 2) & 1)
+    diag_octant = 1 | (((octant >> 1) & 1) << 2) | ((octant & 1) << 1)
+    special = axis | diag
+    sextant = np.where(axis, axis_sextant, np.where(diag, diag_sextant, sextant))
+    octant = np.where(axis, axis_octant, np.where(diag, diag_octant, octant))
+    u = np.where(special, 0, u)
+    v = np.where(special, 0, v)
+    return sextant, octant, u, v
+
+
+def apply_relative(sextant: int, octant: int, u: int, v: int, du: int, dv: int):
+    """Decoder semantics of a relative normal (compressed-geometry.md 8.3).
+
+    Returns the new (sextant, octant, u, v), or None when the result is not a
+    table point (both wraps negative, or still outside the patch after the wrap,
+    or a wrap out of a special normal) -- the decoder's FormatError cases.
+    """
+    u += du
+    v += dv
+    if u >= 0 and v >= 0 and u + v <= GRID:
+        return sextant, octant, u, v
+    if sextant >= 6:
+        return None
+    if u < 0 and v >= 0:
+        u, sextant = -u, int(FLIP_U[sextant])
+    elif u >= 0 and v < 0:
+        v, octant = -v, octant ^ int(FLIP_V_OCTANT[sextant])
+    elif u >= 0 and v >= 0:
+        u, v, sextant = GRID - u, GRID - v, int(FLIP_UV[sextant])
+    else:
+        return None
+    if u < 0 or v < 0 or u + v > GRID:
+        return None
+    return sextant, octant, u, v
+
+
+def relative_deltas(prev, nxt):
+    """Deltas (du, dv, ok) that take each encoded normal `prev` to `nxt` under the wrap rules.
+
+    `prev` and `nxt` are tuples of arrays (sextant, octant, u, v).  `ok` is False
+    where no delta reaches `nxt` (a special normal on either side, or sextants
+    and octants the rules do not connect); du, dv are then 0.  The encoder still
+    has to check that the deltas fit its token.
+    """
+    s1, o1, u1, v1 = _as_int(*prev)
+    s2, o2, u2, v2 = _as_int(*nxt)
+    regular = (s1 < 6) & (s2 < 6)
+    s1c = np.clip(s1, 0, 5)
+    same = regular & (s1 == s2) & (o1 == o2)
+    wrap_u = regular & ~same & (s2 == FLIP_U[s1c]) & (o1 == o2) & (u2 > 0)
+    wrap_v = regular & ~same & (s1 == s2) & (o2 == (o1 ^ FLIP_V_OCTANT[s1c])) & (v2 > 0)
+    wrap_uv = regular & ~same & (s2 == FLIP_UV[s1c]) & (o1 == o2) & (u2 + v2 < GRID)
+    du = np.select([same, wrap_u, wrap_v, wrap_uv], [u2 - u1, -u2 - u1, u2 - u1, GRID - u2 - u1], 0)
+    dv = np.select([same, wrap_u, wrap_v, wrap_uv], [v2 - v1, v2 - v1, -v2 - v1, GRID - v2 - v1], 0)
+    return du, dv, same | wrap_u | wrap_v | wrap_uv
