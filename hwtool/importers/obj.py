@@ -1,0 +1,657 @@
+"""Wavefront OBJ (+ MTL) importer: `read(path, options, diag) -> Scene`.
+
+Why a parser of our own rather than trimesh's: trimesh's OBJ loader merges
+groups into one mesh per material, drops `l` and `p` elements, fan-triangulates
+concave polygons (triangles outside the outline) and replaces a broken `.mtl`
+silently.  Every one of those is something this importer must keep or report,
+and the format is small, so it is read here statement by statement.
+
+Mapping (documented in docs/import-mapping.md, "OBJ"):
+
+- Units: OBJ has none.  The default assumption is metres (as glTF, and what
+  Blender, Maya and most scanners write), so coordinates are multiplied by 100
+  to centimetres (spec 4.1); `ConvertOptions.obj_unit_cm` changes the factor
+  (1.0 for files authored in centimetres).  +Y is up, as in HoloWeb.
+- `o` objects and `g` groups become Group nodes (object > group), in file order;
+  a `g` with several names becomes one group named by all of them.
+- Faces, lines and points of one (object, group, material) become up to three
+  Geoms (triangles, lines, points), each with the Geom material index of its
+  `usemtl` material.  Polygons are triangulated by `polygons.triangulate`
+  (concave ones by ear clipping in their own plane).
+- Vertices are the distinct (v, vt, vn) combinations a face uses, so hard
+  edges and UV seams stay sharp.  Vertex colours (`v x y z r g b`) are kept;
+  the `w` of `v` and `vt` is ignored (only rational curves use it).
+- `.mtl` materials become Material nodes, `map_Kd` images Texture nodes
+  holding the original image bytes.  A missing or unreadable `.mtl` or image
+  is a warning, not an error.  References resolve only inside the input's
+  folder unless `options.allow_external`.
+- Malformed statements (bad numbers, indices out of range) are a one-line
+  `FormatError` with line:column.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ..diagnostics import Diagnostics
+from ..errors import FormatError, LimitError, at_line
+
+# ---------------------------------------------------------------------------------------------
+# parsing
+
+
+@dataclasses.dataclass
+class _Bucket:
+    """Everything of one (object, group, material), in file order."""
+
+    object_name: str
+    group_name: str
+    material: str
+    face_sizes: list[int] = dataclasses.field(default_factory=list)
+    face_lines: list[int] = dataclasses.field(default_factory=list)
+    corners: list[int] = dataclasses.field(default_factory=list)  # v, vt, vn triples (-1: none)
+    line_sizes: list[int] = dataclasses.field(default_factory=list)
+    line_corners: list[int] = dataclasses.field(default_factory=list)
+    line_lines: list[int] = dataclasses.field(default_factory=list)
+    points: list[int] = dataclasses.field(default_factory=list)
+    point_lines: list[int] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class ObjData:
+    """The parsed statements of an OBJ file (indices 0-based, resolved)."""
+
+    positions: np.ndarray
+    colors: np.ndarray | None
+    texcoords: np.ndarray
+    normals: np.ndarray
+    buckets: list[_Bucket]
+    mtllibs: list[tuple[str, int]]  # (name as written, line)
+    objects: list[str]  # object names in order of first use
+    ignored: dict[str, int]  # statement keyword -> count, for one info line
+
+
+def decode_text(data: bytes) -> str:
+    """OBJ/MTL bytes to text: UTF-8 (with or without BOM), UTF-16 with BOM, else Latin-1."""
+    if data.startswith(b"\xef\xbb\xbf"):
+        return data[3:].decode("utf-8", errors="replace")
+    if data.startswith((b"\xff\xfe", b"\xfe\xff")):
+        return data.decode("utf-16", errors="replace")
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
+        return data.decode("latin-1")
+
+
+def _logical_lines(text: str):
+    """(line number, stripped content) with comments removed and `\\` continuations joined."""
+    pending = ""
+    start = 0
+    for number, raw in enumerate(text.splitlines(), 1):
+        line = raw.split("#", 1)[0] if "#" in raw else raw
+        line = line.strip()
+        if line.endswith("\\"):
+            if not pending:
+                start = number
+            pending += line[:-1] + " "
+            continue
+        if pending:
+            line = pending + line
+            pending = ""
+            yield start, line
+        elif line:
+            yield number, line
+    if pending.strip():
+        yield start, pending.strip()
+
+
+def _floats(tokens: list[str], line: int, what: str) -> list[float]:
+    try:
+        return [float(t) for t in tokens]
+    except ValueError:
+        bad = next(t for t in tokens if not _is_float(t))
+        raise FormatError(f"'{what}' has a value that is not a number: {bad!r}",
+                          code="HW-E-OBJ-NUMBER", where=at_line(line, 1)) from None
+
+
+def _is_float(token: str) -> bool:
+    try:
+        float(token)
+        return True
+    except ValueError:
+        return False
+
+
+def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
+    """Parse OBJ statements (spec-free: the de-facto Wavefront format) into `ObjData`."""
+    pos: list[list[float]] = []
+    col: list[list[float] | None] = []
+    any_color = False
+    tex: list[list[float]] = []
+    nrm: list[list[float]] = []
+    buckets: dict[tuple[str, str, str], _Bucket] = {}
+    mtllibs: list[tuple[str, int]] = []
+    objects: list[str] = []
+    ignored: dict[str, int] = {}
+    obj_name, group_name, material = "", "", ""
+    bucket = None
+
+    def current() -> _Bucket:
+        nonlocal bucket
+        key = (obj_name, group_name, material)
+        if bucket is None or (bucket.object_name, bucket.group_name, bucket.material) != key:
+            bucket = buckets.get(key)
+            if bucket is None:
+                bucket = buckets[key] = _Bucket(*key)
+                if obj_name not in objects:
+                    objects.append(obj_name)
+        return bucket
+
+    def index(token: str, count: int, line: int, kind: str) -> int:
+        try:
+            i = int(token)
+        except ValueError:
+            raise FormatError(f"bad {kind} index {token!r}", code="HW-E-OBJ-INDEX",
+                              where=at_line(line, 1)) from None
+        if i < 0:
+            i += count  # relative: -1 is the last one defined so far
+            if i < 0:
+                raise FormatError(f"relative {kind} index {token} points before the first {kind}",
+                                  code="HW-E-OBJ-INDEX", where=at_line(line, 1))
+            return i
+        if i == 0:
+            raise FormatError(f"{kind} index 0 (OBJ indices start at 1)", code="HW-E-OBJ-INDEX",
+                              where=at_line(line, 1))
+        return i - 1
+
+    def corner(token: str, line: int) -> tuple[int, int, int]:
+        parts = token.split("/")
+        if len(parts) > 3 or not parts[0]:
+            raise FormatError(f"bad face corner {token!r}", code="HW-E-OBJ-INDEX",
+                              where=at_line(line, 1))
+        v = index(parts[0], len(pos), line, "vertex")
+        t = index(parts[1], len(tex), line, "texture coordinate") if len(parts) > 1 and parts[1] else -1
+        n = index(parts[2], len(nrm), line, "normal") if len(parts) > 2 and parts[2] else -1
+        return v, t, n
+
+    for line, content in _logical_lines(text):
+        tokens = content.split()
+        key = tokens[0]
+        args = tokens[1:]
+        if key == "v":
+            values = _floats(args, line, "v")
+            if len(values) < 3:
+                raise FormatError(f"'v' needs 3 coordinates, has {len(values)}",
+                                  code="HW-E-OBJ-VERTEX", where=at_line(line, 1))
+            pos.append(values[:3])
+            if len(values) >= 6:
+                col.append(values[3:6] if len(values) < 7 else values[4:7])
+                any_color = True
+            else:
+                col.append(None)
+            if len(pos) > max_vertices:
+                raise LimitError(f"more than {max_vertices} vertices", where=at_line(line, 1))
+        elif key == "vt":
+            values = _floats(args, line, "vt")
+            if not values:
+                raise FormatError("'vt' without coordinates", code="HW-E-OBJ-VERTEX",
+                                  where=at_line(line, 1))
+            tex.append((values + [0.0])[:2])
+        elif key == "vn":
+            values = _floats(args, line, "vn")
+            if len(values) < 3:
+                raise FormatError(f"'vn' needs 3 components, has {len(values)}",
+                                  code="HW-E-OBJ-VERTEX", where=at_line(line, 1))
+            nrm.append(values[:3])
+        elif key == "f" or key == "fo":
+            b = current()
+            for token in args:
+                b.corners.extend(corner(token, line))
+            b.face_sizes.append(len(args))
+            b.face_lines.append(line)
+        elif key == "l":
+            b = current()
+            for token in args:
+                b.line_corners.append(corner(token, line)[0])
+            b.line_sizes.append(len(args))
+            b.line_lines.append(line)
+        elif key == "p":
+            b = current()
+            for token in args:
+                b.points.append(index(token.split("/")[0], len(pos), line, "vertex"))
+                b.point_lines.append(line)
+        elif key == "o":
+            obj_name = " ".join(args)
+            group_name = ""
+        elif key == "g":
+            group_name = " ".join(args)
+        elif key == "usemtl":
+            material = " ".join(args)
+        elif key == "mtllib":
+            mtllibs.append((content[len("mtllib"):].strip(), line))
+        else:
+            ignored[key] = ignored.get(key, 0) + 1
+
+    positions = np.asarray(pos, dtype=np.float64).reshape(-1, 3)
+    if not np.all(np.isfinite(positions)):
+        bad = int(np.argwhere(~np.isfinite(positions))[0][0])
+        raise FormatError(f"vertex {bad + 1} has a non-finite coordinate", code="HW-E-OBJ-VERTEX")
+    colors = None
+    if any_color:
+        colors = np.asarray([c if c is not None else [1.0, 1.0, 1.0] for c in col], dtype=np.float64)
+        if colors.max(initial=0.0) > 1.0:
+            colors = colors / 255.0
+            diag.warn("HW-W-OBJ-COLOR-RANGE", "vertex colours above 1 read as 0..255 and divided by 255")
+        colors = np.clip(np.nan_to_num(colors, nan=1.0), 0.0, 1.0)
+    data = ObjData(positions, colors, np.asarray(tex, np.float64).reshape(-1, 2),
+                   np.asarray(nrm, np.float64).reshape(-1, 3), list(buckets.values()), mtllibs,
+                   objects, ignored)
+    _check_forward_indices(data, diag)
+    return data
+
+
+def _check_forward_indices(data: ObjData, diag: Diagnostics) -> None:
+    """Positive indices may name a later element while parsing; at the end all must exist.
+
+    A vertex index out of range is an error.  Texture-coordinate and normal indices out of
+    range (e.g. `f 1/1/1` in a file without `vn`, as OpenSubdiv's test files have) drop that
+    attribute for the whole file with a warning: the faces themselves are still right.
+    """
+    counts = (len(data.positions), len(data.texcoords), len(data.normals))
+    kinds = ("vertex", "texture coordinate", "normal")
+    dropped: set[int] = set()
+    for b in data.buckets:
+        if b.corners:
+            c = np.asarray(b.corners, dtype=np.int64).reshape(-1, 3)
+            for axis in range(3):
+                bad = np.nonzero(c[:, axis] >= counts[axis])[0]
+                if not len(bad):
+                    continue
+                face = int(np.searchsorted(np.cumsum(b.face_sizes), bad[0], side="right"))
+                where = at_line(b.face_lines[face], 1)
+                message = (f"{kinds[axis]} index {c[bad[0], axis] + 1} is out of range "
+                           f"(the file has {counts[axis]})")
+                if axis == 0:
+                    raise FormatError(message, code="HW-E-OBJ-INDEX", where=where)
+                if axis not in dropped:
+                    diag.warn("HW-W-OBJ-INDEX", f"{message}; {kinds[axis]}s of the file ignored",
+                              where=where)
+                    dropped.add(axis)
+        for values, sizes, lines in ((b.line_corners, b.line_sizes, b.line_lines),
+                                     (b.points, None, b.point_lines)):
+            if not values:
+                continue
+            v = np.asarray(values, dtype=np.int64)
+            bad = np.nonzero(v >= counts[0])[0]
+            if len(bad):
+                k = bad[0] if sizes is None else int(np.searchsorted(np.cumsum(sizes), bad[0],
+                                                                    side="right"))
+                raise FormatError(f"vertex index {v[bad[0]] + 1} is out of range "
+                                  f"(the file has {counts[0]})", code="HW-E-OBJ-INDEX",
+                                  where=at_line(lines[k], 1))
+    for axis in dropped:
+        for b in data.buckets:
+            b.corners[axis::3] = [-1] * (len(b.corners) // 3)
+
+
+# ---------------------------------------------------------------------------------------------
+# MTL
+
+
+@dataclasses.dataclass
+class MtlMaterial:
+    name: str
+    diffuse: tuple[float, float, float] = (0.8, 0.8, 0.8)
+    ambient: tuple[float, float, float] | None = None
+    specular: tuple[float, float, float] | None = None
+    emissive: tuple[float, float, float] | None = None
+    shininess: float | None = None
+    opacity: float = 1.0
+    diffuse_map: str | None = None  # the file name as written, options removed
+
+
+_MAP_OPTION_ARGS = {"-blendu": 1, "-blendv": 1, "-bm": 1, "-boost": 1, "-cc": 1, "-clamp": 1,
+                    "-imfchan": 1, "-mm": 2, "-o": 3, "-s": 3, "-t": 3, "-texres": 1, "-type": 1}
+
+
+def _map_file(args: list[str]) -> str | None:
+    """The file name of a `map_*` statement after its options (names may contain spaces)."""
+    i = 0
+    while i < len(args) - 1 and args[i].lower() in _MAP_OPTION_ARGS:
+        option = args[i].lower()
+        want = _MAP_OPTION_ARGS[option]
+        i += 1
+        taken = 0
+        while taken < want and i < len(args) - 1 and (
+                _is_float(args[i]) or args[i].lower() in ("on", "off")
+                or option in ("-imfchan", "-type")):
+            i += 1
+            taken += 1
+    rest = " ".join(args[i:])
+    return rest or None
+
+
+def parse_mtl(text: str, diag: Diagnostics, source: str) -> dict[str, MtlMaterial]:
+    """Materials of an MTL file by name; statements it cannot use are counted in one info."""
+    materials: dict[str, MtlMaterial] = {}
+    mat: MtlMaterial | None = None
+    d_seen = False
+    unused: dict[str, int] = {}
+
+    def rgb(args: list[str], line: int):
+        if not args or args[0] in ("spectral", "xyz"):
+            unused["spectral/xyz colour"] = unused.get("spectral/xyz colour", 0) + 1
+            return None
+        values = _floats(args[:3], line, "colour")
+        while len(values) < 3:
+            values.append(values[-1])
+        return tuple(float(v) for v in values[:3])
+
+    for line, content in _logical_lines(text):
+        tokens = content.split()
+        key, args = tokens[0], tokens[1:]
+        low = key.lower()
+        if low == "newmtl":
+            mat = MtlMaterial(" ".join(args))
+            materials[mat.name] = mat
+            d_seen = False
+            continue
+        if mat is None:
+            unused[key] = unused.get(key, 0) + 1
+            continue
+        if low == "kd":
+            mat.diffuse = rgb(args, line) or mat.diffuse
+        elif low == "ka":
+            mat.ambient = rgb(args, line)
+        elif low == "ks":
+            mat.specular = rgb(args, line)
+        elif low == "ke":
+            mat.emissive = rgb(args, line)
+        elif low == "ns" and args:
+            mat.shininess = _floats(args[:1], line, "Ns")[0]
+        elif low == "d" and args:
+            values = [a for a in args if a != "-halo"]
+            mat.opacity = min(max(_floats(values[:1], line, "d")[0], 0.0), 1.0)
+            d_seen = True
+        elif low == "tr" and args and not d_seen:
+            tr = min(max(_floats(args[:1], line, "Tr")[0], 0.0), 1.0)
+            if tr == 1.0:
+                # Meshlab and others write `Tr 1` meaning opaque; a fully invisible material
+                # is never what such a file means.
+                diag.warn("HW-W-OBJ-TR", f"material '{mat.name}': 'Tr 1' read as opaque, not as "
+                          "fully transparent", where=f"{source}:{line}")
+            else:
+                mat.opacity = 1.0 - tr
+        elif low == "map_kd":
+            mat.diffuse_map = _map_file(args)
+        else:
+            unused[key] = unused.get(key, 0) + 1
+    if unused:
+        listed = ", ".join(f"{k} x{v}" for k, v in sorted(unused.items()))
+        diag.info("HW-I-OBJ-MTL-UNUSED", f"{source}: statements without a HoloWeb equivalent "
+                  f"ignored: {listed}")
+    return materials
+
+
+# ---------------------------------------------------------------------------------------------
+# references (.mtl, images): inside the input's folder unless allowed
+
+
+def resolve_reference(name: str, relative_to: Path, root: Path, allow_external: bool
+                      ) -> tuple[Path | None, str | None]:
+    """(path, None) for a readable reference, or (None, why not) -- never raises.
+
+    Backslashes are read as separators (Windows exporters write `.\\tex.jpg`).
+    """
+    text = name.strip().strip('"').replace("\\", "/")
+    if not text:
+        return None, "empty file name"
+    candidate = (relative_to / text) if not Path(text).is_absolute() else Path(text)
+    try:
+        resolved = candidate.resolve()
+    except (OSError, RuntimeError) as exc:
+        return None, f"cannot resolve ({exc})"
+    if not allow_external and not resolved.is_relative_to(root.resolve()):
+        return None, "outside the input's folder (use --allow-external to read it)"
+    if not resolved.is_file():
+        return None, "no such file"
+    return resolved, None
+
+
+# ---------------------------------------------------------------------------------------------
+# OBJ -> SourceScene
+
+
+def _corner_arrays(bucket: _Bucket):
+    c = np.asarray(bucket.corners, dtype=np.int64).reshape(-1, 3)
+    return c[:, 0], c[:, 1], c[:, 2]
+
+
+def _face_primitive(data: ObjData, bucket: _Bucket, material: int | None, where: str,
+                    diag: Diagnostics):
+    """The triangles of a bucket as one SourcePrimitive (None when it has no usable face)."""
+    from .scenebuild_source import SourcePrimitive
+    from .polygons import triangulate
+
+    sizes = np.asarray(bucket.face_sizes, dtype=np.int64)
+    v, t, n = _corner_arrays(bucket)
+    small = sizes < 3
+    if small.any():
+        diag.warn("HW-W-OBJ-DEGENERATE-FACE", f"{int(small.sum())} face(s) with fewer than 3 "
+                  "corners dropped", where=where)
+    if not (sizes >= 3).any():
+        return None
+    use_t = len(t) > 0 and bool(np.all(t >= 0))
+    use_n = len(n) > 0 and bool(np.all(n >= 0))
+    for name, arr, used in (("texture coordinates", t, use_t), ("normals", n, use_n)):
+        if not used and np.any(arr >= 0):
+            diag.warn("HW-W-OBJ-PARTIAL-ATTRIBUTE", f"only some face corners have {name}; "
+                      f"{name} dropped for this part", where=where)
+    keys = np.stack([v, t if use_t else np.zeros_like(v), n if use_n else np.zeros_like(v)], axis=1)
+    unique, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")  # vertices in order of first use
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    corner_vertex = rank[inverse.reshape(-1)]
+    unique = unique[order]
+    corner_tris = triangulate(sizes, data.positions[v])
+    triangles = corner_vertex[corner_tris]
+    positions = data.positions[unique[:, 0]]
+    texcoords = None
+    if use_t:
+        st = data.texcoords[unique[:, 1]]
+        texcoords = np.stack([st[:, 0], 1.0 - st[:, 1]], axis=1)  # OBJ v up -> glTF v down
+    normals = data.normals[unique[:, 2]] if use_n else None
+    colors = data.colors[unique[:, 0]] if data.colors is not None else None
+    return SourcePrimitive(positions=positions, triangles=triangles.astype(np.int64),
+                           normals=normals, colors=colors, texcoords=texcoords, material=material)
+
+
+def _vertex_subset(data: ObjData, indices: np.ndarray):
+    """(positions, colors, remapped indices) of the vertices `indices` uses."""
+    used, remapped = np.unique(indices, return_inverse=True)
+    colors = data.colors[used] if data.colors is not None else None
+    return data.positions[used], colors, remapped.reshape(indices.shape)
+
+
+def _line_primitive(data: ObjData, bucket: _Bucket, material: int | None, where: str,
+                    diag: Diagnostics):
+    from .scenebuild_source import SourcePrimitive
+
+    segments = []
+    offset = 0
+    corners = np.asarray(bucket.line_corners, dtype=np.int64)
+    short = 0
+    for size in bucket.line_sizes:
+        chain = corners[offset:offset + size]
+        offset += size
+        if size < 2:
+            short += 1
+            continue
+        segments.append(np.stack([chain[:-1], chain[1:]], axis=1))
+    if short:
+        diag.warn("HW-W-OBJ-DEGENERATE-LINE", f"{short} line(s) with fewer than 2 vertices dropped",
+                  where=where)
+    if not segments:
+        return None
+    positions, colors, lines = _vertex_subset(data, np.concatenate(segments))
+    return SourcePrimitive(positions=positions, lines=lines, colors=colors, material=material)
+
+
+def _point_primitive(data: ObjData, bucket: _Bucket, material: int | None):
+    from .scenebuild_source import SourcePrimitive
+
+    if not bucket.points:
+        return None
+    # one point per vertex: `p 1 2` twice draws the same points
+    used = np.unique(np.asarray(bucket.points, dtype=np.int64))
+    colors = data.colors[used] if data.colors is not None else None
+    return SourcePrimitive(positions=data.positions[used], points=np.arange(len(used)),
+                           colors=colors, material=material)
+
+
+def _material_of(mtl: MtlMaterial, texture: int | None):
+    from .scenebuild_source import SourceMaterial
+
+    opacity = float(mtl.opacity)
+    shininess = mtl.shininess if mtl.shininess is not None else 0.0
+    extras = {"obj": {k: v for k, v in (("ambient", mtl.ambient), ("specular", mtl.specular),
+                                         ("shininess", mtl.shininess)) if v is not None}}
+    return SourceMaterial(
+        name=mtl.name, base_color=(*mtl.diffuse, opacity), emissive=mtl.emissive or (0.0, 0.0, 0.0),
+        metallic=0.0,
+        # Blinn-Phong exponent -> roughness (the usual 2/(Ns+2) Beckmann equivalence)
+        roughness=float(np.sqrt(2.0 / (max(shininess, 0.0) + 2.0))),
+        alpha_mode="BLEND" if opacity < 1.0 else "OPAQUE", texture=texture, extras=extras)
+
+
+def _load_materials(data: ObjData, path: Path, options, diag: Diagnostics):
+    """Materials and textures of the `mtllib`s, by name; problems are warnings."""
+    from .scenebuild_source import SourceTexture
+
+    root = path.parent
+    found: dict[str, MtlMaterial] = {}
+    for name, line in data.mtllibs:
+        candidates = [name] + ([n for n in name.split()] if " " in name else [])
+        loaded = False
+        reasons = []
+        for cand in candidates:
+            mtl_path, why = resolve_reference(cand, root, root, options.allow_external)
+            if mtl_path is None:
+                reasons.append(f"'{cand}': {why}")
+                continue
+            try:
+                text = decode_text(mtl_path.read_bytes())
+                found.update({k: v for k, v in parse_mtl(text, diag, mtl_path.name).items()
+                              if k not in found})
+                loaded = True
+            except FormatError as exc:
+                reasons.append(f"'{cand}': {exc.message}" + (f" at {exc.where}" if exc.where else ""))
+            except OSError as exc:
+                reasons.append(f"'{cand}': {exc.strerror or exc}")
+            if loaded and cand == name:
+                break
+        if not loaded:
+            diag.warn("HW-W-OBJ-MTL", f"material library not loaded ({'; '.join(reasons)}); "
+                      "its materials become default grey", where=at_line(line, 1))
+    textures: list = []
+    texture_by_file: dict[Path, int] = {}
+    sources = []
+    for mtl in found.values():
+        texture = None
+        if mtl.diffuse_map:
+            img_path, why = resolve_reference(mtl.diffuse_map, root, root, options.allow_external)
+            if img_path is None:
+                diag.warn("HW-W-OBJ-TEXTURE", f"material '{mtl.name}': texture "
+                          f"'{mtl.diffuse_map}' not loaded: {why}")
+            elif img_path in texture_by_file:
+                texture = texture_by_file[img_path]
+            else:
+                try:
+                    blob = img_path.read_bytes()
+                except OSError as exc:
+                    diag.warn("HW-W-OBJ-TEXTURE", f"material '{mtl.name}': texture "
+                              f"'{mtl.diffuse_map}' not readable: {exc.strerror or exc}")
+                else:
+                    texture = texture_by_file[img_path] = len(textures)
+                    textures.append(SourceTexture(name=img_path.name, data=blob,
+                                                  mime_type=_mime(img_path), uri=mtl.diffuse_map))
+        sources.append(_material_of(mtl, texture))
+    return {m.name: i for i, m in enumerate(sources)}, sources, textures
+
+
+def _mime(path: Path) -> str:
+    return {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg", ".bmp": "image/bmp",
+            ".tga": "image/x-tga", ".gif": "image/gif"}.get(path.suffix.lower(), "")
+
+
+def to_source(data: ObjData, path: Path, options, diag: Diagnostics):
+    """The parsed file as a `SourceScene` (hierarchy object > group, one mesh per node)."""
+    from .scenebuild_source import SourceMaterial, SourceMesh, SourceNode, SourceScene
+
+    index_by_name, materials, textures = _load_materials(data, path, options, diag)
+    missing: dict[str, int] = {}
+
+    def material_index(name: str) -> int | None:
+        if not name:
+            return None
+        if name not in index_by_name:
+            missing[name] = 1
+            index_by_name[name] = len(materials)
+            materials.append(SourceMaterial(name=name, base_color=(0.8, 0.8, 0.8, 1.0),
+                                            metallic=0.0, roughness=1.0))
+        return index_by_name[name]
+
+    roots: list = []
+    object_nodes: dict[str, SourceNode] = {}
+    group_nodes: dict[tuple[str, str], SourceNode] = {}
+
+    def node_for(obj: str, group: str) -> SourceNode:
+        if (obj, group) in group_nodes:
+            return group_nodes[(obj, group)]
+        if obj and obj not in object_nodes:
+            object_nodes[obj] = SourceNode(name=obj, path=f"o {obj}")
+            roots.append(object_nodes[obj])
+        parent = object_nodes.get(obj)
+        if group or parent is None:
+            label = group or path.stem
+            node = SourceNode(name=label, path=(f"o {obj}/" if obj else "") + f"g {label}")
+            (parent.children if parent is not None else roots).append(node)
+        else:
+            node = parent
+        group_nodes[(obj, group)] = node
+        return node
+
+    for bucket in data.buckets:
+        node = node_for(bucket.object_name, bucket.group_name)
+        where = node.path
+        mat = material_index(bucket.material)
+        prims = [p for p in (_face_primitive(data, bucket, mat, where, diag) if bucket.face_sizes else None,
+                             _line_primitive(data, bucket, mat, where, diag) if bucket.line_sizes else None,
+                             _point_primitive(data, bucket, mat)) if p is not None]
+        if not prims:
+            continue
+        if node.mesh is None:
+            node.mesh = SourceMesh(name=node.name, primitives=[])
+        node.mesh.primitives.extend(prims)
+    if missing:
+        diag.warn("HW-W-OBJ-MATERIAL-MISSING", "materials used but not defined in any loaded "
+                  f".mtl: {', '.join(sorted(missing))} (default grey)")
+    if data.ignored:
+        listed = ", ".join(f"{k} x{v}" for k, v in sorted(data.ignored.items()))
+        diag.info("HW-I-OBJ-IGNORED", f"statements without a HoloWeb equivalent ignored: {listed}")
+    unit = float(getattr(options, "obj_meters_per_unit", 1.0) or 1.0)
+    return SourceScene(name=path.stem, roots=roots, materials=materials, textures=textures,
+                       meters_per_unit=unit, up_axis="Y")
+
+
+def read(path: Path, options, diag: Diagnostics):
+    """Read an OBJ file (and its .mtl and images) into a HoloWeb Scene."""
+    from .scenebuild import build_scene
+
+    path = Path(path)
+    data = parse_obj(decode_text(path.read_bytes()), diag, options.limits.max_vertices)
+    return build_scene(to_source(data, path, options, diag), options, diag)

@@ -1,0 +1,140 @@
+"""Polygon triangulation for the polygon formats (OBJ faces, USD faceVertexCounts).
+
+HoloWeb geometry is triangles (spec 12.3-12.4), so every n-gon an importer
+reads is cut into triangles here.  Fan triangulation (what most loaders do)
+is wrong for concave polygons: it makes triangles outside the outline.  So:
+
+- triangles pass through;
+- quads are split along the diagonal that stays inside (the one through the
+  reflex corner when there is one), vectorized over all quads;
+- larger polygons are ear-clipped in the plane of their Newell normal, one at a
+  time (they are rare in real assets); degenerate ones (zero area) fall back
+  to a fan so no face is silently lost.
+
+Every triangle keeps the winding of its polygon (counter-clockwise front
+faces stay counter-clockwise).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def triangulate(face_sizes: np.ndarray, corner_positions: np.ndarray) -> np.ndarray:
+    """Triangles (T, 3) as indices into the flat corner list of the polygons.
+
+    `face_sizes[i]` corners belong to face i, in order; `corner_positions` is
+    (sum(face_sizes), 3).  Faces with fewer than three corners give nothing
+    (callers warn about them).
+    """
+    sizes = np.asarray(face_sizes, dtype=np.int64)
+    pos = np.asarray(corner_positions, dtype=np.float64)
+    starts = np.zeros(len(sizes), dtype=np.int64)
+    if len(sizes):
+        starts[1:] = np.cumsum(sizes)[:-1]
+    parts = []
+    order = []  # first corner of the face each part came from, to keep face order
+    tri = sizes == 3
+    if tri.any():
+        s = starts[tri]
+        parts.append(np.stack([s, s + 1, s + 2], axis=1))
+        order.append(s)
+    quad = sizes == 4
+    if quad.any():
+        q = _split_quads(starts[quad], pos)
+        parts.append(q)
+        order.append(np.repeat(starts[quad], 2))
+    for start, size in zip(starts[sizes > 4], sizes[sizes > 4]):
+        local = ear_clip(pos[start:start + size])
+        parts.append(local + start)
+        order.append(np.full(len(local), start))
+    if not parts:
+        return np.zeros((0, 3), dtype=np.int64)
+    tris = np.concatenate(parts)
+    keys = np.concatenate(order)
+    return tris[np.argsort(keys, kind="stable")]
+
+
+def _split_quads(starts: np.ndarray, pos: np.ndarray) -> np.ndarray:
+    """Two triangles per quad (a, b, c, d): diagonal b-d if b or d is reflex, else a-c."""
+    idx = starts[:, None] + np.arange(4)
+    p = pos[idx]  # (Q, 4, 3)
+    normal = _newell(p)
+    prev = np.roll(p, 1, axis=1)
+    nxt = np.roll(p, -1, axis=1)
+    turn = np.einsum("qij,qj->qi", np.cross(p - prev, nxt - p), normal)  # < 0 at reflex corners
+    use_bd = (turn[:, 1] < 0) | (turn[:, 3] < 0)
+    a, b, c, d = idx[:, 0], idx[:, 1], idx[:, 2], idx[:, 3]
+    t1 = np.where(use_bd[:, None], np.stack([a, b, d], 1), np.stack([a, b, c], 1))
+    t2 = np.where(use_bd[:, None], np.stack([b, c, d], 1), np.stack([a, c, d], 1))
+    return np.stack([t1, t2], axis=1).reshape(-1, 3)
+
+
+def _newell(p: np.ndarray) -> np.ndarray:
+    """Newell's polygon normal (unnormalized) for (..., n, 3) corner arrays."""
+    nxt = np.roll(p, -1, axis=-2)
+    x = np.sum((p[..., 1] - nxt[..., 1]) * (p[..., 2] + nxt[..., 2]), axis=-1)
+    y = np.sum((p[..., 2] - nxt[..., 2]) * (p[..., 0] + nxt[..., 0]), axis=-1)
+    z = np.sum((p[..., 0] - nxt[..., 0]) * (p[..., 1] + nxt[..., 1]), axis=-1)
+    return np.stack([x, y, z], axis=-1)
+
+
+def ear_clip(points: np.ndarray) -> np.ndarray:
+    """Ear-clip one simple polygon (n, 3) in its own plane; (n-2, 3) local indices."""
+    n = len(points)
+    fan = np.stack([np.zeros(n - 2, np.int64), np.arange(1, n - 1), np.arange(2, n)], axis=1)
+    normal = _newell(points)
+    length = np.linalg.norm(normal)
+    if not np.isfinite(length) or length <= 1e-300:
+        return fan
+    normal = normal / length
+    # an orthonormal basis (u, v) of the plane with u x v = normal: the polygon is CCW in 2D
+    helper = np.array([1.0, 0.0, 0.0]) if abs(normal[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = np.cross(helper, normal)
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    xy = np.stack([points @ u, points @ v], axis=1)
+    scale = max(np.ptp(xy[:, 0]), np.ptp(xy[:, 1]), 1e-300)
+    xy = (xy - xy.mean(axis=0)) / scale
+    eps = 1e-12
+    remaining = list(range(n))
+    out = []
+    guard = 0
+    while len(remaining) > 3 and guard < 2 * n * n:
+        guard += 1
+        m = len(remaining)
+        clipped = False
+        for k in range(m):
+            i0, i1, i2 = remaining[k - 1], remaining[k], remaining[(k + 1) % m]
+            a, b, c = xy[i0], xy[i1], xy[i2]
+            cross = (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0])
+            if cross <= eps:
+                continue  # reflex or flat corner: not an ear
+            if _any_inside(xy, [r for r in remaining if r not in (i0, i1, i2)], a, b, c):
+                continue
+            out.append((i0, i1, i2))
+            del remaining[k]
+            clipped = True
+            break
+        if not clipped:
+            break  # self-intersecting or degenerate rest: fan what is left
+    if len(remaining) >= 3:
+        r0 = remaining[0]
+        out.extend((r0, remaining[j], remaining[j + 1]) for j in range(1, len(remaining) - 1))
+    return np.asarray(out, dtype=np.int64).reshape(-1, 3)
+
+
+def _any_inside(xy: np.ndarray, others: list[int], a, b, c) -> bool:
+    """Whether any of the `others` points lies inside or on triangle abc (CCW)."""
+    if not others:
+        return False
+    p = xy[others]
+    eps = -1e-12
+
+    def side(p0, p1):
+        return (p1[0] - p0[0]) * (p[:, 1] - p0[1]) - (p1[1] - p0[1]) * (p[:, 0] - p0[0])
+
+    inside = (side(a, b) >= eps) & (side(b, c) >= eps) & (side(c, a) >= eps)
+    # a vertex coinciding with a triangle corner (a duplicated point) does not block the ear
+    same = np.all(np.isclose(p[:, None, :], np.stack([a, b, c])[None], atol=1e-12), axis=2).any(axis=1)
+    return bool(np.any(inside & ~same))
