@@ -1,0 +1,156 @@
+"""gen_ori, the Transform of every object (spec 4.2, 6.1.1, 10.3.7).
+
+A `GenOri` is a translation (3 x f64), a rotation quaternion [qx qy qz qw]
+(4 x f32) and a uniform scale (f64), applied scale first, then rotation, then
+translation:  p' = translation + scale * R(rotation) p.
+
+`GenOri` is an immutable value.  The rotation is rounded to float32 at
+construction so binary round trips are exact; it is *not* normalized there
+(what a file says is kept, and validation reports quaternions that are not
+normalized).  Everything computed from it (`apply`, `to_matrix`, `compose`,
+`inverse`) uses the quaternion normalized in float64.
+
+Matrices are 4x4 float64 numpy arrays for column vectors: ``M @ [x, y, z, 1]``,
+translation in ``M[:3, 3]``.  `from_matrix` refuses what a gen_ori cannot
+represent -- shear, non-uniform scale, mirroring, projection, singular or
+non-finite matrices -- with a `GenOriError` whose code says which, so
+importers can catch it and bake the matrix into the geometry instead.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from ..errors import ValidationError
+from . import quat
+from .f32 import f32_tuple
+
+
+class GenOriError(ValidationError):
+    """A matrix that no gen_ori represents (codes ``HW-E-MATRIX-*``)."""
+
+    default_code = "HW-E-MATRIX"
+
+
+@dataclasses.dataclass(frozen=True, eq=True)
+class GenOri:
+    translation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    scale: float = 1.0
+
+    def __post_init__(self):
+        t = tuple(float(v) for v in self.translation)
+        if len(t) != 3:
+            raise ValidationError(f"translation needs 3 values, got {len(t)}", code="HW-E-GENORI-ARITY")
+        try:
+            r = f32_tuple(self.rotation, 4)
+        except ValueError:
+            raise ValidationError(f"rotation needs 4 values [qx qy qz qw], got {len(tuple(self.rotation))}",
+                                  code="HW-E-GENORI-ARITY") from None
+        object.__setattr__(self, "translation", t)
+        object.__setattr__(self, "rotation", r)
+        object.__setattr__(self, "scale", float(self.scale))
+
+    # --- construction helpers -------------------------------------------------
+    @classmethod
+    def from_axis_angle(cls, axis, angle: float, *, translation=(0.0, 0.0, 0.0),
+                        scale: float = 1.0) -> "GenOri":
+        """A rotation by `angle` radians about `axis`, plus optional translation and scale."""
+        return cls(translation, quat.from_axis_angle(axis, angle), scale)
+
+    def is_identity(self) -> bool:
+        return (self.translation == (0.0, 0.0, 0.0) and self.scale == 1.0
+                and quat.canonical_sign(self.rotation) == (0.0, 0.0, 0.0, 1.0))
+
+    def normalized(self) -> "GenOri":
+        """The same transform with its quaternion normalized (then rounded to float32)."""
+        return GenOri(self.translation, quat.canonical_sign(quat.normalize(self.rotation)), self.scale)
+
+    # --- algebra --------------------------------------------------------------
+    def apply(self, point) -> tuple[float, float, float]:
+        """Transform one point: translation + scale * R p."""
+        x, y, z = quat.rotate(self.rotation, point)
+        s = self.scale
+        tx, ty, tz = self.translation
+        return (tx + s * x, ty + s * y, tz + s * z)
+
+    def apply_vector(self, vector) -> tuple[float, float, float]:
+        """Transform a direction (no translation): scale * R v."""
+        x, y, z = quat.rotate(self.rotation, vector)
+        return (self.scale * x, self.scale * y, self.scale * z)
+
+    def apply_points(self, points):
+        """Transform an (N, 3) array of points (numpy), float64 result."""
+        import numpy as np
+        m = self.to_matrix()
+        pts = np.asarray(points, dtype=np.float64)
+        return pts @ m[:3, :3].T + m[:3, 3]
+
+    def compose(self, inner: "GenOri") -> "GenOri":
+        """The transform doing `inner` first, then self: ``a.compose(b).apply(p) == a.apply(b.apply(p))``.
+
+        For a parent and a child, ``parent.compose(child)`` maps the child's
+        coordinates to the parent's parent.  The result's quaternion is
+        normalized before it is rounded to float32.
+        """
+        rotation = quat.canonical_sign(quat.multiply(quat.normalize(self.rotation),
+                                                     quat.normalize(inner.rotation)))
+        return GenOri(self.apply(inner.translation), quat.normalize(rotation), self.scale * inner.scale)
+
+    __matmul__ = compose
+
+    def inverse(self) -> "GenOri":
+        """The transform undoing self; raises for scale 0 (or non-finite)."""
+        s = self.scale
+        if s == 0.0 or not math.isfinite(s):
+            raise GenOriError(f"a gen_ori with scale {s!r} has no inverse", code="HW-E-MATRIX-SINGULAR")
+        inv_q = quat.conjugate(quat.normalize(self.rotation))
+        x, y, z = quat.rotate(inv_q, self.translation)
+        return GenOri((-x / s, -y / s, -z / s), inv_q, 1.0 / s)
+
+    # --- matrices -------------------------------------------------------------
+    def to_matrix(self):
+        """4x4 float64 matrix (column vectors, translation in the last column)."""
+        import numpy as np
+        m = np.eye(4)
+        m[:3, :3] = np.asarray(quat.to_matrix3(self.rotation)) * self.scale
+        m[:3, 3] = self.translation
+        return m
+
+    @classmethod
+    def from_matrix(cls, matrix, *, tolerance: float = 1e-6) -> "GenOri":
+        """Decompose a 4x4 matrix (HSJMatToGenOri); refuses what a gen_ori cannot hold.
+
+        `tolerance` is relative: the upper 3x3 divided by the cube root of its
+        determinant must be orthonormal within it (float32 matrices of
+        importers need about 1e-6).  Error codes: ``HW-E-MATRIX-SHAPE``,
+        ``-NONFINITE``, ``-PROJECTIVE``, ``-SINGULAR``, ``-MIRROR``,
+        ``-NONUNIFORM-SCALE``, ``-SHEAR``.
+        """
+        import numpy as np
+        m = np.asarray(matrix, dtype=np.float64)
+        if m.shape != (4, 4):
+            raise GenOriError(f"expected a 4x4 matrix, got shape {m.shape}", code="HW-E-MATRIX-SHAPE")
+        if not np.all(np.isfinite(m)):
+            raise GenOriError("matrix has non-finite entries", code="HW-E-MATRIX-NONFINITE")
+        a = m[:3, :3]
+        size = max(float(np.abs(m).max()), 1e-300)
+        if np.any(np.abs(m[3, :3]) > tolerance * size) or abs(m[3, 3] - 1.0) > tolerance:
+            raise GenOriError("matrix has a projective last row (not 0 0 0 1)", code="HW-E-MATRIX-PROJECTIVE")
+        det = float(np.linalg.det(a))
+        if det == 0.0 or abs(det) < 1e-300:
+            raise GenOriError("matrix is singular (scale 0)", code="HW-E-MATRIX-SINGULAR")
+        if det < 0:
+            raise GenOriError("matrix mirrors (negative determinant); a gen_ori scale is positive",
+                              code="HW-E-MATRIX-MIRROR")
+        scale = det ** (1.0 / 3.0)
+        r = a / scale
+        if not np.allclose(r.T @ r, np.eye(3), rtol=0.0, atol=tolerance * 10):
+            lengths = np.linalg.norm(a, axis=0)
+            if np.ptp(lengths) > tolerance * 10 * lengths.max():
+                raise GenOriError(f"matrix has non-uniform scale {tuple(float(v) for v in lengths)}",
+                                  code="HW-E-MATRIX-NONUNIFORM-SCALE")
+            raise GenOriError("matrix has shear", code="HW-E-MATRIX-SHEAR")
+        q = quat.from_matrix3(r)
+        return cls(tuple(float(v) for v in m[:3, 3]), q, scale)
