@@ -31,6 +31,20 @@ class Surface:
 
 
 @dataclasses.dataclass
+class TextureImage:
+    """A decoded texture: (h, w, 4) float32 rgba in [0, 1], rows top to bottom, and its modes."""
+
+    pixels: np.ndarray
+    wrap_s: int = 0  # model.enums.TextureWrap
+    wrap_t: int = 0
+    filter: int = 1  # model.enums.TextureFilter
+
+    @property
+    def has_alpha(self) -> bool:
+        return bool((self.pixels[..., 3] < 1.0).any())
+
+
+@dataclasses.dataclass
 class Mesh:
     positions: np.ndarray  # (N, 3) float64
     triangles: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3), np.int32))
@@ -95,7 +109,7 @@ class Environment:
 @dataclasses.dataclass
 class Frame:
     meshes: list[Mesh] = dataclasses.field(default_factory=list)
-    textures: list[np.ndarray] = dataclasses.field(default_factory=list)  # (h, w, 4) float32
+    textures: list[TextureImage] = dataclasses.field(default_factory=list)
     environment: Environment = dataclasses.field(default_factory=Environment)
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray] | None:

@@ -24,8 +24,9 @@ here are OpenGL 1.x's, the ones llvmpipe follows (the test compares against it):
 
 Textures are packed into one float32 array (`pack_textures`): texture i occupies
 ``data[offset:offset + h*w*4]``, rows top to bottom, described by ``info[i] =
-(offset, w, h)``.  Texture coordinates follow GL: v = 0 is the image's bottom row;
-sampling is bilinear with repeat wrapping.
+(offset, w, h, wrap_s, wrap_t, filter)``.  Texture coordinates follow GL: v = 0 is the
+image's bottom row; sampling is nearest or bilinear (no mipmaps), repeat, clamp
+or mirror per axis.
 """
 
 from __future__ import annotations
@@ -48,13 +49,22 @@ def snap(coords: np.ndarray) -> np.ndarray:
     return np.rint(np.asarray(coords, dtype=np.float64) * SUBPIXEL).astype(np.int64)
 
 
-def pack_textures(images: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Pack (h, w, 4) float32 images in [0, 1] into the kernels' (data, info) form."""
-    info = np.zeros((max(len(images), 1), 3), dtype=np.int64)
+WRAP_REPEAT, WRAP_CLAMP, WRAP_MIRROR = 0, 1, 2  # model.enums.TextureWrap values
+FILTER_NEAREST = 0  # model.enums.TextureFilter; LINEAR and MIPMAP sample bilinearly
+
+
+def pack_textures(images: list[np.ndarray], modes: list[tuple[int, int, int]] | None = None):
+    """Pack (h, w, 4) float32 images in [0, 1] into the kernels' (data, info) form.
+
+    `modes[i]` = (wrap_s, wrap_t, filter) with the values of the model's
+    TextureWrap / TextureFilter enums (default repeat, repeat, linear).
+    """
+    info = np.zeros((max(len(images), 1), 6), dtype=np.int64)
     parts, offset = [], 0
     for i, image in enumerate(images):
         h, w = image.shape[:2]
-        info[i] = (offset, w, h)
+        wrap_s, wrap_t, filt = modes[i] if modes else (WRAP_REPEAT, WRAP_REPEAT, 1)
+        info[i] = (offset, w, h, wrap_s, wrap_t, filt)
         parts.append(np.ascontiguousarray(image, dtype=np.float32).reshape(-1))
         offset += h * w * 4
     data = np.concatenate(parts) if parts else np.zeros(4, dtype=np.float32)
@@ -119,20 +129,40 @@ def _is_top_left(dx, dy):
     return dy < 0 or (dy == 0 and dx > 0)
 
 
+@njit(cache=True, inline="always")
+def _wrap(i, n, mode):
+    if mode == WRAP_CLAMP:
+        return min(max(i, 0), n - 1)
+    if mode == WRAP_MIRROR:
+        period = 2 * n
+        i = i % period
+        return i if i < n else period - 1 - i
+    return i % n
+
+
 @njit(cache=True)
 def sample_texture(data, info, tex, u, v, out):
-    """Bilinear, repeat-wrapped texel of texture `tex` at (u, v) into out[0:4]."""
+    """Texel of texture `tex` at (u, v) into out[0:4]: nearest or bilinear, wrapped per axis."""
     offset, w, h = info[tex, 0], info[tex, 1], info[tex, 2]
-    x = u * w - 0.5
-    y = (1.0 - v) * h - 0.5
+    wrap_s, wrap_t, filt = info[tex, 3], info[tex, 4], info[tex, 5]
+    x = u * w
+    y = (1.0 - v) * h
+    if filt == FILTER_NEAREST:
+        px = _wrap(int(np.floor(x)), w, wrap_s)
+        py = _wrap(int(np.floor(y)), h, wrap_t)
+        for k in range(4):
+            out[k] = data[offset + (py * w + px) * 4 + k]
+        return
+    x -= 0.5
+    y -= 0.5
     xf = np.floor(x)
     yf = np.floor(y)
     fx = x - xf
     fy = y - yf
-    x0 = int(xf) % w
-    y0 = int(yf) % h
-    x1 = (x0 + 1) % w
-    y1 = (y0 + 1) % h
+    x0 = _wrap(int(xf), w, wrap_s)
+    x1 = _wrap(int(xf) + 1, w, wrap_s)
+    y0 = _wrap(int(yf), h, wrap_t)
+    y1 = _wrap(int(yf) + 1, h, wrap_t)
     for k in range(4):
         p00 = data[offset + (y0 * w + x0) * 4 + k]
         p01 = data[offset + (y0 * w + x1) * 4 + k]

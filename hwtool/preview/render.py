@@ -97,7 +97,7 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
         else:
             pos = pos - eye
         lights.append(dataclasses.replace(light, position=tuple(pos), direction=tuple(direction)))
-    texture_alpha = [bool((t[..., 3] < 1.0).any()) for t in frame.textures]
+    texture_alpha = [t.has_alpha for t in frame.textures]
 
     opaque, blended, lines, points = _Batch(), _Batch(), _Batch(), _Batch()
     for mesh in frame.meshes:
@@ -139,7 +139,8 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
     guard_x = raster.GUARD_PIXELS / sw
     guard_y = raster.GUARD_PIXELS / sh
     planes = clipping.clip_planes(near, far, guard_x, guard_y)
-    textures = raster.pack_textures(frame.textures)
+    textures = raster.pack_textures([t.pixels for t in frame.textures],
+                                    [(t.wrap_s, t.wrap_t, t.filter) for t in frame.textures])
     fog_color = background.astype(np.float64)
     stats = {"triangles_in": 0, "triangles_drawn": 0, "lines": 0, "points": 0}
 
