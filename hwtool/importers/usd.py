@@ -1,0 +1,480 @@
+"""USD importer (.usd, .usda, .usdc, .usdz) through usd-core: `read(path, options, diag) -> Scene`.
+
+The composed stage (sublayers, references, payloads, variants, inherits all
+resolved by pxr) is walked once, prim by prim, into a `SourceScene`; all
+HoloWeb mapping rules then live in `scenebuild` (docs/import-mapping.md, "USD"):
+
+- Xformable prims (Xform, Scope, gprims, ...) become nodes; their local
+  matrix is `GetLocalTransformation` (every xformOp kind, pxr composes them),
+  and a `resetXformStack` prim gets parent-inverse times its world matrix.
+- Animated xformOps become translation/rotation/scale tracks: the local
+  matrix is sampled at every authored time sample and every time code in
+  between (rotation ops over many turns stay right), decomposed, and handed to
+  scenebuild, which reduces them to linear operator segments.  Time 0 is the
+  stage's startTimeCode (else the first sample); seconds = codes /
+  timeCodesPerSecond; the clip is start..endTimeCode when authored.
+- Mesh, Points, BasisCurves and implicit gprims: `usd_mesh`; materials:
+  `usd_material`.  A mesh reached through several instance proxies
+  (instanceable prims) is read once and shared, so scenebuild makes it one
+  Prototype with an Instance per use.  A PointInstancer draws its prototypes
+  once per instance (shared meshes again); its own children are prototypes,
+  not drawn themselves.
+- UsdLux: DistantLight -> directional, SphereLight/CylinderLight -> point,
+  ShapingAPI cone -> spot, DiskLight/RectLight -> a 90 degree spot (area lights
+  are approximated, with a warning), DomeLight -> ambient.  Intensity is
+  ``intensity * 2^exposure``.  Cameras -> perspective (vertical aperture and
+  focal length give the field of view) or orthographic.
+- A variant set whose name says LOD (``LOD``, ``lod``, ``levelOfDetail``...)
+  becomes LOD levels, one per variant in name order (finest first); each level
+  is flattened into one mesh.  Other variant sets keep their selection.
+- Units: metersPerUnit and upAxis go to scenebuild (Z-up turned to +Y up);
+  an X-up stage is turned here.  Skinned meshes (UsdSkel) are imported in
+  their rest pose with a warning; invisible prims and guide/proxy purposes are
+  skipped.
+
+pxr errors are caught and re-raised as one-line FormatErrors; its warnings
+become hwtool warnings instead of stderr chatter (`usd_stage`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..diagnostics import Diagnostics
+from ..errors import HwError, LimitError
+
+MAX_SAMPLES = 4000  # time samples per animated prim
+LOD_NAME = re.compile(r"(^|[^a-z])(lod|levelofdetail|levels?_?of_?detail)", re.IGNORECASE)
+_SKIP_TYPES = {"Material", "Shader", "NodeGraph", "GeomSubset", "Skeleton", "SkelAnimation",
+               "BlendShape", "RenderSettings", "RenderProduct", "RenderVar"}
+_GPRIMS = {"Cube", "Sphere", "Cylinder", "Cone", "Capsule"}
+
+
+def _matrix(gf_matrix) -> np.ndarray:
+    """Gf.Matrix4d (row vectors, translation in the last row) -> column-vector 4x4."""
+    return np.array(gf_matrix, dtype=np.float64).reshape(4, 4).T
+
+
+class _UsdReader:
+    def __init__(self, stage, path: Path, options, diag: Diagnostics):
+        from pxr import Usd
+
+        from .usd_material import MaterialTable
+        from .usd_mesh import MeshReader
+        from .usd_stage import stage_metadata
+
+        self.stage = stage
+        self.path = path
+        self.options = options
+        self.diag = diag
+        self.meta = stage_metadata(stage, diag)
+        self.rest_time = Usd.TimeCode(self.meta["start"]) if self.meta["start"] is not None \
+            else Usd.TimeCode.EarliestTime()
+        self.materials = MaterialTable(path.parent, options, diag, self.rest_time)
+        self.geometry = MeshReader(diag, self.materials.material_of)
+        self.mesh_cache: dict[str, object] = {}
+        self.variant_key = ""  # set while reading inside a non-selected variant
+        self.tracks: list = []  # every xform track, times in time codes until `_retime`
+        self.node_count = 0
+        self.warned: set[str] = set()
+
+    # -- the walk ------------------------------------------------------------------------------
+    def build(self):
+        from pxr import Usd
+
+        from .scenebuild_source import SourceScene
+
+        roots: list = []
+        predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
+        stack = [(child, roots) for child in reversed(self.stage.GetPseudoRoot().GetFilteredChildren(predicate))]
+        while stack:
+            prim, out = stack.pop()
+            node = self._node(prim)
+            if node is None:
+                continue
+            out.append(node)
+            if prim.GetTypeName() != "PointInstancer" and not node.lod_levels:
+                kids = prim.GetFilteredChildren(predicate)
+                stack.extend((c, node.children) for c in reversed(kids))
+        up = self.meta["up_axis"]
+        if up == "X":  # turn X-up to Y-up here; scenebuild knows Y and Z
+            turn = np.array([[0, 1.0, 0, 0], [-1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+            from .scenebuild_source import SourceNode
+            roots = [SourceNode(name=self.path.stem, matrix=turn, children=roots, path="/")]
+            up = "Y"
+        clip = self._retime()
+        return SourceScene(name=self.path.stem, roots=roots, materials=self.materials.materials,
+                           textures=self.materials.textures,
+                           meters_per_unit=self.meta["meters_per_unit"], up_axis=up,
+                           clip_length=clip, extras={"usd": {"timeCodesPerSecond": self.meta["tcps"]}})
+
+    def _node(self, prim):
+        """The SourceNode of one prim (None: skipped), without its children."""
+        from pxr import UsdGeom, UsdLux
+
+        from .scenebuild_source import SourceNode
+
+        kind = prim.GetTypeName()
+        if kind in _SKIP_TYPES:
+            if kind in ("Skeleton", "SkelAnimation", "BlendShape"):
+                self._once("skel", "HW-W-USD-SKEL", "skeletal and blend-shape animation (UsdSkel) "
+                           "is not baked for USD; meshes are imported in their rest pose", prim)
+            return None
+        imageable = UsdGeom.Imageable(prim)
+        if imageable:
+            if imageable.ComputeVisibility(self.rest_time) == UsdGeom.Tokens.invisible:
+                self._once("invisible", "HW-I-USD-INVISIBLE", "invisible prims are skipped", prim,
+                           info=True)
+                return None
+            purpose = imageable.ComputePurpose()
+            if purpose in (UsdGeom.Tokens.guide, UsdGeom.Tokens.proxy):
+                return None
+        self.node_count += 1
+        if self.node_count > self.options.limits.max_nodes:
+            raise LimitError(f"more than {self.options.limits.max_nodes} prims", code="HW-E-LIMIT-NODES")
+        where = str(prim.GetPath())
+        node = SourceNode(name=prim.GetName(), path=where)
+        if prim.IsA(UsdGeom.Xformable):
+            node.matrix, node.tracks = self._transform(prim)
+        node.mesh = self._geometry(prim)
+        if kind == "PointInstancer":
+            self._point_instancer(prim, node)
+        elif kind == "Camera":
+            node.camera = self._camera(prim)
+        elif prim.HasAPI(UsdLux.LightAPI) or kind.endswith("Light"):
+            node.light = self._light(prim)
+        elif kind == "SkelRoot":
+            self._once("skel", "HW-W-USD-SKEL", "skeletal and blend-shape animation (UsdSkel) "
+                       "is not baked for USD; meshes are imported in their rest pose", prim)
+        self._variants(prim, node)
+        return node
+
+    def _once(self, key, code, message, prim, info=False):
+        if key in self.warned:
+            return
+        self.warned.add(key)
+        (self.diag.info if info else self.diag.warn)(code, message, str(prim.GetPath()))
+
+    # -- geometry ------------------------------------------------------------------------------
+    def _geometry(self, prim):
+        """The shared SourceMesh of a geometry prim (read once per prototype prim)."""
+        from .scenebuild_source import SourceMesh
+
+        kind = prim.GetTypeName()
+        reader = {"Mesh": self.geometry.mesh, "Points": self.geometry.points,
+                  "BasisCurves": self.geometry.curves}.get(kind)
+        if reader is None and kind in _GPRIMS:
+            reader = self.geometry.gprim
+        if reader is None:
+            return None
+        key = self.variant_key + (str(prim.GetPrimInPrototype().GetPath()) if prim.IsInstanceProxy()
+                                  else str(prim.GetPath()))
+        if key not in self.mesh_cache:
+            prims = reader(prim, self.rest_time)
+            self.mesh_cache[key] = SourceMesh(name=prim.GetName(), primitives=prims) if prims else None
+        return self.mesh_cache[key]
+
+    # -- transforms and their animation -------------------------------------------------------
+    def _local(self, xformable, time) -> np.ndarray:
+        if xformable.GetResetXformStack():
+            world = _matrix(xformable.ComputeLocalToWorldTransform(time))
+            parent = xformable.GetPrim().GetParent()
+            from pxr import UsdGeom
+            if parent and parent.IsA(UsdGeom.Xformable):
+                pw = _matrix(UsdGeom.Xformable(parent).ComputeLocalToWorldTransform(time))
+                return np.linalg.solve(pw, world)
+            return world
+        return _matrix(xformable.GetLocalTransformation(time))
+
+    def _transform(self, prim):
+        from pxr import Usd, UsdGeom
+
+        from .scenebuild import matrix_to_trs
+        from .scenebuild_tracks import Track
+
+        xf = UsdGeom.Xformable(prim)
+        rest = self._local(xf, self.rest_time)
+        if not np.all(np.isfinite(rest)):
+            self.diag.warn("HW-W-USD-XFORM", "non-finite transform replaced by identity",
+                           str(prim.GetPath()))
+            return np.eye(4), []
+        if not xf.TransformMightBeTimeVarying():
+            return rest, []
+        samples = set()
+        for op in xf.GetOrderedXformOps():
+            samples.update(op.GetTimeSamples())
+        if len(samples) < 2:
+            return rest, []
+        lo, hi = min(samples), max(samples)
+        grid = set(samples)
+        if hi - lo <= MAX_SAMPLES:
+            grid.update(float(t) for t in range(math.ceil(lo), math.floor(hi) + 1))
+        times = np.array(sorted(grid), dtype=np.float64)
+        if len(times) > MAX_SAMPLES:
+            times = np.linspace(lo, hi, MAX_SAMPLES)
+        mats = [self._local(xf, Usd.TimeCode(float(t))) for t in times]
+        trs = [matrix_to_trs(m) for m in mats]
+        trans = np.array([t[0] for t in trs])
+        quats = np.array([t[1] for t in trs])
+        scales = np.array([t[2] for t in trs])
+        tracks = []
+        from .scenebuild_tracks import align_quaternions
+        quats = align_quaternions(quats)
+        for path, values in (("translation", trans), ("rotation", quats), ("scale", scales)):
+            if np.ptp(values, axis=0).max() > 1e-9 * max(1.0, np.abs(values).max()):
+                tracks.append(Track(path, times.copy(), values, "LINEAR"))
+        self.tracks.extend(tracks)
+        return rest, tracks
+
+    def _retime(self) -> float | None:
+        """Track times from time codes to seconds from the start; the clip length."""
+        tcps = self.meta["tcps"]
+        start, end = self.meta["start"], self.meta["end"]
+        if not self.tracks:
+            return None
+        t0 = start if start is not None else min(float(t.times[0]) for t in self.tracks)
+        for t in self.tracks:
+            t.times = (np.asarray(t.times, dtype=np.float64) - t0) / tcps
+            keep = t.times >= 0
+            if not keep.all():  # samples before the start time code are not played
+                first = max(int(np.argmax(keep)) - 1, 0)
+                t.times, t.values = t.times[first:], t.values[first:]
+                t.times[0] = max(t.times[0], 0.0) if len(t.times) > 1 and t.times[1] > 0 else t.times[0]
+        if start is not None and end is not None and end > start:
+            return (end - start) / tcps
+        return None
+
+    # -- PointInstancer ------------------------------------------------------------------------
+    def _point_instancer(self, prim, node) -> None:
+        from pxr import Usd, UsdGeom
+
+        from .scenebuild_source import SourceNode
+
+        pi = UsdGeom.PointInstancer(prim)
+        targets = pi.GetPrototypesRel().GetTargets()
+        protos = [self._template(self.stage.GetPrimAtPath(t)) for t in targets]
+        indices = np.asarray(pi.GetProtoIndicesAttr().Get(self.rest_time) or [], dtype=np.int64)
+        if not len(indices):
+            return
+        xforms = pi.ComputeInstanceTransformsAtTime(self.rest_time, self.rest_time)
+        mats = [_matrix(m) for m in xforms] if xforms else []
+        if len(mats) != len(indices):
+            self.diag.warn("HW-W-USD-INSTANCER", "PointInstancer transforms do not match its "
+                           "protoIndices; instancer skipped", str(prim.GetPath()))
+            return
+        mask = pi.ComputeMaskAtTime(self.rest_time)
+        for i, (proto, m) in enumerate(zip(indices, mats)):
+            if proto < 0 or proto >= len(protos) or protos[proto] is None:
+                continue
+            if mask is not None and len(mask) and not mask[i]:
+                continue
+            holder = SourceNode(name=f"{prim.GetName()}#{i}", matrix=m, path=f"{prim.GetPath()}[{i}]")
+            holder.children.append(_copy_tree(protos[proto]))
+            node.children.append(holder)
+
+    def _template(self, prim):
+        """A prototype subtree as SourceNodes (meshes shared through the cache)."""
+        from pxr import Usd
+
+        if not prim or not prim.IsValid():
+            return None
+        predicate = Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)
+        holder: list = []
+        stack = [(prim, holder)]
+        while stack:
+            p, out = stack.pop()
+            node = self._node(p)
+            if node is None:
+                continue
+            out.append(node)
+            stack.extend((c, node.children) for c in reversed(p.GetFilteredChildren(predicate)))
+        return holder[0] if holder else None
+
+    # -- variants named like LOD ---------------------------------------------------------------
+    def _variants(self, prim, node) -> None:
+        vsets = prim.GetVariantSets()
+        names = vsets.GetNames()
+        if not names:
+            return
+        lod_sets = [n for n in names if LOD_NAME.search(n)]
+        others = [n for n in names if n not in lod_sets]
+        if others:
+            listed = ", ".join(f"{n}={vsets.GetVariantSet(n).GetVariantSelection() or '(none)'}"
+                               for n in others)
+            self.diag.info("HW-I-USD-VARIANTS", f"variant sets keep their selection: {listed}",
+                           str(prim.GetPath()))
+        if not lod_sets:
+            return
+        vset = vsets.GetVariantSet(lod_sets[0])
+        choices = sorted(vset.GetVariantNames(), key=_natural)
+        if len(choices) < 2:
+            return
+        selected = vset.GetVariantSelection()
+        levels = []
+        from pxr import Usd
+
+        predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
+        with _session_edit(self.stage):
+            for choice in choices:
+                vset.SetVariantSelection(choice)
+                self.variant_key = f"{prim.GetPath()}{{{lod_sets[0]}={choice}}}"
+                p = self.stage.GetPrimAtPath(prim.GetPath())
+                kids = []
+                for child in p.GetFilteredChildren(predicate):
+                    sub = self._template(child)
+                    if sub is not None:
+                        kids.append(sub)
+                levels.append(_flatten(f"{prim.GetName()} {choice}", kids, self._geometry(p)))
+            vset.SetVariantSelection(selected)
+            self.variant_key = ""
+        node.mesh = levels[0].mesh
+        node.lod_levels = levels[1:]
+        # USD has no switch distances: screen coverages halve per level; the last never culls
+        node.lod_coverage = [0.5 ** (i + 1) for i in range(len(levels) - 1)] + [0.0]
+        self.diag.info("HW-I-USD-LOD", f"variant set '{lod_sets[0]}' ({', '.join(choices)}) "
+                       "imported as LOD levels, finest first", str(prim.GetPath()))
+
+    # -- lights and cameras --------------------------------------------------------------------
+    def _light(self, prim):
+        from pxr import UsdLux
+
+        from .scenebuild_source import SourceLight
+
+        api = UsdLux.LightAPI(prim)
+
+        def get(attr, default):
+            v = attr.Get(self.rest_time) if attr else None
+            return default if v is None else v
+
+        color = tuple(float(c) for c in get(api.GetColorAttr(), (1.0, 1.0, 1.0)))
+        intensity = float(get(api.GetIntensityAttr(), 1.0)) * 2.0 ** float(get(api.GetExposureAttr(), 0.0))
+        kind = prim.GetTypeName()
+        light = SourceLight(name=prim.GetName(), color=color, intensity=intensity)
+        shaping = UsdLux.ShapingAPI(prim) if prim.HasAPI(UsdLux.ShapingAPI) else None
+        cone = float(get(shaping.GetShapingConeAngleAttr(), 90.0)) if shaping else 180.0
+        if kind == "DistantLight":
+            light.kind = "directional"
+        elif kind == "DomeLight":
+            light.kind = "ambient"
+        elif cone < 90.0:
+            light.kind = "spot"
+            light.outer_cone = math.radians(cone)
+            softness = float(get(shaping.GetShapingConeSoftnessAttr(), 0.0))
+            light.inner_cone = math.radians(cone) * (1.0 - min(max(softness, 0.0), 1.0))
+        elif kind in ("DiskLight", "RectLight"):
+            light.kind = "spot"
+            light.outer_cone = math.pi / 2
+            light.inner_cone = 0.0
+            self.diag.warn("HW-W-USD-AREA-LIGHT", f"{kind} approximated by a 90 degree spot light",
+                           str(prim.GetPath()))
+        else:
+            light.kind = "point"
+            if kind not in ("SphereLight",):
+                self.diag.warn("HW-W-USD-AREA-LIGHT", f"{kind} approximated by a point light",
+                               str(prim.GetPath()))
+        return light
+
+    def _camera(self, prim):
+        from pxr import UsdGeom
+
+        from .scenebuild_source import SourceCamera
+
+        cam = UsdGeom.Camera(prim)
+        t = self.rest_time
+
+        def get(attr, default):
+            v = attr.Get(t) if attr else None
+            return default if v is None else float(v)
+
+        focal = get(cam.GetFocalLengthAttr(), 50.0)
+        h_ap = get(cam.GetHorizontalApertureAttr(), 20.955)
+        v_ap = get(cam.GetVerticalApertureAttr(), 15.2908)
+        near, far = cam.GetClippingRangeAttr().Get(t) or (1.0, 1000000.0)
+        out = SourceCamera(name=prim.GetName(), znear=float(near), zfar=float(far),
+                           aspect=h_ap / v_ap if v_ap > 0 else None)
+        if cam.GetProjectionAttr().Get(t) == UsdGeom.Tokens.orthographic:
+            out.kind = "orthographic"
+            out.xmag, out.ymag = h_ap / 20.0, v_ap / 20.0  # apertures are tenths of a unit
+        else:
+            out.yfov = 2.0 * math.atan(v_ap / (2.0 * focal)) if focal > 0 else 0.8
+        return out
+
+
+def _natural(name: str):
+    return [int(p) if p.isdigit() else p.lower() for p in re.split(r"(\d+)", name)]
+
+
+class _session_edit:
+    """Variant switches go to the session layer and are undone afterwards."""
+
+    def __init__(self, stage):
+        self.stage = stage
+
+    def __enter__(self):
+        from pxr import Usd
+        self.context = Usd.EditContext(self.stage, self.stage.GetSessionLayer())
+        self.context.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self.context.__exit__(*exc)
+        self.stage.GetSessionLayer().Clear()
+        return False
+
+
+def _copy_tree(node):
+    """A fresh copy of a SourceNode tree that shares the meshes (for instances)."""
+    import dataclasses
+
+    root = dataclasses.replace(node, children=[])
+    stack = [(node, root)]
+    while stack:
+        src, dst = stack.pop()
+        for child in src.children:
+            copy = dataclasses.replace(child, children=[])
+            dst.children.append(copy)
+            stack.append((child, copy))
+    return root
+
+
+def _flatten(name: str, nodes: list, own_mesh):
+    """One SourceNode whose mesh holds every primitive of `nodes` in the holder's frame."""
+    import dataclasses
+
+    from .scenebuild import bake_linear
+    from .scenebuild_source import SourceMesh, SourceNode
+
+    prims = list(own_mesh.primitives) if own_mesh is not None else []
+    stack = [(n, np.asarray(n.matrix, dtype=np.float64)) for n in nodes]
+    while stack:
+        n, m = stack.pop()
+        if n.mesh is not None:
+            for p in n.mesh.primitives:
+                baked = bake_linear(p, m[:3, :3])
+                prims.append(dataclasses.replace(baked, positions=baked.positions + m[:3, 3]))
+        stack.extend((c, m @ np.asarray(c.matrix, dtype=np.float64)) for c in n.children)
+    return SourceNode(name=name, mesh=SourceMesh(name=name, primitives=prims) if prims else None)
+
+
+def read(path: Path, options, diag: Diagnostics):
+    """Read a USD stage into a HoloWeb Scene (one-line FormatError on malformed input)."""
+    from .scenebuild import build_scene
+    from .usd_stage import ensure_hw_error, open_stage, pxr_diagnostics
+
+    path = Path(path)
+    stage = open_stage(path, options, diag)
+    try:
+        with pxr_diagnostics(diag):
+            source = _UsdReader(stage, path, options, diag).build()
+    except HwError:
+        raise
+    except Exception as exc:  # pxr raises Tf errors (RuntimeError) from deep inside traversal
+        from pxr import Tf
+        if isinstance(exc, Tf.ErrorException):
+            raise ensure_hw_error(exc) from None
+        raise
+    return build_scene(source, options, diag)

@@ -1,0 +1,178 @@
+"""USD materials to `SourceMaterial`/`SourceTexture`: UsdPreviewSurface and displayColor.
+
+A prim's material is its bound UsdShade material (`ComputeBoundMaterial`,
+so inherited and collection bindings count).  Its UsdPreviewSurface inputs map
+to the metallic-roughness SourceMaterial: diffuseColor -> base colour (a
+connected UsdUVTexture gives the base-colour texture, its original image
+bytes read through Ar so images inside a .usdz work), opacity -> alpha (with
+opacityThreshold > 0 meaning MASK, opacity < 1 meaning BLEND), emissiveColor,
+metallic, roughness.  Other shaders (MaterialX, renderer-specific) fall back
+to the prim's displayColor, with one warning per material.
+
+Without a bound material, a constant displayColor/displayOpacity becomes a
+material of that colour (one per distinct colour), so grey-box USD files keep
+their colours.  Texture files resolve only inside the input's folder unless
+`options.allow_external`.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..diagnostics import Diagnostics
+
+
+class MaterialTable:
+    """Materials and textures of one stage, created on first use, in first-use order."""
+
+    def __init__(self, root: Path, options, diag: Diagnostics, time):
+        self.root = root.resolve()
+        self.options = options
+        self.diag = diag
+        self.time = time
+        self.materials: list = []
+        self.textures: list = []
+        self._by_key: dict = {}
+        self._texture_by_path: dict[str, int] = {}
+
+    def material_of(self, prim) -> int | None:
+        """The material index for a gprim or GeomSubset prim (None: no material, no colour)."""
+        from pxr import UsdShade
+
+        bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        if bound:
+            key = ("material", str(bound.GetPath()))
+            if key not in self._by_key:
+                self._by_key[key] = self._add(self._preview_surface(bound, prim))
+            return self._by_key[key]
+        color, opacity = self._display_color(prim)
+        if color is None and opacity is None:
+            return None
+        color = color if color is not None else (1.0, 1.0, 1.0)
+        opacity = 1.0 if opacity is None else opacity
+        key = ("displayColor", tuple(round(c, 6) for c in color), round(opacity, 6))
+        if key not in self._by_key:
+            from .scenebuild_source import SourceMaterial
+            self._by_key[key] = self._add(SourceMaterial(
+                name="displayColor", base_color=(*color, opacity), metallic=0.0, roughness=1.0,
+                alpha_mode="BLEND" if opacity < 1.0 else "OPAQUE"))
+        return self._by_key[key]
+
+    def _add(self, material) -> int:
+        self.materials.append(material)
+        return len(self.materials) - 1
+
+    def _display_color(self, prim):
+        """Constant displayColor and displayOpacity of a prim (or its parent mesh for a subset)."""
+        from pxr import UsdGeom
+
+        target = prim
+        if prim.GetTypeName() == "GeomSubset":
+            target = prim.GetParent()
+        api = UsdGeom.PrimvarsAPI(target)
+        color = opacity = None
+        pv = api.GetPrimvar("displayColor")
+        if pv and pv.HasValue() and pv.GetInterpolation() == "constant":
+            values = pv.ComputeFlattened(self.time)
+            if values is not None and len(values):
+                color = tuple(float(c) for c in values[0])
+        pv = api.GetPrimvar("displayOpacity")
+        if pv and pv.HasValue() and pv.GetInterpolation() == "constant":
+            values = pv.ComputeFlattened(self.time)
+            if values is not None and len(values):
+                opacity = float(values[0])
+        return color, opacity
+
+    def _preview_surface(self, material, prim):
+        from pxr import UsdShade
+
+        from .scenebuild_source import SourceMaterial
+
+        name = material.GetPrim().GetName()
+        shader, _, _ = material.ComputeSurfaceSource()
+        if not shader or shader.GetIdAttr().Get() != "UsdPreviewSurface":
+            color, opacity = self._display_color(prim)
+            self.diag.warn("HW-W-USD-SHADER", f"material '{name}' has no UsdPreviewSurface; "
+                           "using the display colour", where=str(material.GetPath()))
+            color = color or (0.8, 0.8, 0.8)
+            opacity = 1.0 if opacity is None else opacity
+            return SourceMaterial(name=name, base_color=(*color, opacity), metallic=0.0,
+                                  roughness=1.0, alpha_mode="BLEND" if opacity < 1 else "OPAQUE")
+
+        def value(input_name, default):
+            inp = shader.GetInput(input_name)
+            if not inp:
+                return default
+            v = inp.Get(self.time)
+            return default if v is None else v
+
+        diffuse = tuple(float(c) for c in value("diffuseColor", (0.18, 0.18, 0.18)))
+        texture = None
+        inp = shader.GetInput("diffuseColor")
+        if inp and inp.HasConnectedSource():
+            texture, fallback = self._texture(inp, name)
+            if texture is not None:
+                diffuse = (1.0, 1.0, 1.0)
+            elif fallback is not None:
+                diffuse = fallback
+        opacity = float(value("opacity", 1.0))
+        threshold = float(value("opacityThreshold", 0.0))
+        mode = "MASK" if threshold > 0 else "BLEND" if opacity < 1.0 else "OPAQUE"
+        emissive = tuple(float(c) for c in value("emissiveColor", (0.0, 0.0, 0.0)))
+        specular_workflow = int(value("useSpecularWorkflow", 0)) == 1
+        metallic = 0.0 if specular_workflow else float(value("metallic", 0.0))
+        roughness = float(value("roughness", 0.5))
+        return SourceMaterial(name=name, base_color=(*diffuse, opacity), emissive=emissive,
+                              metallic=float(np.clip(metallic, 0, 1)),
+                              roughness=float(np.clip(roughness, 0, 1)), alpha_mode=mode,
+                              alpha_cutoff=threshold if threshold > 0 else 0.5, texture=texture)
+
+    def _texture(self, inp, material_name: str):
+        """(texture index or None, fallback rgb or None) of a connected UsdUVTexture."""
+        from pxr import Ar, UsdShade
+
+        sources = inp.GetConnectedSources()[0]
+        if not sources:
+            return None, None
+        tex = UsdShade.Shader(sources[0].source.GetPrim())
+        if not tex or tex.GetIdAttr().Get() != "UsdUVTexture":
+            self.diag.warn("HW-W-USD-SHADER", f"material '{material_name}': diffuseColor is "
+                           "driven by a shader network hwtool cannot evaluate; ignored")
+            return None, None
+        fallback = None
+        fb = tex.GetInput("fallback")
+        if fb and fb.Get() is not None:
+            fallback = tuple(float(c) for c in list(fb.Get())[:3])
+        file_input = tex.GetInput("file")
+        asset = file_input.Get(self.time) if file_input else None
+        if asset is None or not asset.path:
+            return None, fallback
+        resolved = asset.resolvedPath
+        if not resolved:
+            self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
+                           f"'{asset.path}' not found")
+            return None, fallback
+        if resolved in self._texture_by_path:
+            return self._texture_by_path[resolved], fallback
+        package = resolved.split("[", 1)[0]
+        if not self.options.allow_external and not Path(package).resolve().is_relative_to(self.root):
+            self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
+                           f"'{asset.path}' is outside the input's folder (use --allow-external)")
+            return None, fallback
+        handle = Ar.GetResolver().OpenAsset(Ar.ResolvedPath(resolved))
+        data = handle.GetBuffer() if handle else None
+        if not data:
+            self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
+                           f"'{asset.path}' not readable")
+            return None, fallback
+        from .scenebuild_source import SourceTexture
+
+        inner = resolved.rsplit("[", 1)[-1].rstrip("]") if "[" in resolved else resolved
+        suffix = Path(inner).suffix.lower()
+        mime = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}.get(suffix, "")
+        self.textures.append(SourceTexture(name=Path(inner).name, data=bytes(data), mime_type=mime,
+                                           uri=asset.path))
+        self._texture_by_path[resolved] = len(self.textures) - 1
+        return self._texture_by_path[resolved], fallback

@@ -1,0 +1,336 @@
+"""USD geometry to `SourcePrimitive`s: Mesh (primvars, GeomSubsets), Points, BasisCurves, gprims.
+
+Primvars are expanded to face corners by their interpolation (constant,
+uniform = per face, vertex/varying = per point, faceVarying = per corner),
+then corners with equal attributes are merged into vertices, so seams and hard
+edges stay sharp while smooth meshes keep one vertex per point.  Polygons are
+triangulated by `polygons.triangulate` (ear clipping for concave ones);
+``orientation = "leftHanded"`` reverses the winding so front faces are
+counter-clockwise as the SourceScene wants.  ``st`` is flipped to the glTF
+convention (v down) that SourceScene uses.
+
+A GeomSubset family ``materialBind`` splits a mesh into one primitive per
+subset (faces in no subset form one more).  Subdivision surfaces are imported
+as their control cage (reported once per stage).
+
+Implicit gprims (Cube, Sphere, Cylinder, Cone, Capsule) are tessellated with
+trimesh at a fixed, stated resolution so they are visible at all.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..diagnostics import Diagnostics
+
+GPRIM_SECTIONS = 32  # segments around cylinders, cones, capsules and spheres
+
+
+def _array(value, width: int | None = None) -> np.ndarray | None:
+    """A float array of rows of `width`, or None (no value, or a value of the wrong type)."""
+    if value is None:
+        return None
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return None
+    if width is not None:
+        if arr.size == 0 or arr.ndim != 2 or arr.shape[1] != width:
+            return None
+    return arr
+
+
+def expand(values: np.ndarray | None, interpolation: str, counts: np.ndarray, indices: np.ndarray,
+           n_points: int) -> np.ndarray | None:
+    """Per-corner values of a primvar, or None when its length does not fit its interpolation."""
+    if values is None or len(values) == 0:
+        return None
+    n_corners = len(indices)
+    if interpolation == "constant":
+        return np.repeat(values[:1], n_corners, axis=0)
+    if interpolation == "uniform":
+        return np.repeat(values, counts, axis=0) if len(values) == len(counts) else None
+    if interpolation in ("vertex", "varying"):
+        return values[indices] if len(values) >= n_points else None
+    if interpolation == "faceVarying":
+        return values if len(values) == n_corners else None
+    return None
+
+
+def _primvar(prim, name: str, time, width: int):
+    """(flattened values, interpolation) of primvar `name`, or (None, None)."""
+    from pxr import UsdGeom
+
+    pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+    if not pv or not pv.HasValue():
+        return None, None
+    return _array(pv.ComputeFlattened(time), width), pv.GetInterpolation()
+
+
+def _texcoord_primvar(prim, time):
+    """The `st` primvar, else the first texCoord2f primvar (Blender writes `UVMap`)."""
+    from pxr import Sdf, UsdGeom
+
+    values, interp = _primvar(prim, "st", time, 2)
+    if values is not None:
+        return values, interp
+    for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvars():
+        if pv.GetTypeName() in (Sdf.ValueTypeNames.TexCoord2fArray,
+                                Sdf.ValueTypeNames.TexCoord2dArray,
+                                Sdf.ValueTypeNames.Float2Array) and pv.HasValue():
+            return _array(pv.ComputeFlattened(time), 2), pv.GetInterpolation()
+    return None, None
+
+
+class MeshReader:
+    """Reads the geometry prims of one stage; `material_of(prim)` gives material indices."""
+
+    def __init__(self, diag: Diagnostics, material_of):
+        self.diag = diag
+        self.material_of = material_of
+        self.subdiv_seen = False
+
+    # -- Mesh ---------------------------------------------------------------------------------
+    def mesh(self, prim, time) -> list:
+        from pxr import UsdGeom
+
+        from .polygons import triangulate
+        from .scenebuild_source import SourcePrimitive
+
+        mesh = UsdGeom.Mesh(prim)
+        where = str(prim.GetPath())
+        points = _array(mesh.GetPointsAttr().Get(time), 3)
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(time) or [], dtype=np.int64)
+        indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(time) or [], dtype=np.int64)
+        if points is None or len(counts) == 0:
+            if mesh.GetPointsAttr().HasAuthoredValue() and len(counts):
+                self.diag.warn("HW-W-USD-TOPOLOGY", "mesh points are not an array of 3-vectors; "
+                               "mesh skipped", where=where)
+            return []
+        if counts.sum() != len(indices) or np.any(counts < 0) or (
+                len(indices) and (indices.min() < 0 or indices.max() >= len(points))):
+            self.diag.warn("HW-W-USD-TOPOLOGY", "mesh topology is inconsistent (faceVertexCounts, "
+                           "faceVertexIndices and points do not agree); mesh skipped", where=where)
+            return []
+        if not np.all(np.isfinite(points)):
+            self.diag.warn("HW-W-USD-TOPOLOGY", "mesh has non-finite points; mesh skipped",
+                           where=where)
+            return []
+        scheme = mesh.GetSubdivisionSchemeAttr().Get()
+        if scheme and scheme != "none" and not self.subdiv_seen:
+            self.subdiv_seen = True
+            self.diag.info("HW-I-USD-SUBDIV", f"subdivision surfaces ({scheme}) are imported as "
+                           "their control cage", where=where)
+        left = mesh.GetOrientationAttr().Get() == "leftHanded"
+        if left:  # reverse each face's corners: starts stay, the rest is mirrored
+            order = _reversed_corners(counts)
+            indices = indices[order]
+        else:
+            order = None
+
+        def corners(values, interp):
+            out = expand(values, interp, counts, indices, len(points))
+            if out is not None and order is not None and interp == "faceVarying":
+                out = values[order]
+            return out
+
+        normals_v, normals_i = _primvar(prim, "normals", time, 3)
+        if normals_v is None:
+            normals_v = _array(mesh.GetNormalsAttr().Get(time), 3)
+            normals_i = mesh.GetNormalsInterpolation()
+        n_c = corners(normals_v, normals_i) if normals_v is not None else None
+        colors_v, colors_i = _primvar(prim, "displayColor", time, 3)
+        opac_v, opac_i = _primvar(prim, "displayOpacity", time, 1)
+        st_v, st_i = _texcoord_primvar(prim, time)
+        c_c = corners(colors_v, colors_i) if colors_v is not None and colors_i != "constant" else None
+        o_c = corners(opac_v, opac_i) if opac_v is not None and opac_i != "constant" else None
+        t_c = corners(st_v, st_i) if st_v is not None else None
+        for name, given, got in (("normals", normals_v, n_c), ("st", st_v, t_c),
+                                 ("displayColor", colors_v if colors_i != "constant" else None, c_c),
+                                 ("displayOpacity", opac_v if opac_i != "constant" else None, o_c)):
+            if given is not None and got is None:
+                self.diag.warn("HW-W-USD-PRIMVAR", f"primvar {name} has a length that does not fit "
+                               "its interpolation; ignored", where=where)
+        if c_c is not None and o_c is not None:
+            c_c = np.concatenate([c_c, o_c], axis=1)
+        elif o_c is not None:
+            c_c = np.concatenate([np.ones((len(o_c), 3)), o_c], axis=1)
+        vertex_of_corner, vertex_point, attrs = _merge_corners(indices, [n_c, c_c, t_c])
+        normals, colors, texcoords = attrs
+        if texcoords is not None:
+            texcoords = np.stack([texcoords[:, 0], 1.0 - texcoords[:, 1]], axis=1)
+        positions = points[vertex_point]
+        corner_tris = triangulate(counts, points[indices])
+        triangles = vertex_of_corner[corner_tris]
+        face_of_corner = np.repeat(np.arange(len(counts)), counts)
+        tri_face = face_of_corner[corner_tris[:, 0]] if len(corner_tris) else np.zeros(0, np.int64)
+
+        groups = self._subsets(prim, len(counts), where)
+        prims = []
+        for faces_mask, material in groups:
+            tris = triangles[faces_mask[tri_face]] if faces_mask is not None else triangles
+            if not len(tris):
+                continue
+            used, remap = np.unique(tris, return_inverse=True)
+            prims.append(SourcePrimitive(
+                positions=positions[used], triangles=remap.reshape(-1, 3),
+                normals=None if normals is None else _unit(normals[used]),
+                colors=None if colors is None else colors[used],
+                texcoords=None if texcoords is None else texcoords[used],
+                material=material))
+        return prims
+
+    def _subsets(self, prim, n_faces: int, where: str):
+        """[(face mask or None, material index)]: one per materialBind subset, plus the rest."""
+        from pxr import UsdGeom, UsdShade
+
+        subsets = UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()
+        whole_material = self.material_of(prim)
+        if not subsets:
+            return [(None, whole_material)]
+        out = []
+        covered = np.zeros(n_faces, dtype=bool)
+        for subset in subsets:
+            if subset.GetElementTypeAttr().Get() != UsdGeom.Tokens.face:
+                continue
+            ids = np.asarray(subset.GetIndicesAttr().Get() or [], dtype=np.int64)
+            ids = ids[(ids >= 0) & (ids < n_faces)]
+            mask = np.zeros(n_faces, dtype=bool)
+            mask[ids] = True
+            mask &= ~covered  # a face in two subsets goes to the first
+            covered |= mask
+            out.append((mask, self.material_of(subset.GetPrim())))
+        if not covered.all():
+            out.append((~covered, whole_material))
+        return out
+
+    # -- Points, BasisCurves --------------------------------------------------------------------
+    def points(self, prim, time) -> list:
+        from pxr import UsdGeom
+
+        from .scenebuild_source import SourcePrimitive
+
+        pts = _array(UsdGeom.Points(prim).GetPointsAttr().Get(time), 3)
+        if pts is None:
+            return []
+        colors = self._vertex_colors(prim, time, len(pts))
+        return [SourcePrimitive(positions=pts, points=np.arange(len(pts)), colors=colors,
+                                material=self.material_of(prim))]
+
+    def curves(self, prim, time) -> list:
+        from pxr import UsdGeom
+
+        from .scenebuild_source import SourcePrimitive
+
+        curves = UsdGeom.BasisCurves(prim)
+        pts = _array(curves.GetPointsAttr().Get(time), 3)
+        counts = np.asarray(curves.GetCurveVertexCountsAttr().Get(time) or [], dtype=np.int64)
+        if pts is None or not len(counts) or counts.sum() > len(pts) or np.any(counts < 0):
+            return []
+        if curves.GetTypeAttr().Get() != "linear":
+            self.diag.warn("HW-W-USD-CURVES", "cubic curves drawn as lines through their control "
+                           "points", where=str(prim.GetPath()))
+        periodic = curves.GetWrapAttr().Get() == "periodic"
+        segments = []
+        start = 0
+        for n in counts:
+            idx = np.arange(start, start + n)
+            start += n
+            if n >= 2:
+                segments.append(np.stack([idx[:-1], idx[1:]], axis=1))
+                if periodic and n > 2:
+                    segments.append(np.array([[idx[-1], idx[0]]]))
+        if not segments:
+            return []
+        colors = self._vertex_colors(prim, time, len(pts))
+        return [SourcePrimitive(positions=pts, lines=np.concatenate(segments), colors=colors,
+                                material=self.material_of(prim))]
+
+    def _vertex_colors(self, prim, time, n: int):
+        values, interp = _primvar(prim, "displayColor", time, 3)
+        if values is None or interp == "constant":
+            return None
+        return values[:n] if interp in ("vertex", "varying") and len(values) >= n else None
+
+    # -- implicit gprims -----------------------------------------------------------------------
+    def gprim(self, prim, time) -> list:
+        """Cube, Sphere, Cylinder, Cone, Capsule tessellated (trimesh.creation)."""
+        from .scenebuild_source import SourcePrimitive
+
+        made = _tessellate(prim, time)
+        if made is None:
+            return []
+        vertices, faces, normals = made
+        return [SourcePrimitive(positions=vertices, triangles=faces, normals=normals,
+                                material=self.material_of(prim))]
+
+
+def _tessellate(prim, time):
+    import trimesh
+    from pxr import UsdGeom
+
+    kind = prim.GetTypeName()
+    if kind == "Cube":
+        size = float(UsdGeom.Cube(prim).GetSizeAttr().Get(time) or 2.0)
+        mesh = trimesh.creation.box(extents=(size, size, size))
+        mesh = mesh.copy()
+        mesh.unmerge_vertices()  # hard edges: one normal per face corner
+        normals = np.repeat(mesh.face_normals, 3, axis=0)
+        return np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int64), normals
+    if kind == "Sphere":
+        radius = float(UsdGeom.Sphere(prim).GetRadiusAttr().Get(time) or 1.0)
+        mesh = trimesh.creation.uv_sphere(radius=radius, count=(GPRIM_SECTIONS // 2, GPRIM_SECTIONS))
+        return np.asarray(mesh.vertices), np.asarray(mesh.faces, np.int64), np.asarray(mesh.vertex_normals)
+    schema = {"Cylinder": UsdGeom.Cylinder, "Cone": UsdGeom.Cone, "Capsule": UsdGeom.Capsule}.get(kind)
+    if schema is None:
+        return None
+    g = schema(prim)
+    radius = float(g.GetRadiusAttr().Get(time) or 1.0)
+    height = float(g.GetHeightAttr().Get(time) or 2.0)
+    axis = str(g.GetAxisAttr().Get() or "Z")
+    if kind == "Cylinder":
+        mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=GPRIM_SECTIONS)
+    elif kind == "Cone":
+        mesh = trimesh.creation.cone(radius=radius, height=height, sections=GPRIM_SECTIONS)
+        mesh.apply_translation((0, 0, -height / 2))  # USD cones are centred on the origin
+    else:
+        mesh = trimesh.creation.capsule(height=height, radius=radius, count=(GPRIM_SECTIONS, GPRIM_SECTIONS))
+    vertices = np.asarray(mesh.vertices)
+    normals = np.asarray(mesh.vertex_normals)
+    if axis == "X":  # trimesh builds along Z; rotate Z -> X (a cyclic permutation keeps handedness)
+        vertices, normals = vertices[:, [2, 0, 1]], normals[:, [2, 0, 1]]
+    elif axis == "Y":
+        vertices, normals = vertices[:, [1, 2, 0]], normals[:, [1, 2, 0]]
+    return vertices, np.asarray(mesh.faces, np.int64), normals
+
+
+def _reversed_corners(counts: np.ndarray) -> np.ndarray:
+    """Corner order that reverses each face (first corner kept): [0, n-1, ..., 1] per face."""
+    starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    local = np.arange(counts.sum()) - np.repeat(starts, counts)
+    flipped = np.where(local == 0, 0, np.repeat(counts, counts) - local)
+    return np.repeat(starts, counts) + flipped
+
+
+def _merge_corners(indices: np.ndarray, attrs: list):
+    """Vertices = distinct (point, attribute values) corners.
+
+    Returns (vertex of each corner, point of each vertex, per-vertex attrs).
+    """
+    present = [a for a in attrs if a is not None]
+    if not present:
+        points, vertex_of_corner = np.unique(indices, return_inverse=True)
+        return vertex_of_corner.reshape(-1), points, [None] * len(attrs)
+    key = np.concatenate([indices[:, None].astype(np.float64)] + present, axis=1)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    vertex_of_corner = rank[inverse.reshape(-1)]
+    first = first[order]
+    return vertex_of_corner, indices[first], [None if a is None else a[first] for a in attrs]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    norm = np.linalg.norm(v, axis=1, keepdims=True)
+    return v / np.where(norm > 0, norm, 1.0)

@@ -1,0 +1,147 @@
+"""Opening a USD stage safely: pxr's errors as one-line FormatErrors, its chatter as warnings.
+
+pxr reports problems through Tf diagnostics: errors become `Tf.ErrorException`
+when a Python-wrapped call fails, warnings are printed to stderr by Tf's
+default delegate.  Neither is acceptable for a CLI with a one-line error
+contract, so every pxr call the importer makes runs inside `pxr_diagnostics`,
+which traps Tf diagnostics and turns warnings into `Diagnostics` warnings.
+
+Composition may pull in other layers (sublayers, references, payloads).  After
+the stage is opened every layer it used is checked: one outside the input's
+folder is refused unless `options.allow_external` (CONTRACT.md, "Hostile and
+broken input"); no network access is possible because only file paths resolve.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import re
+from pathlib import Path
+
+from ..diagnostics import Diagnostics
+from ..errors import FormatError, HwError
+
+# pxr warnings about authoring style, not about what gets imported: kept as info
+_BENIGN = ("MaterialBindingAPI", "has deprecated version")
+_LOCATION = re.compile(r":(\d+):(\d+):\s*")
+
+
+def tf_message(exc: BaseException) -> tuple[str, str | None]:
+    """(first meaningful line of a Tf error, line:column if it names one)."""
+    texts = []
+    for arg in getattr(exc, "args", ()) or ():
+        texts.append(str(getattr(arg, "commentary", arg)))
+    text = next((t for t in texts if t.strip()), str(exc)).strip()
+    if "' : '" in text:  # "Error in 'func' at line N in file F : 'message'"
+        text = text.split("' : '", 1)[1].rstrip("'")
+    text = " ".join(text.split())
+    where = None
+    match = _LOCATION.search(text)
+    if match:
+        where = f"{match.group(1)}:{match.group(2)}"
+        text = text[match.end():]
+    return text, where
+
+
+@contextlib.contextmanager
+def pxr_diagnostics(diag: Diagnostics, context: str = ""):
+    """Trap Tf diagnostics: warnings -> `diag` warnings, Tf errors -> one-line FormatError."""
+    from pxr import Tf
+
+    seen: set[str] = set()
+    try:
+        with Tf.DiagnosticTrap() as trap:
+            try:
+                yield
+            finally:
+                for w in trap.GetWarnings():
+                    text = " ".join(str(w.commentary).split())
+                    text = re.sub(r" \(instantiating stage on stage @[^)]*\)", "", text)
+                    text = re.sub(r" <0x[0-9a-f]+>", "", text)
+                    if text in seen:
+                        continue
+                    seen.add(text)
+                    if any(p in text for p in _BENIGN):
+                        diag.info("HW-I-USD", f"usd: {text}", where=context or None)
+                    else:
+                        diag.warn("HW-W-USD", f"usd: {text}", where=context or None)
+                trap.Clear()
+    except Tf.ErrorException as exc:
+        message, where = tf_message(exc)
+        raise FormatError(f"USD: {message}", code="HW-E-USD", where=where) from None
+
+
+def open_stage(path: Path, options, diag: Diagnostics):
+    """The composed stage of `path` (all payloads loaded), after the external-layer check."""
+    from pxr import Usd
+
+    path = Path(path)
+    if path.suffix.lower() == ".usdz":
+        _check_usdz(path)
+    with pxr_diagnostics(diag):
+        stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+    if stage is None:
+        raise FormatError("USD: the stage could not be opened", code="HW-E-USD")
+    _check_layers(stage, path, options)
+    return stage
+
+
+def _check_usdz(path: Path) -> None:
+    """A .usdz must be a zip archive; pxr's own message for garbage is obscure."""
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        raise FormatError("USDZ: not a zip archive", code="HW-E-USD")
+
+
+def _check_layers(stage, path: Path, options) -> None:
+    if options.allow_external:
+        return
+    root = path.resolve().parent
+    for layer in stage.GetUsedLayers():
+        if layer.anonymous:
+            continue
+        real = layer.realPath
+        if not real:
+            continue
+        package = real.split("[", 1)[0]  # "a.usdz[inner.usdc]" lives inside a.usdz
+        try:
+            inside = Path(package).resolve().is_relative_to(root)
+        except OSError:
+            inside = False
+        if not inside:
+            raise FormatError(f"USD layer '{real}' lies outside the input's folder "
+                              "(use --allow-external)", code="HW-E-USD-EXTERNAL")
+
+
+def stage_metadata(stage, diag: Diagnostics) -> dict:
+    """metersPerUnit, upAxis, timeCodesPerSecond and the time range, checked."""
+    from pxr import UsdGeom
+
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    if not (mpu > 0) or mpu != mpu or mpu == float("inf"):
+        diag.warn("HW-W-USD-UNITS", f"invalid metersPerUnit {mpu}; using 0.01 (USD's default)")
+        mpu = 0.01
+    up = str(UsdGeom.GetStageUpAxis(stage))
+    if up not in ("Y", "Z", "X"):
+        diag.warn("HW-W-USD-UPAXIS", f"invalid upAxis '{up}'; using Y (USD's fallback)")
+        up = "Y"
+    tcps = float(stage.GetTimeCodesPerSecond())
+    if not (tcps > 0) or tcps == float("inf"):
+        diag.warn("HW-W-USD-TIME", f"invalid timeCodesPerSecond {tcps}; using 24")
+        tcps = 24.0
+    start = stage.GetStartTimeCode() if stage.HasAuthoredMetadata("startTimeCode") else None
+    end = stage.GetEndTimeCode() if stage.HasAuthoredMetadata("endTimeCode") else None
+    if start is not None and end is not None and end < start:
+        diag.warn("HW-W-USD-TIME", f"endTimeCode {end} is before startTimeCode {start}; "
+                  "using the authored samples' range")
+        start = end = None
+    return {"meters_per_unit": mpu, "up_axis": up, "tcps": tcps, "start": start, "end": end}
+
+
+def ensure_hw_error(exc: BaseException) -> HwError:
+    """Map an unexpected pxr exception raised while reading to a one-line FormatError."""
+    if isinstance(exc, HwError):
+        return exc
+    message, where = tf_message(exc)
+    return FormatError(f"USD: {message}", code="HW-E-USD", where=where)
