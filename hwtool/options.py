@@ -38,4 +38,6 @@ class ConvertOptions:
     # LOD chains: fractions of triangles kept per level, or a target error
     lod: tuple[float, ...] | None = None
     lod_error: float | None = None
+    # OBJ has no units: metres per OBJ unit (1.0 = metres, like glTF; 0.01 for centimetre files)
+    obj_meters_per_unit: float = 1.0
     limits: Limits = dataclasses.field(default_factory=Limits)

@@ -10,8 +10,8 @@ Mapping (documented in docs/import-mapping.md, "OBJ"):
 
 - Units: OBJ has none.  The default assumption is metres (as glTF, and what
   Blender, Maya and most scanners write), so coordinates are multiplied by 100
-  to centimetres (spec 4.1); `ConvertOptions.obj_unit_cm` changes the factor
-  (1.0 for files authored in centimetres).  +Y is up, as in HoloWeb.
+  to centimetres (spec 4.1); `ConvertOptions.obj_meters_per_unit` changes it
+  (metres per OBJ unit; 0.01 for files authored in centimetres).  +Y is up, as in HoloWeb.
 - `o` objects and `g` groups become Group nodes (object > group), in file order;
   a `g` with several names becomes one group named by all of them.
 - Faces, lines and points of one (object, group, material) become up to three
@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..diagnostics import Diagnostics
-from ..errors import FormatError, LimitError, at_line
+from ..errors import FormatError, LimitError, UsageError, at_line
 
 # ---------------------------------------------------------------------------------------------
 # parsing
@@ -643,7 +643,10 @@ def to_source(data: ObjData, path: Path, options, diag: Diagnostics):
     if data.ignored:
         listed = ", ".join(f"{k} x{v}" for k, v in sorted(data.ignored.items()))
         diag.info("HW-I-OBJ-IGNORED", f"statements without a HoloWeb equivalent ignored: {listed}")
-    unit = float(getattr(options, "obj_meters_per_unit", 1.0) or 1.0)
+    unit = float(options.obj_meters_per_unit)
+    if not (unit > 0) or unit == float("inf"):
+        raise UsageError(f"obj_meters_per_unit must be a positive number, not {unit}",
+                         code="HW-E-USAGE-UNITS")
     return SourceScene(name=path.stem, roots=roots, materials=materials, textures=textures,
                        meters_per_unit=unit, up_axis="Y")
 
