@@ -1,0 +1,140 @@
+"""Decoding compressed geometry to numpy arrays (spec 12.9-12.12; compressed-geometry.md).
+
+`decode(cg)` runs the numba kernel of `decode_kernel` over the stream and
+returns a `DecodedGeometry`: distinct output vertices (positions in the
+normalized cube, normals, colors or texture coordinates) and triangle, line or
+point indices in decode order.  Triangles are counter-clockwise front faces in
+Java 3D's orientation.  A mesh-buffer reference that yields exactly the
+referenced vertex (same normal, color) reuses its index, so a well-built stream
+decodes to an indexed mesh; `vertex_order` lists the vertex of every
+VERTEX/MESH_BUFFER_REFERENCE in decode order (Java 3D's vertex log), and
+`events=True` adds a readable per-vertex event list for debugging.
+
+HoloWeb's extra state bits (spec 12.4, 12.12.3; ARCHITECTURE.md "Geometry"):
+`rnt` replicates the normal of the vertex completing a triangle over the whole
+triangle and `rct` does the same for its color (flat shading); both make
+corner copies where the corner's own value differs.  `tex` makes the color
+slot carry texture coordinates: u, v in place of r, g (b unused), as s.15
+values (texcoord = value / 32768).
+
+Malformed streams raise FormatError with the bit offset (`where="bit N"`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import FormatError, at_bit
+from ..model.geometry import BufferType, CompressedGeometry
+from .normals import decode_normals
+
+# kernel status -> (HwError code, message)
+ERRORS = {
+    1: ("HW-E-CG-TRUNCATED", "compressed geometry ends inside a command"),
+    2: ("HW-E-CG-TABLE", "SET_TABLE names table 3 (only 0 position, 1 color, 2 normal exist)"),
+    3: ("HW-E-CG-UNDEFINED-TAG", "subcommand uses a Huffman table entry that was never set"),
+    4: ("HW-E-CG-NORMAL", "normal outside the table (u + v > 64, both wraps negative, "
+                          "or a relative step out of a special normal)"),
+    5: ("HW-E-CG-SHORT-STRIP", "triangle strip ends with fewer than three vertices"),
+    6: ("HW-E-CG-TABLE-ENTRY", "Huffman table entry shifts by more than its data length"),
+    7: ("HW-E-CG-EMPTY-SLOT", "mesh buffer reference to a slot nothing was pushed into"),
+}
+
+SUPPORTED_MAJOR, SUPPORTED_MINOR = 1, 0
+
+
+class VertexEvent(NamedTuple):
+    """One output vertex of the generalized strip, before triangle assembly."""
+
+    index: int
+    bit: int                  # header offset of the VERTEX / MESH_BUFFER_REFERENCE (-1: implicit)
+    kind: str                 # "vertex" or "ref"
+    rep: int                  # replacement code 0..3
+    mbp_or_index: int         # push bit (vertex) or buffer index (reference)
+    vertex: int               # index into the DecodedGeometry vertex arrays
+    position: tuple[int, int, int]          # s.15
+    normal: tuple[int, int, int, int]       # (sextant, octant, u, v)
+    color: tuple[int, int, int, int]        # s.15 (r, g, b, a) or (u, v, -, -) under tex
+
+
+@dataclass
+class DecodedGeometry:
+    positions: np.ndarray                     # (N, 3) float64, normalized cube
+    triangles: np.ndarray                     # (T, 3) int32, CCW front faces, decode order
+    lines: np.ndarray                         # (L, 2) int32
+    points: np.ndarray                        # (P,) int32
+    normals: np.ndarray | None = None         # (N, 3) float64
+    colors: np.ndarray | None = None          # (N, 3 or 4) float64
+    texcoords: np.ndarray | None = None       # (N, 2) float64
+    positions_fixed: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.int32))
+    normal_codes: np.ndarray | None = None    # (N, 4) int32 (sextant, octant, u, v)
+    colors_fixed: np.ndarray | None = None    # (N, 4) int32 s.15 (also texcoords under tex)
+    vertex_order: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    replacement_codes: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int8))
+    bits_used: int = 0
+    events: list[VertexEvent] | None = None
+
+    @property
+    def vertex_count(self) -> int:
+        return len(self.positions)
+
+
+def _kernel():
+    from . import decode_kernel
+    return decode_kernel
+
+
+def check_version(version) -> None:
+    """Java 3D accepts major < 1, or major 1 with minor 0 (section 11.5)."""
+    major, minor = int(version[0]), int(version[1])
+    if major > SUPPORTED_MAJOR or (major == SUPPORTED_MAJOR and minor > SUPPORTED_MINOR):
+        raise FormatError(f"compressed geometry version {major}.{minor}.{version[2]} is newer than 1.0",
+                          code="HW-E-CG-VERSION")
+
+
+def decode(cg: CompressedGeometry, events: bool = False) -> DecodedGeometry:
+    """Decode a Geom's compressed geometry (spec 12.12)."""
+    check_version(cg.version)
+    return decode_bytes(cg.data, int(cg.buffer_type), events=events)
+
+
+def decode_bytes(data: bytes, buffer_type: int = BufferType.TRIANGLE, events: bool = False) -> DecodedGeometry:
+    """Decode a raw stream of the given buffer type (0 points, 1 lines, 2 triangles)."""
+    if int(buffer_type) not in (0, 1, 2):
+        raise FormatError(f"unknown buffer type {int(buffer_type)}", code="HW-E-CG-BUFFER-TYPE")
+    raw = np.frombuffer(bytes(data), dtype=np.uint8)
+    padded = np.zeros(raw.size + 8, dtype=np.uint8)
+    padded[:raw.size] = raw
+    (status, err_bit, flags, ev_bit, ev_kind, ev_rep, ev_aux, ev_vertex,
+     vpos, vnrm, vcol, vflag, tris, lines, points) = _kernel().decode_stream(padded, 8 * raw.size, int(buffer_type))
+    if status:
+        code, message = ERRORS[int(status)]
+        raise FormatError(message, code=code, where=at_bit(int(err_bit)))
+    normal_seen, color_plain_seen, tex_seen, cap_seen, bits_used = (int(f) for f in flags)
+    out = DecodedGeometry(positions=vpos.astype(np.float64) / 32768.0, triangles=tris, lines=lines,
+                          points=points, positions_fixed=vpos, vertex_order=ev_vertex,
+                          replacement_codes=ev_rep, bits_used=bits_used)
+    if normal_seen:
+        out.normal_codes = vnrm
+        out.normals = decode_normals(vnrm[:, 0], vnrm[:, 1], vnrm[:, 2], vnrm[:, 3])
+    if color_plain_seen or tex_seen:
+        out.colors_fixed = vcol
+        is_tex = (vflag & 1) != 0
+        if color_plain_seen:
+            colors = vcol[:, :4 if cap_seen else 3].astype(np.float64) / 32768.0
+            colors[is_tex] = np.nan
+            out.colors = colors
+        if tex_seen:
+            uv = vcol[:, :2].astype(np.float64) / 32768.0
+            uv[~is_tex] = np.nan
+            out.texcoords = uv
+    if events:
+        out.events = [
+            VertexEvent(i, int(ev_bit[i]), "vertex" if ev_kind[i] == 0 else "ref", int(ev_rep[i]),
+                        int(ev_aux[i]), int(v), tuple(int(c) for c in vpos[v]),
+                        tuple(int(c) for c in vnrm[v]), tuple(int(c) for c in vcol[v]))
+            for i, v in enumerate(ev_vertex)]
+    return out
