@@ -1,0 +1,81 @@
+"""A Geom's decoded geometry in its parent's coordinates, ready for an exporter (spec 12.13.3).
+
+The stream's positions live in the normalized cube; the Geom's Transform
+(bounding-box centre and scale) maps them to the model coordinates of the
+Geom's parent.  Normals turn with the rotation only and are renormalized.
+Decoding is cached per Geom so a mesh shared by many instances, or written
+by several exporters of one run, is decoded once.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..model import Geom, quat
+
+
+@dataclasses.dataclass
+class MeshData:
+    positions: np.ndarray              # (N, 3) float64, parent coordinates (vworld units)
+    triangles: np.ndarray              # (T, 3) int64
+    lines: np.ndarray                  # (L, 2) int64
+    points: np.ndarray                 # (P,) int64
+    normals: np.ndarray | None         # (N, 3) unit vectors
+    colors: np.ndarray | None          # (N, 3 or 4) in 0..1
+    texcoords: np.ndarray | None       # (N, 2); (0, 0) = image lower left (HoloWeb)
+
+
+_CACHE: dict[int, tuple[Geom, MeshData]] = {}
+
+
+def mesh_data(geom: Geom, *, normalized_coordinates: bool = False) -> MeshData:
+    """Decode `geom` (cached); `normalized_coordinates` skips the Geom's transform."""
+    key = id(geom) * 2 + int(normalized_coordinates)
+    hit = _CACHE.get(key)
+    if hit is not None and hit[0] is geom:
+        return hit[1]
+    decoded = geom.geometry.decode()
+    positions = np.asarray(decoded.positions, dtype=np.float64)
+    normals = decoded.normals
+    if not normalized_coordinates:
+        positions = geom.transform.apply_points(positions)
+        if normals is not None:
+            r = np.asarray(quat.to_matrix3(quat.normalize(geom.transform.rotation)))
+            normals = np.asarray(normals, dtype=np.float64) @ r.T
+    if normals is not None:
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        normals = np.where(length > 0, normals / np.where(length > 0, length, 1.0), [0.0, 0.0, 1.0])
+    colors = None if decoded.colors is None else np.clip(np.asarray(decoded.colors, np.float64), 0, 1)
+    data = MeshData(positions, np.asarray(decoded.triangles, np.int64).reshape(-1, 3),
+                    np.asarray(decoded.lines, np.int64).reshape(-1, 2),
+                    np.asarray(decoded.points, np.int64).reshape(-1), normals, colors,
+                    None if decoded.texcoords is None else np.asarray(decoded.texcoords, np.float64))
+    if len(_CACHE) > 256:
+        _CACHE.clear()
+    _CACHE[key] = (geom, data)
+    return data
+
+
+def image_mime(data: bytes) -> str:
+    """The MIME type of an image file from its magic bytes ('' when unknown)."""
+    if data[:8] == b"\x89PNG\r\n\x1a\n":
+        return "image/png"
+    if data[:3] == b"\xff\xd8\xff":
+        return "image/jpeg"
+    if data[:6] in (b"GIF87a", b"GIF89a"):
+        return "image/gif"
+    return ""
+
+
+def as_png(data: bytes) -> bytes:
+    """Re-encode an image the target format cannot carry (e.g. GIF) as PNG, deterministically."""
+    import io
+
+    from PIL import Image
+
+    with Image.open(io.BytesIO(data)) as image:
+        out = io.BytesIO()
+        image.convert("RGBA").save(out, format="PNG", optimize=False)
+        return out.getvalue()

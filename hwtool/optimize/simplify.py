@@ -1,0 +1,91 @@
+"""Quadric edge-collapse simplification of one triangle mesh (for LOD chains, spec 7.13).
+
+The default backend is fast-simplification (Garland-Heckbert quadrics, MIT).
+pymeshlab (GPL) is an optional backend behind ``pip install hwtool[meshlab]``;
+it is imported only when asked for, so hwtool itself never links it.
+
+Per-vertex attributes (normals, colors, texture coordinates) follow the
+vertices that survive the collapses: every output vertex is one input vertex
+moved to its quadric-optimal position, and keeps that input vertex's
+attributes.  Vertices split for hard edges or texture seams stay split
+(simplification runs on the mesh as given), so seams survive as borders.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import UnsupportedError
+
+BACKENDS = ("fast-simplification", "pymeshlab")
+
+
+@dataclass
+class SimplifiedMesh:
+    positions: np.ndarray        # (N, 3) float64
+    triangles: np.ndarray        # (T, 3) int32
+    source_vertex: np.ndarray    # (N,) int64: the input vertex each output vertex came from
+
+    def take(self, attribute: np.ndarray | None) -> np.ndarray | None:
+        """The per-vertex `attribute` of the input, carried to the output vertices."""
+        return None if attribute is None else attribute[self.source_vertex]
+
+
+def simplify(positions: np.ndarray, triangles: np.ndarray, fraction: float,
+             backend: str = "fast-simplification") -> SimplifiedMesh:
+    """Keep about `fraction` of the triangles (1.0 returns the mesh unchanged)."""
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    triangles = np.ascontiguousarray(triangles, dtype=np.int32)
+    count = len(triangles)
+    target = max(1, int(round(fraction * count)))
+    if fraction >= 1.0 or target >= count or count < 2:
+        return SimplifiedMesh(positions, triangles, np.arange(len(positions), dtype=np.int64))
+    if backend == "fast-simplification":
+        return _fast(positions, triangles, target)
+    if backend == "pymeshlab":
+        return _meshlab(positions, triangles, target)
+    raise UnsupportedError(f"unknown simplification backend '{backend}'; known: {', '.join(BACKENDS)}",
+                           code="HW-E-LOD-BACKEND")
+
+
+def _fast(positions: np.ndarray, triangles: np.ndarray, target: int) -> SimplifiedMesh:
+    import fast_simplification
+
+    used = np.unique(triangles)
+    if len(used) != len(positions):  # the core drops unreferenced vertices; keep indices honest
+        remap = np.full(len(positions), -1, dtype=np.int64)
+        remap[used] = np.arange(len(used))
+        sub = _fast(positions[used], remap[triangles].astype(np.int32), target)
+        return SimplifiedMesh(sub.positions, sub.triangles, used[sub.source_vertex])
+    points, faces, collapses = fast_simplification.simplify(
+        positions, triangles, target_count=target, return_collapses=True)
+    # Survivors (never collapsed into another vertex) come out in input order.
+    survivors = np.setdiff1d(np.arange(len(positions)), collapses[:, 1] if len(collapses) else [])
+    if len(survivors) != len(points):
+        survivors = _nearest(positions, points)
+    return SimplifiedMesh(np.asarray(points, dtype=np.float64),
+                          np.asarray(faces, dtype=np.int32).reshape(-1, 3), survivors)
+
+
+def _meshlab(positions: np.ndarray, triangles: np.ndarray, target: int) -> SimplifiedMesh:
+    try:
+        import pymeshlab
+    except ImportError as exc:
+        raise UnsupportedError("the pymeshlab backend needs `pip install hwtool[meshlab]`",
+                               code="HW-E-LOD-BACKEND") from exc
+    meshset = pymeshlab.MeshSet()
+    meshset.add_mesh(pymeshlab.Mesh(positions, triangles))
+    meshset.meshing_decimation_quadric_edge_collapse(targetfacenum=target, preservenormal=True,
+                                                     optimalplacement=True, autoclean=True)
+    mesh = meshset.current_mesh()
+    points = np.asarray(mesh.vertex_matrix(), dtype=np.float64)
+    faces = np.asarray(mesh.face_matrix(), dtype=np.int32)
+    return SimplifiedMesh(points, faces, _nearest(positions, points))
+
+
+def _nearest(source: np.ndarray, points: np.ndarray) -> np.ndarray:
+    from scipy.spatial import cKDTree
+
+    return cKDTree(source).query(points)[1].astype(np.int64)
