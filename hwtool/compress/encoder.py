@@ -1,0 +1,496 @@
+"""The compressed-geometry encoder (spec 12.13; compressed-geometry.md sections 2-11).
+
+`encode_mesh` quantizes (positions, normals, colors or texture coordinates),
+builds the generalized triangle mesh (`meshbuilder`), delta-codes every sent
+vertex against the previous output vertex (a mesh-buffer reference included,
+compressed-geometry.md 6-8), chooses each table's tokens and optimal
+length-limited tags (`huffman`) and writes the stream Java 3D reads:
+SET_STATE, the SET_TABLEs, the vertices and references with header
+forwarding, and the end padding to 64 bits (section 2).
+
+Differences from what Java 3D's compressor writes, all within the format:
+the first position and color are relative to the decoder's zero state (so no
+absolute token is needed), pushes are chosen per vertex, replacement codes 2
+and 3 are mixed in one strip, restarts may be clockwise, and tables come
+from the stream's actual statistics.
+
+The bit packing runs in the same numba kernel that lays out the commands:
+`bits.pack_fields` (numpy) costs about 1.8 s per million fields, far too slow
+for the encoder's throughput target.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit
+
+from ..model.geometry import BufferType, CompressedGeometry, DataPresent
+from . import huffman
+from .meshbuilder import build_mesh, drop_degenerate, sequence_buffer
+from .quantize import (EncodeError, quantize_colors, quantize_positions, quantize_texcoords,
+                       quantum)
+
+TABLE_POSITION, TABLE_COLOR, TABLE_NORMAL = 0, 1, 2
+NORMAL_ABS_EXTRA = 6   # sextant + octant bits of an absolute normal
+
+
+@dataclass
+class EncodedMesh:
+    """A stream plus the transform that maps it back to model coordinates (spec 12.13.3)."""
+
+    geometry: CompressedGeometry
+    center: np.ndarray
+    scale: float
+    stats: dict = field(default_factory=dict)
+
+
+def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
+                lines=None, points=None, position_bits: int = 16, normal_bits: int = 6,
+                color_bits: int = 8, texcoord_bits: int = 12) -> EncodedMesh:
+    """Compress one buffer of triangles, lines or points (exactly one of them).
+
+    Attributes are per vertex (split vertices at hard edges before calling).
+    The stream holds (p - center) / scale in the normalized cube.  `stats`
+    reports sizes, command counts and the quantization actually used.
+    """
+    t_start = time.perf_counter()
+    kinds = [x is not None for x in (triangles, lines, points)]
+    if sum(kinds) > 1:
+        raise EncodeError("a stream holds one kind of primitive: give triangles, lines or points",
+                          code="HW-E-ENCODE-ARGS")
+    if colors is not None and texcoords is not None:
+        raise EncodeError("the color slot carries either colors or texture coordinates, not both",
+                          code="HW-E-ENCODE-ARGS")
+    if not isinstance(normal_bits, (int, np.integer)) or not 0 <= normal_bits <= 6:
+        raise EncodeError(f"normal bits must be an integer 0..6, got {normal_bits!r}",
+                          code="HW-E-ENCODE-BITS")
+    qpos, center, scale = quantize_positions(positions, position_bits)
+    nverts = qpos.shape[0]
+
+    dropped = 0
+    if lines is not None:
+        buffer_type = BufferType.LINE
+        seg = _indices(lines, 2, nverts, "lines")
+        vertex, code = _line_sequence(seg, nverts)
+        is_ref, ref_index, push = sequence_buffer(vertex, nverts)
+        n_prims = seg.shape[0]
+    elif points is not None:
+        buffer_type = BufferType.POINT
+        vertex = _indices(points, 1, nverts, "points").reshape(-1)
+        code = np.ones(vertex.shape[0], np.int32)
+        is_ref, ref_index, push = sequence_buffer(vertex, nverts)
+        n_prims = vertex.shape[0]
+    else:
+        buffer_type = BufferType.TRIANGLE
+        tris = np.zeros((0, 3), np.int32) if triangles is None else _indices(triangles, 3, nverts, "triangles")
+        tris, dropped = drop_degenerate(tris)
+        vertex, code, is_ref, ref_index, push = build_mesh(tris, nverts, qpos)
+        n_prims = tris.shape[0]
+    t_built = time.perf_counter()
+
+    sent = ~is_ref
+    prev = np.concatenate([[-1], vertex[:-1]]).astype(np.int64)
+    sent_v = vertex[sent]
+    sent_prev = prev[sent]
+
+    # positions: relative to the previous output vertex, 16-bit wrap (section 6)
+    pshift = 16 - position_bits
+    cur = qpos[sent_v].astype(np.int64)
+    base = np.where(sent_prev[:, None] >= 0, qpos[np.maximum(sent_prev, 0)], 0).astype(np.int64)
+    pdelta = ((cur - base + 32768) & 0xFFFF) - 32768
+    pcomp = pdelta >> pshift
+    pos_table, pos_tok = huffman.choose_tokens(np.maximum(huffman.signed_bits(pcomp), 1),
+                                               np.full(len(pcomp), -1), k=3, shift=pshift,
+                                               max_n=position_bits)
+
+    present = DataPresent.NONE
+    bnv = normals is not None
+    n_table = huffman.Table([], [], [])
+    n_tok = np.zeros(0, np.int64)
+    n_fields = np.zeros((len(sent_v), 4), np.int64)
+    if bnv:
+        present |= DataPresent.NORMALS
+        n_table, n_tok, n_fields = _normal_deltas(normals, nverts, normal_bits, sent_v, sent_prev)
+
+    bcv = colors is not None or texcoords is not None
+    cap = False
+    tex = texcoords is not None
+    c_table = huffman.Table([], [], [])
+    c_tok = np.zeros(0, np.int64)
+    c_comp = np.zeros((len(sent_v), 4), np.int64)
+    ncomp = 0
+    if bcv:
+        if tex:
+            present |= DataPresent.TEXCOORDS
+            qt = quantize_texcoords(texcoords, texcoord_bits)
+            _check_rows(qt, nverts, "texcoords")
+            qcol = np.concatenate([qt, np.zeros((nverts, 1), np.int32)], axis=1)
+            cshift = 15 - texcoord_bits
+        else:
+            present |= DataPresent.COLORS
+            qcol = quantize_colors(colors, color_bits)
+            _check_rows(qcol, nverts, "colors")
+            cap = qcol.shape[1] == 4
+            if cap:
+                present |= DataPresent.ALPHA
+            cshift = 15 - color_bits
+        ncomp = qcol.shape[1]
+        ccur = qcol[sent_v].astype(np.int64)
+        cbase = np.where(sent_prev[:, None] >= 0, qcol[np.maximum(sent_prev, 0)], 0).astype(np.int64)
+        cdelta = ((ccur - cbase + 32768) & 0xFFFF) - 32768
+        ccomp = cdelta >> cshift
+        c_table, c_tok = huffman.choose_tokens(np.maximum(huffman.signed_bits(ccomp), 1),
+                                               np.full(len(ccomp), -1), k=ncomp, shift=cshift,
+                                               max_n=16 - cshift)
+        c_comp[:, :ncomp] = ccomp
+    t_tables = time.perf_counter()
+
+    prefix = _prefix_pieces(bnv, bcv, cap, tex, pos_table, c_table, n_table)
+    data = _write_stream(prefix, is_ref, code, ref_index, push, bnv, bcv,
+                         pos_table, pos_tok, pcomp, n_table, n_tok, n_fields,
+                         c_table, c_tok, c_comp, ncomp)
+    t_end = time.perf_counter()
+
+    geometry = CompressedGeometry(buffer_type=buffer_type, data_present=present, data=data)
+    n_sent = int(sent.sum())
+    n_refs = int(is_ref.sum())
+    stats = {
+        "buffer_type": buffer_type.name.lower(),
+        "primitives": int(n_prims),
+        "triangles": int(n_prims) if buffer_type == BufferType.TRIANGLE else 0,
+        "vertices": int(nverts),
+        "bytes": len(data),
+        "bits_per_primitive": 8.0 * len(data) / n_prims if n_prims else 0.0,
+        "vertex_commands": n_sent,
+        "mesh_references": n_refs,
+        "pushes": int(push.sum()),
+        "restarts": int((code[:len(vertex)] <= 1).sum()) if buffer_type == BufferType.TRIANGLE else 0,
+        "vertex_commands_per_primitive": n_sent / n_prims if n_prims else 0.0,
+        "mesh_references_per_primitive": n_refs / n_prims if n_prims else 0.0,
+        "dropped_degenerate": int(dropped),
+        "position_bits": int(position_bits),
+        "normal_bits": int(normal_bits) if bnv else None,
+        "color_bits": int(texcoord_bits if tex else color_bits) if bcv else None,
+        "position_quantum": quantum(position_bits, scale),
+        "tables": {name: [(int(t.absolute), t.n, t.shift, length)
+                          for t, length in zip(tab.tokens, tab.tag_lengths)]
+                   for name, tab in (("position", pos_table), ("color", c_table), ("normal", n_table))},
+        "timings_ms": {"mesh": 1e3 * (t_built - t_start), "tables": 1e3 * (t_tables - t_built),
+                       "write": 1e3 * (t_end - t_tables)},
+    }
+    return EncodedMesh(geometry=geometry, center=np.asarray(center, dtype=np.float64),
+                       scale=float(scale), stats=stats)
+
+
+def _indices(array, width, nverts, what) -> np.ndarray:
+    a = np.asarray(array)
+    if a.size == 0:
+        return np.zeros((0, width), np.int32)
+    if not np.issubdtype(a.dtype, np.integer):
+        if not np.all(np.isfinite(a)) or not np.all(a == np.round(a)):
+            raise EncodeError(f"{what} must be integer vertex indices", code="HW-E-ENCODE-VALUE")
+    a = a.astype(np.int64).reshape(-1, width)
+    if a.min() < 0 or a.max() >= nverts:
+        raise EncodeError(f"{what} index out of range 0..{nverts - 1}", code="HW-E-ENCODE-INDEX")
+    return np.ascontiguousarray(a, dtype=np.int32)
+
+
+def _check_rows(values, nverts, what):
+    if values.shape[0] != nverts:
+        raise EncodeError(f"{what} has {values.shape[0]} rows for {nverts} vertices",
+                          code="HW-E-ENCODE-SHAPE")
+
+
+def _normal_deltas(normals, nverts, normal_bits, sent_v, sent_prev):
+    """Table, token per sent vertex and fields (sextant, octant, u|du, v|dv) (section 8)."""
+    from .normals import encode_normals, relative_deltas
+    nrm = np.asarray(normals, dtype=np.float64)
+    if nrm.ndim != 2 or nrm.shape[1] != 3:
+        raise EncodeError(f"normals must be (N, 3), got {nrm.shape}", code="HW-E-ENCODE-SHAPE")
+    _check_rows(nrm, nverts, "normals")
+    if nrm.size and not np.isfinite(nrm).all():
+        raise EncodeError("normals contain NaN or infinity", code="HW-E-ENCODE-VALUE")
+    s, o, u, v = encode_normals(nrm, normal_bits)
+    nshift = 6 - normal_bits
+    cur = (s[sent_v], o[sent_v], u[sent_v], v[sent_v])
+    has_prev = sent_prev >= 0
+    pp = np.maximum(sent_prev, 0)
+    prev = tuple(np.where(has_prev, a[pp], 0) for a in (s, o, u, v))
+    du, dv, ok = relative_deltas(prev, cur)
+    need_rel = np.where(ok, huffman.signed_bits(np.stack([du, dv], axis=1) >> nshift), -1)
+    need_abs = huffman.unsigned_bits(np.stack([cur[2], cur[3]], axis=1) >> nshift)
+    table, tok = huffman.choose_tokens(need_rel, need_abs, k=2, shift=nshift, max_n=7,
+                                       extra_abs_bits=NORMAL_ABS_EXTRA)
+    is_abs = np.array([t.absolute for t in table.tokens], dtype=bool)[tok] if len(tok) else np.zeros(0, bool)
+    fields = np.stack([cur[0], cur[1],
+                       np.where(is_abs, cur[2] >> nshift, du >> nshift),
+                       np.where(is_abs, cur[3] >> nshift, dv >> nshift)], axis=1).astype(np.int64)
+    return table, tok, fields
+
+
+def _line_sequence(seg: np.ndarray, nverts: int):
+    """Polylines covering every segment once, in its own direction (section 10, line buffers)."""
+    return _chain_lines(seg, np.int32(nverts))
+
+
+@njit(cache=True)
+def _chain_lines(seg, n):
+    count = np.zeros(n + 1, np.int64)
+    for e in range(seg.shape[0]):
+        count[seg[e, 0] + 1] += 1
+    for v in range(n):
+        count[v + 1] += count[v]
+    fill = count[:-1].copy()
+    out_edges = np.empty(seg.shape[0], np.int64)
+    for e in range(seg.shape[0]):
+        a = seg[e, 0]
+        out_edges[fill[a]] = e
+        fill[a] += 1
+    used = np.zeros(seg.shape[0], np.bool_)
+    cursor = count[:-1].copy()
+    vertex = np.empty(2 * seg.shape[0], np.int32)
+    code = np.empty(2 * seg.shape[0], np.int32)
+    k = 0
+    for e0 in range(seg.shape[0]):
+        if used[e0]:
+            continue
+        used[e0] = True
+        vertex[k] = seg[e0, 0]
+        code[k] = 1
+        k += 1
+        cur = seg[e0, 1]
+        vertex[k] = cur
+        code[k] = 3
+        k += 1
+        while True:
+            nxt = -1
+            while cursor[cur] < count[cur + 1]:
+                e = out_edges[cursor[cur]]
+                cursor[cur] += 1
+                if not used[e]:
+                    nxt = e
+                    break
+            if nxt < 0:
+                break
+            used[nxt] = True
+            cur = seg[nxt, 1]
+            vertex[k] = cur
+            code[k] = 3
+            k += 1
+    return vertex[:k].copy(), code[:k].copy()
+
+
+# ---------------------------------------------------------------------------------------------
+# stream layout
+
+
+def _set_table_piece(table_no: int, token: huffman.Token, tag: int, tag_length: int):
+    """SET_TABLE: header 00010 TT A6, body A5..A0 L(4) X S(4) (section 4)."""
+    address = (1 << tag_length) | tag
+    length = token.data_length
+    if table_no != TABLE_NORMAL and length == 16:
+        length = 0
+    header = (0b00010 << 3) | (table_no << 1) | (address >> 6)
+    body = ((address & 0x3F) << 9) | (length << 5) | (int(token.absolute) << 4) | token.shift
+    return header, 8, body, 15
+
+
+def _prefix_pieces(bnv, bcv, cap, tex, pos_table, c_table, n_table):
+    """SET_STATE (header 00011 rnt rct bnv, body bcv cap tex) and every SET_TABLE."""
+    pieces = [((0b00011 << 3) | int(bnv), 8, (int(bcv) << 2) | (int(cap) << 1) | int(tex), 3)]
+    for table_no, table in ((TABLE_POSITION, pos_table), (TABLE_COLOR, c_table), (TABLE_NORMAL, n_table)):
+        for token, tag, length in zip(table.tokens, table.tags, table.tag_lengths):
+            pieces.append(_set_table_piece(table_no, token, tag, length))
+    return np.array(pieces, dtype=np.int64).reshape(-1, 4)
+
+
+def _table_arrays(table: huffman.Table):
+    if not table.tokens:
+        return np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.bool_)
+    return (np.array(table.tags, np.int64), np.array(table.tag_lengths, np.int64),
+            np.array([t.n for t in table.tokens], np.int64),
+            np.array([t.absolute for t in table.tokens], np.bool_))
+
+
+def _write_stream(prefix, is_ref, code, ref_index, push, bnv, bcv, pos_table, pos_tok, pcomp,
+                  n_table, n_tok, n_fields, c_table, c_tok, c_comp, ncomp) -> bytes:
+    p_tag, p_len, p_n, _ = _table_arrays(pos_table)
+    n_tag, n_len, n_n, n_abs = _table_arrays(n_table)
+    c_tag, c_len, c_n, _ = _table_arrays(c_table)
+    L = is_ref.shape[0]
+    bound = 64 * (prefix.shape[0] + 4) + L * (8 + 51 + 6 + 40 + 6 + 70 + 8) + 256
+    buf = np.zeros(bound // 8 + 16, np.uint8)
+    nbits = _emit(buf, prefix, is_ref, code.astype(np.int64), ref_index.astype(np.int64),
+                  push, bool(bnv), bool(bcv),
+                  np.asarray(pos_tok, np.int64), np.ascontiguousarray(pcomp, np.int64), p_tag, p_len, p_n,
+                  np.asarray(n_tok, np.int64), np.ascontiguousarray(n_fields, np.int64),
+                  n_tag, n_len, n_n, n_abs,
+                  np.asarray(c_tok, np.int64), np.ascontiguousarray(c_comp, np.int64),
+                  c_tag, c_len, c_n, np.int64(ncomp))
+    return buf[:nbits // 8].tobytes()
+
+
+@njit(cache=True)
+def _put(buf, pos, value, nbits):
+    """MSB-first: the low `nbits` (<= 32) bits of value at bit `pos`."""
+    while nbits > 0:
+        room = 8 - (pos & 7)
+        take = room if room < nbits else nbits
+        bits = (value >> (nbits - take)) & ((1 << take) - 1)
+        buf[pos >> 3] |= np.uint8(bits << (room - take))
+        pos += take
+        nbits -= take
+    return pos
+
+
+@njit(cache=True)
+def _flush(buf, pos, pv, pl, pc):
+    for k in range(pc):
+        pos = _put(buf, pos, pv[k], pl[k])
+    return pos
+
+
+@njit(cache=True)
+def _subcommand(sv, sl, sc, pv, pl, pc):
+    """Split subcommand fields S into its 6 header bits and the body fields appended to pv/pl.
+
+    Returns (header6, new pc).  Encoders keep |S| >= 6 (section 4).
+    """
+    need = 6
+    header = 0
+    k = 0
+    while need > 0 and k < sc:
+        length = sl[k]
+        if length <= need:
+            header = (header << length) | (sv[k] & ((1 << length) - 1))
+            need -= length
+            k += 1
+        else:
+            rest = length - need
+            header = (header << need) | ((sv[k] >> rest) & ((1 << need) - 1))
+            pv[pc] = sv[k] & ((1 << rest) - 1)
+            pl[pc] = rest
+            pc += 1
+            need = 0
+            k += 1
+    header <<= need
+    while k < sc:
+        pv[pc] = sv[k]
+        pl[pc] = sl[k]
+        pc += 1
+        k += 1
+    return header, pc
+
+
+@njit(cache=True)
+def _emit(buf, prefix, is_ref, code, ref_index, push, bnv, bcv,
+          p_tok, pcomp, p_tag, p_len, p_n,
+          n_tok, n_fields, n_tag, n_len, n_n, n_abs,
+          c_tok, c_comp, c_tag, c_len, c_n, ncomp):
+    """Lay out every command with header forwarding (section 2); returns the bit count."""
+    pos = 0
+    pv = np.zeros(16, np.int64)
+    pl = np.zeros(16, np.int64)
+    pv[0] = 0
+    pl[0] = 5                  # body of the implicit first V_NO_OP: count 0
+    pc = 1
+    qv = np.zeros(16, np.int64)      # the other body buffer (double buffering)
+    ql = np.zeros(16, np.int64)
+    sv = np.zeros(8, np.int64)
+    sl = np.zeros(8, np.int64)
+    for r in range(prefix.shape[0]):
+        pos = _put(buf, pos, prefix[r, 0], prefix[r, 1])
+        pos = _flush(buf, pos, pv, pl, pc)
+        pv[0] = prefix[r, 2]
+        pl[0] = prefix[r, 3]
+        pc = 1
+    j = 0
+    for i in range(is_ref.shape[0]):
+        if is_ref[i]:
+            pos = _put(buf, pos, (1 << 5) | (ref_index[i] << 1) | (code[i] >> 1), 8)
+            pos = _flush(buf, pos, pv, pl, pc)
+            pv[0] = code[i] & 1
+            pl[0] = 1
+            pc = 1
+            continue
+        # VERTEX: header 01 S[0..5], body rep mbp S[6..]
+        t = p_tok[j]
+        n = p_n[t]
+        sc = 0
+        sv[sc] = p_tag[t]
+        sl[sc] = p_len[t]
+        sc += 1
+        for c in range(3):
+            sv[sc] = pcomp[j, c] & ((1 << n) - 1)
+            sl[sc] = n
+            sc += 1
+        npv, npl = qv, ql
+        npv[0] = code[i]
+        npl[0] = 2
+        npv[1] = 1 if push[i] else 0
+        npl[1] = 1
+        h, npc = _subcommand(sv, sl, sc, npv, npl, 2)
+        pos = _put(buf, pos, (1 << 6) | h, 8)
+        pos = _flush(buf, pos, pv, pl, pc)
+        qv, ql, pv, pl, pc = pv, pl, npv, npl, npc
+        if bnv:
+            t = n_tok[j]
+            n = n_n[t]
+            sc = 0
+            sv[sc] = n_tag[t]
+            sl[sc] = n_len[t]
+            sc += 1
+            if n_abs[t]:
+                sv[sc] = n_fields[j, 0]
+                sl[sc] = 3
+                sv[sc + 1] = n_fields[j, 1]
+                sl[sc + 1] = 3
+                sc += 2
+            for c in range(2):
+                sv[sc] = n_fields[j, 2 + c] & ((1 << n) - 1)
+                sl[sc] = n
+                sc += 1
+            npv, npl = qv, ql
+            h, npc = _subcommand(sv, sl, sc, npv, npl, 0)
+            pos = _put(buf, pos, h, 6)
+            pos = _flush(buf, pos, pv, pl, pc)
+            qv, ql, pv, pl, pc = pv, pl, npv, npl, npc
+        if bcv:
+            t = c_tok[j]
+            n = c_n[t]
+            sc = 0
+            sv[sc] = c_tag[t]
+            sl[sc] = c_len[t]
+            sc += 1
+            for c in range(ncomp):
+                sv[sc] = c_comp[j, c] & ((1 << n) - 1)
+                sl[sc] = n
+                sc += 1
+            npv, npl = qv, ql
+            h, npc = _subcommand(sv, sl, sc, npv, npl, 0)
+            pos = _put(buf, pos, h, 6)
+            pos = _flush(buf, pos, pv, pl, pc)
+            qv, ql, pv, pl, pc = pv, pl, npv, npl, npc
+        j += 1
+    # end: V_NO_OP header + last body, then no-op padding to 64 bits (section 2)
+    pos = _put(buf, pos, 1, 8)
+    pos = _flush(buf, pos, pv, pl, pc)
+    if pos % 64 != 0:
+        pos = _put(buf, pos, 1, 8)
+        p = (64 - pos % 64) % 64
+        if p < 5:
+            p += 64
+        if p <= 36:
+            pos = _put(buf, pos, p - 5, 5)
+            pos += p - 5
+        else:
+            pos = _put(buf, pos, 19, 5)
+            pos += 19
+            pos = _put(buf, pos, 1, 8)
+            rest = p - 32
+            pos = _put(buf, pos, rest - 5, 5)
+            pos += rest - 5
+    return pos

@@ -1,0 +1,107 @@
+"""Quantization of positions, colors and texture coordinates to the stream's
+s.15 fixed point (spec 12.5, 12.6, 12.13.3, 12.13.5; compressed-geometry.md sections 6-7).
+
+Positions are normalized by the bounding box (centre, half of the longest side)
+into the open cube and rounded to `bits` bits; the returned centre and scale
+are the Geom's transform (spec 12.13.3): model = stream * scale + centre.
+Rounding (not Java 3D's truncation) keeps every position within half a
+quantum of the source.  Normals are quantized by `hwtool.compress.normals`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import HwError
+
+
+class EncodeError(HwError):
+    """Geometry that cannot be encoded (bad shapes, non-finite values, bad bit counts)."""
+
+    default_code = "HW-E-ENCODE"
+
+
+def _check_bits(bits: int, low: int, high: int, what: str) -> int:
+    if not isinstance(bits, (int, np.integer)) or not low <= int(bits) <= high:
+        raise EncodeError(f"{what} must be an integer {low}..{high}, got {bits!r}",
+                          code="HW-E-ENCODE-BITS")
+    return int(bits)
+
+
+def normalization(positions: np.ndarray, bits: int) -> tuple[np.ndarray, float]:
+    """Centre and scale with positions = stream * scale + centre (spec 12.13.3).
+
+    The scale is half the longest side of the bounding box, widened by
+    2^(q-1) / (2^(q-1) - 1) so the extremes land on the largest q-bit value
+    (compressed-geometry.md section 6).
+    """
+    lo = positions.min(axis=0)
+    hi = positions.max(axis=0)
+    center = (lo + hi) / 2.0
+    half = float((hi - lo).max()) / 2.0
+    steps = (1 << (bits - 1)) - 1
+    if half <= 0.0 or steps == 0:
+        return center, max(half, 1.0) if steps else max(2 * half, 1.0)
+    return center, half * (1 << (bits - 1)) / steps
+
+
+def quantize_positions(positions, bits: int = 16):
+    """(stream int32 (N,3) in s.15 with the low 16-bits bits zero, centre, scale)."""
+    bits = _check_bits(bits, 1, 16, "position bits")
+    p = np.asarray(positions, dtype=np.float64)
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise EncodeError(f"positions must be (N, 3), got {p.shape}", code="HW-E-ENCODE-SHAPE")
+    if p.shape[0] and not np.isfinite(p).all():
+        raise EncodeError("positions contain NaN or infinity", code="HW-E-ENCODE-VALUE")
+    if p.shape[0] == 0:
+        return np.zeros((0, 3), np.int32), np.zeros(3), 1.0
+    center, scale = normalization(p, bits)
+    half_steps = 1 << (bits - 1)
+    top = half_steps - 1
+    grid = np.rint((p - center) / scale * half_steps)
+    grid = np.clip(grid, -top if bits > 1 else -1, top if bits > 1 else 0)
+    return (grid.astype(np.int64) << (16 - bits)).astype(np.int32), center, float(scale)
+
+
+def dequantize_positions(stream, center, scale) -> np.ndarray:
+    """Model coordinates of s.15 stream positions."""
+    return np.asarray(stream, dtype=np.float64) / 32768.0 * scale + np.asarray(center)
+
+
+def quantum(bits: int, scale: float) -> float:
+    """Model-space size of one position step at `bits` bits."""
+    return (1 << (16 - bits)) / 32768.0 * scale
+
+
+def quantize_colors(colors, bits: int = 8):
+    """Colors (N,3|4) in 0..1 to s.15 with `bits` bits of positive precision (spec 12.6).
+
+    A component c becomes round(c * (2^bits - 1)) << (15 - bits); 1.0 decodes as
+    just under 1 (Java 3D does the same, compressed-geometry.md section 7).
+    """
+    bits = _check_bits(bits, 1, 15, "color bits")
+    c = np.asarray(colors, dtype=np.float64)
+    if c.ndim != 2 or c.shape[1] not in (3, 4):
+        raise EncodeError(f"colors must be (N, 3) or (N, 4), got {c.shape}", code="HW-E-ENCODE-SHAPE")
+    if c.size and not np.isfinite(c).all():
+        raise EncodeError("colors contain NaN or infinity", code="HW-E-ENCODE-VALUE")
+    levels = (1 << bits) - 1
+    q = np.rint(np.clip(c, 0.0, 1.0) * levels).astype(np.int64)
+    return (q << (15 - bits)).astype(np.int32)
+
+
+def quantize_texcoords(texcoords, bits: int = 12):
+    """Texture coordinates (N,2) to s.15 in the color slot (tex mode, spec 12.13.5).
+
+    The slot holds values in [-1, 1); coordinates outside are clamped (the
+    caller warns).  `bits` counts the bits per unit, sign excluded.
+    """
+    bits = _check_bits(bits, 1, 15, "texture coordinate bits")
+    t = np.asarray(texcoords, dtype=np.float64)
+    if t.ndim != 2 or t.shape[1] != 2:
+        raise EncodeError(f"texcoords must be (N, 2), got {t.shape}", code="HW-E-ENCODE-SHAPE")
+    if t.size and not np.isfinite(t).all():
+        raise EncodeError("texcoords contain NaN or infinity", code="HW-E-ENCODE-VALUE")
+    unit = 1 << bits
+    q = np.clip(np.rint(t * unit), -unit, unit - 1).astype(np.int64)
+    return (q << (15 - bits)).astype(np.int32)
