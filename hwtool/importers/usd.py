@@ -102,7 +102,7 @@ class _UsdReader:
                 stack.extend((c, node.children) for c in reversed(kids))
         up = self.meta["up_axis"]
         if up == "X":  # turn X-up to Y-up here; scenebuild knows Y and Z
-            turn = np.array([[0, 1.0, 0, 0], [-1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])
+            turn = np.array([[0, -1.0, 0, 0], [1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])  # +X -> +Y
             from .scenebuild_source import SourceNode
             roots = [SourceNode(name=self.path.stem, matrix=turn, children=roots, path="/")]
             up = "Y"

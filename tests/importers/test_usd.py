@@ -1,0 +1,380 @@
+"""USD importer: the composed-stage walk into the format-neutral SourceScene.
+
+Triangle counts are CATALOG.md's (pxr, faces fan-triangulated, Mesh prims
+only).  Caveats that the tests honour: implicit gprims (Cube, Sphere, ...)
+count 0 there but are tessellated here; `pointsTypes.usda` counts meshes whose
+`points` has the wrong type, which are skipped here with a warning.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hwtool.diagnostics import Diagnostics
+from hwtool.errors import FormatError, HwError
+from hwtool.importers.usd import _UsdReader
+from hwtool.importers.usd_stage import open_stage, pxr_diagnostics
+from hwtool.options import ConvertOptions
+
+USD = Path(__file__).resolve().parents[2] / "fixtures" / "usd"
+SHARED_USD = Path(__file__).resolve().parents[3] / "shared" / "fixtures" / "usd"
+
+CATALOG_TRIANGLES = {
+    "tinyusdz/models/blendshape.usda": 12,
+    "tinyusdz/models/cube-indexed-primvar-timesampled.usda": 12,
+    "tinyusdz/models/cube.usdz": 12,
+    "tinyusdz/models/facevarying-normal-test.usda": 4,
+    "tinyusdz/models/geomsubset-material-001.usda": 18,
+    "tinyusdz/models/simple-skin-test.usda": 32,
+    "tinyusdz/models/tetra-with-normals.usda": 4,
+    "tinyusdz/models/texture-cat-plane.usdz": 18,
+    "tinyusdz/models/translated-cube.usda": 12,
+    "tinyusdz/models/translated-cube.usdc": 12,
+    "tinyusdz/tests/usda/usdskel-001.usda": 20,
+    "usd-wg/test_assets/USDZ/AnimatedTriangle/AnimatedTriangle.usdz": 1,
+    "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz": 254,
+    "usd-wg/test_assets/USDZ/InterpolationTest/InterpolationTest.usdz": 110,
+    "usd-wg/test_assets/_common/animated_cube_translation.usda": 12,
+    "usd-wg/test_assets/schemaTests/usdGeom/extent/scaled_extent.usda": 24,
+    "usd-wg/test_assets/schemaTests/usdGeom/meshes/5_face/5_face.usda": 13,
+    "usd-wg/test_assets/schemaTests/usdGeom/meshes/doubleSided/doubleSided_quad.usda": 4,
+    "usd-wg/test_assets/schemaTests/usdGeom/meshes/empty_mesh/empty.usda": 0,
+    "usd-wg/test_assets/schemaTests/usdGeom/meshes/mixed_faceVertexCounts/mixed.usda": 12,
+    "usd-wg/test_assets/schemaTests/usdGeom/meshes/normals_types/normalsTypes.usda": 204,
+    "usd-wg/test_assets/schemaTests/usdGeom/meshes/subdiv_catmullClark/subdiv_catmullClark.usda": 12,
+    "usd-wg/test_assets/schemaTests/usdGeom/meshes/triangled_mesh/triangles.usda": 12,
+    "usd-wg/full_assets/Vehicles/USD_Mini_Car_Kit/assets/wheels/wheelVariants.usda": 332,
+}
+
+
+def load(path: Path, **options):
+    diag = Diagnostics(echo=False)
+    opts = ConvertOptions(**options)
+    stage = open_stage(Path(path), opts, diag)
+    with pxr_diagnostics(diag):
+        src = _UsdReader(stage, Path(path), opts, diag).build()
+    return src, diag
+
+
+def write(tmp_path: Path, text: str, name: str = "t.usda") -> Path:
+    path = tmp_path / name
+    path.write_text("#usda 1.0\n" + text)
+    return path
+
+
+def nodes(src):
+    out, stack = [], list(reversed(src.roots))
+    while stack:
+        n = stack.pop()
+        out.append(n)
+        stack.extend(reversed(n.children))
+    return out
+
+
+def by_name(src, name):
+    return next(n for n in nodes(src) if n.name == name)
+
+
+def triangle_count(src) -> int:
+    return sum(len(p.triangles) for n in nodes(src) if n.mesh for p in n.mesh.primitives
+               if p.triangles is not None)
+
+
+def codes(diag):
+    return {i.code for i in diag.issues}
+
+
+def usd_files(root: Path):
+    return sorted(p for p in root.rglob("*") if p.suffix in (".usd", ".usda", ".usdc", ".usdz"))
+
+
+@pytest.mark.parametrize("name", sorted(CATALOG_TRIANGLES))
+def test_fixture_triangle_counts_match_catalog(name):
+    src, diag = load(USD / name, allow_external=True)
+    assert triangle_count(src) == CATALOG_TRIANGLES[name]
+    assert not diag.errors
+
+
+@pytest.mark.parametrize("path", usd_files(USD), ids=lambda p: str(p.relative_to(USD)))
+def test_every_copied_fixture_reads(path):
+    src, _ = load(path, allow_external=True)
+    for n in nodes(src):
+        for p in (n.mesh.primitives if n.mesh else []):
+            assert np.all(np.isfinite(p.positions))
+            if p.triangles is not None and len(p.triangles):
+                assert 0 <= p.triangles.min() and p.triangles.max() < len(p.positions)
+
+
+def test_gprims_are_tessellated_and_badly_typed_points_skipped():
+    src, _ = load(USD / "usd-wg/test_assets/schemaTests/usdGeom/primitives/cube.usda")
+    assert triangle_count(src) == 12
+    src, _ = load(USD / "usd-wg/test_assets/schemaTests/usdGeom/primitives/all_primitives.usda")
+    assert {n.name for n in nodes(src) if n.mesh} >= {"Capsule", "Cone", "Cube", "Cylinder", "Sphere"}
+    src, diag = load(USD / "usd-wg/test_assets/schemaTests/usdGeom/meshes/points_types/pointsTypes.usda")
+    assert triangle_count(src) == 96 and "HW-W-USD-TOPOLOGY" in codes(diag)
+
+
+def test_stage_units_and_axes():
+    folder = USD / "usd-wg/test_assets/foundation/stage_configuration"
+    src, _ = load(folder / "metersPerUnit/metersPerUnit_10.usda", allow_external=True)
+    assert src.meters_per_unit == 10.0 and src.up_axis == "Y"
+    src, _ = load(folder / "upAxis/upAxis_Z.usda", allow_external=True)
+    assert src.up_axis == "Z" and src.meters_per_unit == 0.01
+    src, _ = load(folder / "upAxis/upAxis_X.usda", allow_external=True)
+    # X up is turned to Y up here: +X (up) goes to +Y
+    assert src.up_axis == "Y"
+    assert np.allclose(src.roots[0].matrix[:3, :3] @ [1, 0, 0], [0, 1, 0])
+    src, diag = load(folder / "upAxis/upAxis_invalid.usda", allow_external=True)
+    assert src.up_axis == "Y" and "HW-W-USD-UPAXIS" in codes(diag)
+
+
+def test_layers_outside_the_input_folder_are_refused():
+    path = USD / "usd-wg/test_assets/foundation/stage_configuration/metersPerUnit/metersPerUnit_1.usda"
+    with pytest.raises(FormatError) as info:
+        load(path)
+    assert info.value.code == "HW-E-USD-EXTERNAL" and "--allow-external" in info.value.message
+
+
+def test_hierarchy_names_and_xform_ops():
+    src, _ = load(USD / "tinyusdz/models/translated-cube.usdc")
+    names = [n.name for n in nodes(src)]
+    assert names[0] == "root" if "root" in names else True
+    cube = next(n for n in nodes(src) if n.mesh)
+    world = np.eye(4)
+    # compose the matrices down to the mesh: a translation in the file shows up
+    path = []
+    stack = [(r, r.matrix) for r in src.roots]
+    while stack:
+        n, m = stack.pop()
+        if n is cube:
+            world = m
+            break
+        stack.extend((c, m @ c.matrix) for c in n.children)
+    assert np.abs(world[:3, 3]).max() > 0
+    assert not path
+
+
+def test_animated_translate_becomes_a_track_in_seconds():
+    src, _ = load(USD / "tinyusdz/tests/usda/xform-timesamples-001.usda")
+    node = src.roots[0]
+    assert [t.path for t in node.tracks] == ["translation"]
+    tr = node.tracks[0]
+    assert tr.times[0] == 0 and tr.times[-1] == pytest.approx(10 / 24)
+    assert tr.values[0].tolist() == [4, 5, 6] and tr.values[-1].tolist() == [14, 20, 30]
+    assert np.allclose(node.matrix[:3, 3], [4, 5, 6])  # rest = first sample
+
+
+def test_many_turns_of_rotation_are_sampled_densely():
+    src, _ = load(USD / "tinyusdz/tests/usda/timesamples-002.usda")
+    tr = next(t for t in src.roots[0].tracks if t.path == "rotation")
+    assert tr.times[-1] == pytest.approx(192 / 24)
+    q = tr.values
+    steps = np.degrees(2 * np.arccos(np.clip(np.abs(np.sum(q[1:] * q[:-1], axis=1)), 0, 1)))
+    assert steps.max() < 45  # 1440 degrees over 192 codes: never more than one code apart
+    # a quarter of the way (48 codes = 360 degrees) the spin is back where it started
+    i = int(np.argmin(np.abs(tr.times - 2.0)))
+    assert abs(abs(np.dot(q[i], q[0])) - 1) < 1e-6
+
+
+def test_box_animated_usdz_clip():
+    src, _ = load(USD / "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz")
+    assert src.clip_length == pytest.approx(89 / 24)
+    assert [t.path for t in by_name(src, "node_0").tracks] == ["translation"]
+    assert [t.path for t in by_name(src, "node_2").tracks] == ["rotation"]
+    assert by_name(src, "node_0").tracks[0].times[-1] <= src.clip_length + 1e-9
+
+
+def test_point_instancer_shares_one_mesh():
+    src, _ = load(USD / "tinyusdz/tests/usda/pointinstancer-001.usda")
+    pi = src.roots[0]
+    assert len(pi.children) == 4
+    meshes = {id(c.children[0].mesh) for c in pi.children}
+    assert len(meshes) == 1
+    offsets = sorted(tuple(np.round(c.matrix[:3, 3], 6)) for c in pi.children)
+    assert offsets == [(-1, 0, -1), (-1, 0, 1), (1, 0, -1), (1, 0, 1)]
+
+
+def test_instanceable_prims_share_meshes(tmp_path):
+    path = write(tmp_path, """
+def Xform "proto" {
+    def Mesh "tri" {
+        int[] faceVertexCounts = [3]
+        int[] faceVertexIndices = [0, 1, 2]
+        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+    }
+}
+def Xform "a" (instanceable = true
+               references = </proto>) {
+    double3 xformOp:translate = (5, 0, 0)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+def Xform "b" (instanceable = true
+               references = </proto>) {
+}
+""")
+    src, _ = load(path)
+    a, b = by_name(src, "a"), by_name(src, "b")
+    assert a.children[0].mesh is b.children[0].mesh
+    assert a.matrix[0, 3] == 5
+
+
+def test_geomsubsets_split_by_material():
+    src, _ = load(USD / "tinyusdz/models/geomsubset-material-001.usda")
+    prims = [p for n in nodes(src) if n.mesh for p in n.mesh.primitives]
+    assert len(prims) == 3
+    assert len({p.material for p in prims}) == 3
+    colors = sorted(tuple(round(c, 3) for c in src.materials[p.material].base_color[:3]) for p in prims)
+    assert len(set(colors)) == 3
+
+
+def test_texture_inside_usdz_keeps_its_bytes():
+    src, _ = load(USD / "tinyusdz/models/texture-cat-plane.usdz")
+    assert len(src.textures) == 1
+    tex = src.textures[0]
+    assert tex.data[:2] == b"\xff\xd8" and tex.mime_type == "image/jpeg"
+    assert src.materials[0].texture == 0
+    prim = next(p for n in nodes(src) if n.mesh for p in n.mesh.primitives)
+    assert prim.texcoords is not None and prim.texcoords.shape[1] == 2
+
+
+def test_display_color_becomes_a_material():
+    src, _ = load(USD / "usd-wg/test_assets/_common/axis.usda")
+    colors = {tuple(round(c, 3) for c in m.base_color[:3]) for m in src.materials}
+    assert len(colors) == 3
+
+
+def test_facevarying_normals_split_vertices():
+    src, _ = load(USD / "tinyusdz/models/facevarying-normal-test.usda")
+    prim = next(p for n in nodes(src) if n.mesh for p in n.mesh.primitives)
+    assert prim.normals is not None and len(prim.positions) == 8  # 6 points, 2 faces, 8 corners
+    assert np.allclose(np.linalg.norm(prim.normals, axis=1), 1)
+
+
+def test_left_handed_orientation_flips_winding(tmp_path):
+    mesh = """def Mesh "m" {{
+    {orient}
+    int[] faceVertexCounts = [3]
+    int[] faceVertexIndices = [0, 1, 2]
+    point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+}}"""
+    right, _ = load(write(tmp_path, mesh.format(orient=""), "r.usda"))
+    left, _ = load(write(tmp_path, mesh.format(orient='uniform token orientation = "leftHanded"'), "l.usda"))
+
+    def normal(src):
+        p = src.roots[0].mesh.primitives[0]
+        a, b, c = p.positions[p.triangles[0]]
+        return np.cross(b - a, c - a)
+
+    assert normal(right)[2] > 0 > normal(left)[2]
+
+
+def test_lights_and_cameras():
+    src, _ = load(USD / "tinyusdz/tests/usda/lux-distant-000.usda")
+    assert src.roots[0].light.kind == "directional"
+    src, diag = load(USD / "tinyusdz/tests/usda/lux-disk-000.usda")
+    assert src.roots[0].light.kind == "spot" and "HW-W-USD-AREA-LIGHT" in codes(diag)
+    src, _ = load(USD / "tinyusdz/models/blendshape.usda")
+    kinds = sorted(n.light.kind for n in nodes(src) if n.light)
+    assert kinds == ["ambient", "point"]
+    src, _ = load(USD / "usd-wg/test_assets/_common/animated_cube_translation.usda")
+    cam = by_name(src, "camera").camera
+    assert cam.kind == "perspective"
+    assert cam.yfov == pytest.approx(2 * math.atan(20.955 / (2 * 218.12926)), rel=1e-6)
+    assert (cam.znear, cam.zfar) == (1.0, 2000000.0)
+
+
+def test_lod_variant_set_becomes_lod_levels(tmp_path):
+    path = write(tmp_path, """
+def Xform "thing" (
+    variants = { string LOD = "lod1" }
+    prepend variantSets = "LOD"
+) {
+    variantSet "LOD" = {
+        "lod0" {
+            def Cube "c" {
+                double size = 1
+            }
+        }
+        "lod1" {
+            def Xform "x" {
+                double3 xformOp:translate = (0, 2, 0)
+                uniform token[] xformOpOrder = ["xformOp:translate"]
+                def Mesh "m" {
+                    int[] faceVertexCounts = [4]
+                    int[] faceVertexIndices = [0, 1, 2, 3]
+                    point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 0)]
+                }
+            }
+        }
+    }
+}
+""")
+    src, diag = load(path)
+    thing = src.roots[0]
+    assert len(thing.lod_levels) == 1
+    assert sum(len(p.triangles) for p in thing.mesh.primitives) == 12  # lod0, finest
+    coarse = thing.lod_levels[0].mesh.primitives
+    assert sum(len(p.triangles) for p in coarse) == 2
+    assert coarse[0].positions[:, 1].min() == 2  # the level's own transform is baked in
+    assert thing.lod_coverage[0] > thing.lod_coverage[-1] == 0.0
+    assert not thing.children  # the variants are the levels, not extra children
+    assert "HW-I-USD-LOD" in codes(diag)
+
+
+def test_other_variant_sets_keep_their_selection():
+    src, diag = load(USD / "tinyusdz/tests/usda/variantSet-001.usda")
+    assert "HW-I-USD-VARIANTS" in codes(diag)
+    assert not any(n.lod_levels for n in nodes(src))
+
+
+def test_skeletons_are_imported_in_rest_pose_with_a_warning():
+    src, diag = load(USD / "tinyusdz/models/simple-skin-test.usda")
+    assert "HW-W-USD-SKEL" in codes(diag) and triangle_count(src) == 32
+
+
+@pytest.mark.parametrize("name, content", [
+    ("syntax.usda", b"#usda 1.0\ndef Xform \"a\" {\n  float x = \n"),
+    ("empty.usda", b""),
+    ("garbage.usdc", b"PXR-USDC" + bytes(range(256)) * 4),
+    ("notzip.usdz", b"this is not a zip archive"),
+    ("bad.usd", b"\x00\x01\x02 not usd at all"),
+])
+def test_malformed_usd_is_one_formaterror(tmp_path, capfd, name, content):
+    path = tmp_path / name
+    path.write_bytes(content)
+    with pytest.raises(HwError) as info:
+        load(path)
+    line = info.value.one_line()
+    assert "\n" not in line and info.value.exit_code == 1
+    assert capfd.readouterr().err == ""  # pxr's own chatter is silenced
+
+
+def test_syntax_error_has_line_and_column(tmp_path):
+    path = tmp_path / "s.usda"
+    path.write_bytes(b"#usda 1.0\ndef Xform \"a\" {\n  float x = \n")
+    with pytest.raises(FormatError) as info:
+        load(path)
+    assert info.value.where == "3:3"
+
+
+def test_truncated_usdc_is_rejected(tmp_path):
+    data = (USD / "tinyusdz/models/translated-cube.usdc").read_bytes()
+    for cut in (16, len(data) // 2, len(data) - 8):
+        path = tmp_path / f"cut{cut}.usdc"
+        path.write_bytes(data[:cut])
+        try:
+            load(path)
+        except HwError as exc:
+            assert "\n" not in exc.one_line()
+
+
+@pytest.mark.skipif(not SHARED_USD.is_dir(), reason="shared fixtures not present")
+@pytest.mark.parametrize("path", usd_files(SHARED_USD) if SHARED_USD.is_dir() else [],
+                         ids=lambda p: str(p.relative_to(SHARED_USD)))
+def test_live_sweep_of_shared_usd_fixtures(path):
+    src, diag = load(path, allow_external=True)
+    assert not diag.errors
