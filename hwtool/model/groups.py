@@ -50,9 +50,11 @@ class Prototype(Located):
       those nodes are the parameters ("individual fields of nodes can be
       marked as parameters" -- hwtool parameterizes whole nodes, which covers
       any field of them).
-    - The prototype's translation and scale define its sphere of influence
-      (centre = translation, radius = scale, in the parent's units); an
-      Instance must lie inside it (spec 3.1), which validation checks.
+    - Its location scopes it (spec 3.1: "outside of this sphere the
+      prototype cannot be instanced"), but the spec gives the sphere no
+      radius; hwtool keeps the location and does not enforce a reach.
+    - Prototypes do not nest through arguments and do not instance
+      themselves, directly or through other prototypes (validation).
     """
 
     KIND = "Prototype"
