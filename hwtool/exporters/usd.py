@@ -1,0 +1,394 @@
+"""HoloWeb scene -> USD (`.usda` text, `.usdc`/`.usd` crate) through usd-core.
+
+The node tree comes from `scenetree.export_tree`.  Mapping:
+
+- stage: ``metersPerUnit = 0.01`` and ``upAxis = Y`` -- vworld centimetres,
+  +Y up (spec 4.1) need no conversion; `/World` (named after the HRoot when
+  it has a name) is the default prim; ``timeCodesPerSecond = 24`` with the
+  animation from time code 0 to one period of every loop;
+- each node is an Xform with ``translate``, ``orient`` and ``scale`` ops;
+  animated nodes carry time samples at every time their operators bend
+  (`scenetree.keyframe_times`), so USD's linear interpolation (slerp for
+  ``orient``) reproduces the HoloWeb operators exactly;
+- each Geom is a Mesh child prim (points, face counts/indices, vertex
+  normals, ``displayColor``/``displayOpacity``, ``primvars:st``) bound to a
+  UsdPreviewSurface material (diffuse = color x diffuse, metallic/roughness
+  as for glTF, emissive; texture images written beside the layer and read
+  by a UsdUVTexture); lines become BasisCurves, points Points;
+- a shared mesh (Prototype/Instance) is written once under `/World/Prototypes`
+  (a ``class`` prim) and referenced by each use, marked instanceable;
+- an LOD node gets a variant set ``LOD`` with one variant per level,
+  finest ``LOD0`` selected (the importer's convention), distances kept in
+  ``customData``;
+- lights: directional -> DistantLight, local -> SphereLight (treatAsPoint),
+  spot -> SphereLight with ShapingAPI (cone angle in degrees), ambient ->
+  DomeLight; switched-off lights are written invisible;
+- cameras: Camera prims with a 60 degree vertical field of view.
+
+Output is written atomically (the layer is exported to a temporary name in
+the target folder and renamed), deterministically (no timestamps, sorted
+data as usd-core writes it).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import write_bytes
+from ..diagnostics import Diagnostics
+from ..errors import HwIOError
+from ..model import LightType
+from .meshdata import image_mime, mesh_data
+from .scenetree import ExportNode, export_tree, keyframe_times, sample_node
+
+TIME_CODES_PER_SECOND = 24.0
+FOCAL_LENGTH = 20.0      # with the aperture below: 60 degrees vertical field of view
+CAMERA_FOV = math.radians(60.0)
+
+
+def write(scene, path, options, diag: Diagnostics) -> dict:
+    """Write `scene` as a USD layer at `path` (.usda text, .usdc/.usd binary)."""
+    from pxr import Sdf, Usd, UsdGeom
+
+    path = Path(path)
+    tree = export_tree(scene, diag)
+    stage = Usd.Stage.CreateInMemory()
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    stage.SetTimeCodesPerSecond(TIME_CODES_PER_SECOND)
+    stage.SetFramesPerSecond(TIME_CODES_PER_SECOND)
+    writer = _UsdWriter(stage, path, diag, tree.clip_length)
+    root_name = _identifier(tree.name) if tree.name else "World"
+    world = UsdGeom.Xform.Define(stage, Sdf.Path(f"/{root_name}"))
+    stage.SetDefaultPrim(world.GetPrim())
+    writer.root = world.GetPath()
+    names: set[str] = set()
+    for node in tree.roots:
+        writer.node(node, world.GetPath(), names)
+    if tree.clip_length > 0:
+        stage.SetStartTimeCode(0.0)
+        stage.SetEndTimeCode(tree.clip_length * TIME_CODES_PER_SECOND)
+    layer = stage.GetRootLayer()
+    for target, data in writer.files:
+        write_bytes(target, data)
+    if path.suffix.lower() == ".usda":
+        text = layer.ExportToString()
+        write_bytes(path, text.encode("utf-8"))
+    else:
+        _export_binary(layer, path)
+    return writer.stats
+
+
+def _export_binary(layer, path: Path) -> None:
+    directory = path.parent if str(path.parent) else Path(".")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".usdc", dir=directory)
+    os.close(fd)
+    try:
+        if not layer.Export(tmp, args={"format": "usdc"}):
+            raise HwIOError("usd-core could not write the layer", code="HW-E-IO-WRITE", file=str(path))
+        with open(tmp, "rb") as handle:
+            data = handle.read()
+    finally:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+    write_bytes(path, data)
+
+
+def _identifier(name: str) -> str:
+    from pxr import Tf
+
+    ident = Tf.MakeValidIdentifier(name or "node")
+    return ident or "node"
+
+
+def _unique(name: str, taken: set[str]) -> str:
+    base = _identifier(name)
+    out, k = base, 1
+    while out in taken:
+        out = f"{base}_{k}"
+        k += 1
+    taken.add(out)
+    return out
+
+
+class _UsdWriter:
+    def __init__(self, stage, path: Path, diag: Diagnostics, clip_length: float):
+        self.stage = stage
+        self.path = path
+        self.diag = diag
+        self.length = clip_length
+        self.root = None
+        self.files: list[tuple[Path, bytes]] = []
+        self.materials: dict = {}
+        self.images: dict = {}
+        self.prototypes: dict = {}
+        self.stats = {"prims": 0, "meshes": 0, "triangles": 0, "lights": 0, "cameras": 0,
+                      "materials": 0, "animated_xforms": 0, "lod_variant_sets": 0}
+
+    # -- hierarchy
+    def node(self, node: ExportNode, parent, names: set[str]):
+        from pxr import UsdGeom
+
+        if node.camera is not None and not node.children and not node.primitives:
+            prim_path = parent.AppendChild(_unique(node.name, names))
+            self.camera(node, prim_path)
+            return
+        if node.light is not None and not node.children and not node.primitives:
+            prim_path = parent.AppendChild(_unique(node.name, names))
+            self.light(node, prim_path)
+            return
+        prim_path = parent.AppendChild(_unique(node.name, names))
+        xform = UsdGeom.Xform.Define(self.stage, prim_path)
+        self.stats["prims"] += 1
+        self.xform_ops(xform, node)
+        child_names: set[str] = set()
+        if node.lod_levels:
+            self.lod(node, xform, child_names)
+        else:
+            self.content(node, prim_path, child_names)
+        if node.visibility:
+            attr = xform.CreateVisibilityAttr()
+            for t, shown in node.visibility:
+                attr.Set(UsdGeom.Tokens.inherited if shown else UsdGeom.Tokens.invisible,
+                         t * TIME_CODES_PER_SECOND)
+
+    def content(self, node: ExportNode, prim_path, names: set[str]) -> None:
+        if node.primitives:
+            self.mesh_use(node, prim_path, names)
+        if node.light is not None:
+            self.light(node, prim_path.AppendChild(_unique(node.name + "_light", names)), own=False)
+        if node.camera is not None:
+            self.camera(node, prim_path.AppendChild(_unique(node.name + "_camera", names)), own=False)
+        for child in node.children:
+            self.node(child, prim_path, names)
+
+    def xform_ops(self, xform, node: ExportNode) -> None:
+        from pxr import Gf, UsdGeom
+
+        g = node.transform.normalized() if not node.operators else node.local_genori(0.0).normalized()
+        translate = xform.AddTranslateOp(UsdGeom.XformOp.PrecisionDouble)
+        orient = xform.AddOrientOp(UsdGeom.XformOp.PrecisionFloat)
+        scale = xform.AddScaleOp(UsdGeom.XformOp.PrecisionDouble)
+        if node.operators and self.length > 0:
+            keys = keyframe_times(node, self.length)
+            trans, rots, scales = sample_node(node, keys)
+            for (t, _), p, q, s in zip(keys, trans, rots, scales):
+                code = t * TIME_CODES_PER_SECOND
+                translate.Set(Gf.Vec3d(*map(float, p)), code)
+                orient.Set(Gf.Quatf(float(q[3]), float(q[0]), float(q[1]), float(q[2])), code)
+                scale.Set(Gf.Vec3d(float(s), float(s), float(s)), code)
+            self.stats["animated_xforms"] += 1
+            return
+        translate.Set(Gf.Vec3d(*g.translation))
+        x, y, z, w = g.rotation
+        orient.Set(Gf.Quatf(float(w), float(x), float(y), float(z)))
+        scale.Set(Gf.Vec3d(g.scale, g.scale, g.scale))
+
+    def lod(self, node: ExportNode, xform, names: set[str]) -> None:
+        prim = xform.GetPrim()
+        vset = prim.GetVariantSets().AddVariantSet("LOD")
+        levels = [node] + list(node.lod_levels)
+        for k, level in enumerate(levels):
+            vset.AddVariant(f"LOD{k}")
+        for k, level in enumerate(levels):
+            vset.SetVariantSelection(f"LOD{k}")
+            with vset.GetVariantEditContext():
+                level_names = set(names)
+                if k == 0:
+                    self.content(level, prim.GetPath(), level_names)
+                else:
+                    self.node(level, prim.GetPath(), level_names)
+        vset.SetVariantSelection("LOD0")
+        prim.SetCustomDataByKey("holoweb:lodDistances", [float(d) for d in node.lod_distances])
+        self.stats["lod_variant_sets"] += 1
+
+    # -- meshes
+    def mesh_use(self, node: ExportNode, prim_path, names: set[str]) -> None:
+        from pxr import Sdf
+
+        shared = isinstance(node.mesh_key, tuple) and node.mesh_key[:1] == ("prototype",)
+        if not shared:
+            self.mesh_prims(node, prim_path, names)
+            return
+        proto = self.prototypes.get(node.mesh_key)
+        if proto is None:
+            base = self.root.AppendChild("Prototypes")
+            if not self.stage.GetPrimAtPath(base):
+                self.stage.CreateClassPrim(base)
+            proto = base.AppendChild(_unique(node.mesh_name or "mesh", self.__dict__.setdefault("_pnames", set())))
+            self.stage.DefinePrim(proto, "Xform")
+            self.mesh_prims(node, proto, set())
+            self.prototypes[node.mesh_key] = proto
+        holder = self.stage.DefinePrim(prim_path.AppendChild(_unique(node.mesh_name or "mesh", names)), "Xform")
+        holder.GetReferences().AddInternalReference(Sdf.Path(proto))
+        holder.SetInstanceable(True)
+
+    def mesh_prims(self, node: ExportNode, prim_path, names: set[str]) -> None:
+        from pxr import Gf, Sdf, UsdGeom, Vt
+
+        for prim in node.primitives:
+            data = mesh_data(prim.geom)
+            if not len(data.positions):
+                continue
+            name = _unique(prim.geom.name or node.mesh_name or "mesh", names)
+            points = Vt.Vec3fArray.FromNumpy(np.asarray(data.positions, dtype=np.float32))
+            gprims = []
+            if len(data.triangles):
+                mesh = UsdGeom.Mesh.Define(self.stage, prim_path.AppendChild(name))
+                mesh.CreatePointsAttr(points)
+                mesh.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(
+                    np.full(len(data.triangles), 3, dtype=np.int32)))
+                mesh.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(
+                    np.asarray(data.triangles, dtype=np.int32).reshape(-1)))
+                mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+                if data.normals is not None:
+                    mesh.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(np.asarray(data.normals, np.float32)))
+                    mesh.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
+                gprims.append(mesh)
+                self.stats["meshes"] += 1
+                self.stats["triangles"] += len(data.triangles)
+            if len(data.lines):
+                curves = UsdGeom.BasisCurves.Define(self.stage, prim_path.AppendChild(
+                    _unique(name + "_lines", names)))
+                seg = np.asarray(data.lines, dtype=np.int64)
+                curves.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.asarray(data.positions[seg.reshape(-1)],
+                                                                           dtype=np.float32)))
+                curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(seg), 2, np.int32)))
+                curves.CreateTypeAttr(UsdGeom.Tokens.linear)
+                gprims.append(curves)
+            if len(data.points):
+                pts = UsdGeom.Points.Define(self.stage, prim_path.AppendChild(_unique(name + "_points", names)))
+                pts.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(
+                    np.asarray(data.positions[np.asarray(data.points)], dtype=np.float32)))
+                gprims.append(pts)
+            for gprim in gprims:
+                self.appearance(gprim, prim, data, gprim.GetPrim().GetTypeName() == "Mesh")
+
+    def appearance(self, gprim, prim, data, per_vertex: bool) -> None:
+        from pxr import Gf, Sdf, UsdGeom, UsdShade, Vt
+
+        api = UsdGeom.PrimvarsAPI(gprim)
+        geom = prim.geom
+        if data.colors is not None and per_vertex:
+            gprim.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).Set(
+                Vt.Vec3fArray.FromNumpy(np.asarray(data.colors[:, :3], np.float32)))
+            if data.colors.shape[1] == 4:
+                gprim.CreateDisplayOpacityPrimvar(UsdGeom.Tokens.vertex).Set(
+                    Vt.FloatArray.FromNumpy(np.asarray(data.colors[:, 3], np.float32)))
+        else:
+            gprim.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set([Gf.Vec3f(*map(float, geom.color))])
+            if geom.opacity < 1.0:
+                gprim.CreateDisplayOpacityPrimvar(UsdGeom.Tokens.constant).Set([float(geom.opacity)])
+        if data.texcoords is not None and per_vertex:
+            api.CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex).Set(
+                Vt.Vec2fArray.FromNumpy(np.asarray(data.texcoords, np.float32)))
+        material = self.material(prim, data)
+        if material is not None:
+            UsdShade.MaterialBindingAPI.Apply(gprim.GetPrim()).Bind(material)
+
+    def material(self, prim, data):
+        from pxr import Gf, Sdf, UsdShade
+
+        geom, mat, tex = prim.geom, prim.material, prim.texture
+        tex = tex if data.texcoords is not None else None
+        key = (id(mat), id(tex), tuple(geom.color), geom.opacity, data.colors is not None)
+        if key in self.materials:
+            return self.materials[key]
+        if mat is None and tex is None:
+            self.materials[key] = None
+            return None
+        looks = self.root.AppendChild("Looks")
+        name = _unique(mat.name if mat is not None and mat.name else "material",
+                       self.__dict__.setdefault("_mnames", set()))
+        material = UsdShade.Material.Define(self.stage, looks.AppendChild(name))
+        shader = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("PreviewSurface"))
+        shader.CreateIdAttr("UsdPreviewSurface")
+        color = np.asarray(geom.color, dtype=np.float64)
+        if mat is not None:
+            diffuse = color * np.asarray(mat.diffuse)
+            metallic = float(np.clip((1.0 - float(np.mean(mat.diffuse))) / 0.8, 0, 1))
+            roughness = float(np.clip(math.sqrt(math.sqrt(2.0 / (float(mat.shininess) + 2.0))), 0, 1))
+            shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(metallic)
+            shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(roughness)
+            shader.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*map(float, mat.emissive)))
+        else:
+            diffuse = color
+        shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*map(float, diffuse)))
+        shader.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(float(geom.opacity))
+        if tex is not None:
+            file_name = self.image(tex)
+            if file_name:
+                reader = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("stReader"))
+                reader.CreateIdAttr("UsdPrimvarReader_float2")
+                reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
+                texture = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("Texture"))
+                texture.CreateIdAttr("UsdUVTexture")
+                texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(file_name)
+                texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(
+                    reader.ConnectableAPI(), "result")
+                texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+                shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
+                    texture.ConnectableAPI(), "rgb")
+        material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+        self.materials[key] = material
+        self.stats["materials"] += 1
+        return material
+
+    def image(self, tex) -> str:
+        if id(tex) in self.images:
+            return self.images[id(tex)]
+        data = bytes(tex.image)
+        if not data:
+            self.images[id(tex)] = tex.uri
+            return tex.uri
+        ext = {"image/png": "png", "image/jpeg": "jpg", "image/gif": "gif"}.get(image_mime(data), "bin")
+        name = f"{self.path.stem}_{len(self.images)}.{ext}"
+        self.files.append((self.path.with_name(name), data))
+        self.images[id(tex)] = f"./{name}"
+        return self.images[id(tex)]
+
+    # -- lights and cameras
+    def light(self, node: ExportNode, prim_path, own: bool = True) -> None:
+        from pxr import Gf, UsdGeom, UsdLux
+
+        light = node.light
+        kind = light.light_type
+        if kind == LightType.DIRECTIONAL:
+            usd = UsdLux.DistantLight.Define(self.stage, prim_path)
+        elif kind == LightType.AMBIENT:
+            usd = UsdLux.DomeLight.Define(self.stage, prim_path)
+        else:
+            usd = UsdLux.SphereLight.Define(self.stage, prim_path)
+            usd.CreateTreatAsPointAttr(True)
+            usd.CreateRadiusAttr(0.0)
+            if kind == LightType.SPOT:
+                shaping = UsdLux.ShapingAPI.Apply(usd.GetPrim())
+                shaping.CreateShapingConeAngleAttr(float(math.degrees(light.angle)))
+                shaping.CreateShapingFocusAttr(float(light.exponent) / 128.0)
+        usd.CreateColorAttr(Gf.Vec3f(*map(float, light.color)))
+        usd.CreateIntensityAttr(1.0)
+        if not light.enabled:
+            UsdGeom.Imageable(usd.GetPrim()).CreateVisibilityAttr(UsdGeom.Tokens.invisible)
+        if own:
+            self.xform_ops(UsdGeom.Xformable(usd.GetPrim()), node)
+        self.stats["lights"] += 1
+
+    def camera(self, node: ExportNode, prim_path, own: bool = True) -> None:
+        from pxr import UsdGeom
+
+        cam = UsdGeom.Camera.Define(self.stage, prim_path)
+        cam.CreateFocalLengthAttr(FOCAL_LENGTH)
+        aperture = 2.0 * FOCAL_LENGTH * math.tan(CAMERA_FOV / 2)
+        cam.CreateVerticalApertureAttr(float(aperture))
+        cam.CreateHorizontalApertureAttr(float(aperture * 16.0 / 9.0))
+        cam.CreateClippingRangeAttr((1.0, 1.0e7))
+        if own:
+            self.xform_ops(cam, node)
+        self.stats["cameras"] += 1
