@@ -121,16 +121,15 @@ class SourceCamera:
 
 @dataclasses.dataclass(eq=False)
 class BakedFrames:
-    """Deforming animation (skin, morph) sampled at `times`: one mesh per frame.
+    """Deforming animation (skin, morph) sampled at `times` (seconds): one mesh per frame.
 
-    `world_space`: the frames are already in scene coordinates (skinned
-    meshes ignore their node's transform, glTF 2.0 section 3.7.3), so they are
-    placed under the root instead of under their node.
+    The frames are in the node's local frame.  Skinned meshes ignore their
+    node's transform (glTF 2.0, skins), so importers bake them in scene
+    coordinates and hang them on a new root node with an identity matrix.
     """
 
     times: np.ndarray
     frames: list[SourceMesh]
-    world_space: bool = False
 
 
 @dataclasses.dataclass(eq=False)
@@ -139,10 +138,13 @@ class SourceNode:
 
     `matrix` is the local rest transform.  `tracks` animate ``translation``,
     ``rotation`` and ``scale`` (they replace the rest value of that part while
-    the clip plays).  `instances` (EXT_mesh_gpu_instancing, PointInstancer) are
-    extra local matrices, each drawing `mesh` once more.  `lod_levels` are
-    alternative nodes for this one, finest first, with `lod_coverage` screen
-    coverages (MSFT_lod; fraction of the image height, decreasing).
+    the clip plays).  `instances` (EXT_mesh_gpu_instancing, PointInstancer): when
+    given, `mesh` is drawn once per instance matrix (relative to the node)
+    instead of once at the node.  `lod_levels` are coarser alternatives for
+    this node (same parent), finest first; `lod_coverage[i]` is the screen
+    coverage (fraction of the image height) below which level i gives way to
+    level i + 1, decreasing (MSFT_lod; missing values: halving).  `baked`:
+    deforming animation frames drawn instead of `mesh`.
     """
 
     name: str = ""

@@ -1,0 +1,216 @@
+"""glTF mesh primitives to `SourcePrimitive`s: every primitive mode, Draco, morph targets, skins.
+
+- Modes (glTF 2.0 section 3.7.2.1): POINTS, LINES, LINE_LOOP, LINE_STRIP,
+  TRIANGLES, TRIANGLE_STRIP (odd triangles re-wound so all stay
+  counter-clockwise), TRIANGLE_FAN; indexed or not.  Degenerate triangles
+  (a repeated index) are dropped.
+- Attributes: POSITION, NORMAL, TEXCOORD_0 (v flipped to the OpenGL origin
+  at the image's lower left, as HoloWeb textures use), COLOR_0 (RGB or
+  RGBA, float or normalized integers); any integer or normalized type
+  (KHR_mesh_quantization).  Other attributes are reported once and dropped.
+- KHR_draco_mesh_compression: the bufferView is decoded with DracoPy and its
+  attributes taken by their unique ids.
+- Morph targets and skins are kept as `Deform` data beside the primitive so
+  the importer can pose it at any time (`pose`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from ..diagnostics import Diagnostics
+from ..errors import FormatError, UnsupportedError
+from .gltf_accessors import normalized_to_float, read_accessor, ref
+from .scenebuild_source import SourcePrimitive
+
+MODES = {0: "POINTS", 1: "LINES", 2: "LINE_LOOP", 3: "LINE_STRIP", 4: "TRIANGLES",
+         5: "TRIANGLE_STRIP", 6: "TRIANGLE_FAN"}
+KNOWN_ATTRIBUTES = {"POSITION", "NORMAL", "TEXCOORD_0", "COLOR_0", "JOINTS_0", "WEIGHTS_0", "TANGENT"}
+
+
+@dataclasses.dataclass
+class Deform:
+    """What moves a primitive's vertices: morph target deltas and skin joints/weights."""
+
+    target_positions: list[np.ndarray] = dataclasses.field(default_factory=list)
+    target_normals: list[np.ndarray | None] = dataclasses.field(default_factory=list)
+    joints: np.ndarray | None = None    # (N, 4k) joint indices into the skin's joints
+    weights: np.ndarray | None = None   # (N, 4k)
+
+    @property
+    def morphs(self) -> bool:
+        return bool(self.target_positions)
+
+
+def read_primitive(asset, mesh_index: int, prim_index: int, material_count: int,
+                   diag: Diagnostics, reported: set) -> tuple[SourcePrimitive | None, Deform]:
+    """The primitive `prim_index` of mesh `mesh_index` and its deformation data."""
+    where = f"/meshes/{mesh_index}/primitives/{prim_index}"
+    prim = asset.raw["meshes"][mesh_index]["primitives"][prim_index]
+    if not isinstance(prim, dict) or not isinstance(prim.get("attributes"), dict):
+        raise FormatError("primitive has no attributes", code="HW-E-GLTF-SCHEMA", where=where)
+    attrs = prim["attributes"]
+    mode = prim.get("mode", 4)
+    if mode not in MODES:
+        raise FormatError(f"unknown primitive mode {mode!r}", code="HW-E-GLTF-SCHEMA", where=where + "/mode")
+    for name in sorted(set(attrs) - KNOWN_ATTRIBUTES):
+        if name not in reported:
+            reported.add(name)
+            diag.warn("HW-W-GLTF-ATTRIBUTE-DROPPED",
+                      f"vertex attribute {name} has no HoloWeb equivalent; dropped", where)
+    draco = (prim.get("extensions") or {}).get("KHR_draco_mesh_compression")
+    if draco is not None:
+        data, indices = _draco(asset, draco, where)
+    else:
+        if "POSITION" not in attrs:
+            raise FormatError("primitive has no POSITION", code="HW-E-GLTF-SCHEMA", where=where)
+        data = {name: read_accessor(asset, attrs[name], where=f"{where}/attributes/{name}")
+                for name in attrs if name in KNOWN_ATTRIBUTES}
+        indices = None
+        if prim.get("indices") is not None:
+            indices = read_accessor(asset, prim["indices"], normalize=False,
+                                    where=where + "/indices")[:, 0]
+    positions = np.asarray(data["POSITION"], dtype=np.float64)
+    if positions.shape[1] != 3:
+        raise FormatError("POSITION is not VEC3", code="HW-E-GLTF-ACCESSOR", where=where)
+    n = len(positions)
+    for name, arr in data.items():
+        if len(arr) != n:
+            raise FormatError(f"attribute {name} has {len(arr)} elements, POSITION has {n}",
+                              code="HW-E-GLTF-ACCESSOR", where=f"{where}/attributes/{name}")
+    if indices is None:
+        indices = np.arange(n, dtype=np.int64)
+    elif len(indices) and (indices.min() < 0 or indices.max() >= n):
+        raise FormatError(f"index {int(indices.max())} is past the {n} vertices",
+                          code="HW-E-GLTF-INDEX", where=where + "/indices")
+    out = SourcePrimitive(positions=positions)
+    if "NORMAL" in data and data["NORMAL"].shape[1] == 3:
+        nrm = np.asarray(data["NORMAL"], dtype=np.float64)
+        length = np.linalg.norm(nrm, axis=1, keepdims=True)
+        out.normals = nrm / np.where(length > 0, length, 1.0)
+    if "TEXCOORD_0" in data and data["TEXCOORD_0"].shape[1] == 2:
+        uv = np.asarray(data["TEXCOORD_0"], dtype=np.float64).copy()
+        uv[:, 1] = 1.0 - uv[:, 1]
+        out.texcoords = uv
+    if "COLOR_0" in data and data["COLOR_0"].shape[1] in (3, 4):
+        out.colors = np.clip(np.asarray(data["COLOR_0"], dtype=np.float64), 0.0, 1.0)
+    material = prim.get("material")
+    if material is not None:
+        ref(range(material_count), material, "material", where + "/material")
+        out.material = material
+    _set_topology(out, MODES[mode], indices)
+    deform = Deform()
+    for k, target in enumerate(prim.get("targets") or []):
+        twhere = f"{where}/targets/{k}"
+        if not isinstance(target, dict):
+            raise FormatError("morph target is not an object", code="HW-E-GLTF-SCHEMA", where=twhere)
+        dp = read_accessor(asset, target["POSITION"], where=twhere) if "POSITION" in target else np.zeros((n, 3))
+        dn = read_accessor(asset, target["NORMAL"], where=twhere) if "NORMAL" in target else None
+        if len(dp) != n or (dn is not None and len(dn) != n):
+            raise FormatError("morph target size differs from POSITION", code="HW-E-GLTF-ACCESSOR",
+                              where=twhere)
+        deform.target_positions.append(dp)
+        deform.target_normals.append(dn)
+    if "JOINTS_0" in data and "WEIGHTS_0" in data:
+        deform.joints = np.asarray(data["JOINTS_0"], dtype=np.int64)
+        deform.weights = np.asarray(data["WEIGHTS_0"], dtype=np.float64)
+    return out, deform
+
+
+def _set_topology(out: SourcePrimitive, mode: str, idx: np.ndarray) -> None:
+    idx = np.asarray(idx, dtype=np.int64)
+    if mode == "POINTS":
+        out.points = idx
+    elif mode == "LINES":
+        out.lines = idx[:len(idx) // 2 * 2].reshape(-1, 2)
+    elif mode == "LINE_STRIP":
+        out.lines = np.stack([idx[:-1], idx[1:]], axis=1) if len(idx) >= 2 else np.zeros((0, 2), np.int64)
+    elif mode == "LINE_LOOP":
+        out.lines = (np.stack([idx, np.roll(idx, -1)], axis=1) if len(idx) >= 2
+                     else np.zeros((0, 2), np.int64))
+    else:
+        if mode == "TRIANGLES":
+            tris = idx[:len(idx) // 3 * 3].reshape(-1, 3)
+        elif mode == "TRIANGLE_STRIP":
+            i = np.arange(max(len(idx) - 2, 0))
+            odd = i % 2 == 1
+            tris = np.stack([idx[i], idx[i + 1 + odd], idx[i + 2 - odd]], axis=1)
+        else:  # TRIANGLE_FAN
+            i = np.arange(1, max(len(idx) - 1, 1))
+            tris = np.stack([idx[i], idx[i + 1], np.full(len(i), idx[0] if len(idx) else 0)], axis=1) \
+                if len(idx) >= 3 else np.zeros((0, 3), np.int64)
+        keep = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+        out.triangles = tris[keep]
+
+
+def _draco(asset, ext: dict, where: str) -> tuple[dict, np.ndarray]:
+    """Decode a KHR_draco_mesh_compression bufferView to attribute arrays and indices."""
+    import DracoPy
+    if not isinstance(ext, dict) or not isinstance(ext.get("attributes"), dict):
+        raise FormatError("Draco extension without attributes", code="HW-E-GLTF-SCHEMA", where=where)
+    view = ref(asset.raw.get("bufferViews") or [], ext.get("bufferView"), "bufferView", where)
+    buffer = ref(asset.buffers, view.get("buffer"), "buffer", where)
+    start, length = view.get("byteOffset", 0), view.get("byteLength", 0)
+    if not isinstance(start, int) or not isinstance(length, int) or start + length > len(buffer):
+        raise FormatError("Draco bufferView runs past its buffer", code="HW-E-GLTF-BUFFERVIEW", where=where)
+    try:
+        mesh = DracoPy.decode(bytes(buffer[start:start + length]))
+    except Exception as exc:  # DracoPy raises its own and ValueError/RuntimeError types
+        raise FormatError(f"Draco data does not decode ({type(exc).__name__})", code="HW-E-GLTF-DRACO",
+                          where=where) from None
+    data = {}
+    for name, uid in ext["attributes"].items():
+        if name not in KNOWN_ATTRIBUTES:
+            continue
+        attr = mesh.get_attribute_by_unique_id(uid) if isinstance(uid, int) else None
+        if attr is None:
+            raise FormatError(f"Draco stream has no attribute id {uid!r} for {name}",
+                              code="HW-E-GLTF-DRACO", where=where)
+        values = np.asarray(attr["data"])
+        if values.dtype.kind in "iu" and name in ("NORMAL", "TEXCOORD_0", "COLOR_0", "WEIGHTS_0"):
+            values = normalized_to_float(values)
+        data[name] = values.reshape(len(values), -1).astype(np.float64 if values.dtype.kind == "f"
+                                                             or name != "JOINTS_0" else np.int64)
+    if "POSITION" not in data:
+        raise FormatError("Draco primitive has no POSITION", code="HW-E-GLTF-DRACO", where=where)
+    faces = getattr(mesh, "faces", None)
+    indices = np.asarray(faces, dtype=np.int64).ravel() if faces is not None and len(faces) else None
+    return data, indices
+
+
+def pose(prim: SourcePrimitive, deform: Deform, weights: np.ndarray | None,
+         joint_matrices: np.ndarray | None) -> SourcePrimitive:
+    """The primitive with morph `weights` applied, then skinned by (J, 4, 4) `joint_matrices`."""
+    positions = np.asarray(prim.positions, dtype=np.float64)
+    normals = prim.normals
+    if deform.morphs and weights is not None:
+        w = np.zeros(len(deform.target_positions))
+        w[:min(len(w), len(weights))] = np.asarray(weights, dtype=np.float64)[:len(w)]
+        positions = positions + np.tensordot(w, np.stack(deform.target_positions), axes=1)
+        if normals is not None and all(n is not None for n in deform.target_normals):
+            normals = normals + np.tensordot(w, np.stack(deform.target_normals), axes=1)
+    if joint_matrices is not None and deform.joints is not None:
+        joints, wts = deform.joints, deform.weights
+        if joints.max(initial=0) >= len(joint_matrices) or joints.min(initial=0) < 0:
+            raise FormatError("JOINTS_0 names a joint the skin does not have", code="HW-E-GLTF-SKIN")
+        total = wts.sum(axis=1, keepdims=True)
+        wts = wts / np.where(total > 0, total, 1.0)
+        blend = np.einsum("nk,nkij->nij", wts, joint_matrices[joints])  # (N, 4, 4)
+        positions = np.einsum("nij,nj->ni", blend[:, :3, :3], positions) + blend[:, :3, 3]
+        if normals is not None:
+            normals = np.einsum("nij,nj->ni", blend[:, :3, :3], normals)
+    if normals is not None:
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        normals = normals / np.where(length > 0, length, 1.0)
+    return dataclasses.replace(prim, positions=positions, normals=normals)
+
+
+def require_supported(raw: dict, supported: set[str]) -> None:
+    """Refuse assets that require an extension hwtool does not implement (exit code 4)."""
+    required = raw.get("extensionsRequired") or []
+    missing = sorted(set(e for e in required if isinstance(e, str)) - supported)
+    if missing:
+        raise UnsupportedError(f"required glTF extension(s) not supported: {', '.join(missing)}",
+                               code="HW-E-GLTF-EXTENSION", where="/extensionsRequired")

@@ -1,0 +1,605 @@
+"""Format-independent scene building: a `SourceScene` in, a HoloWeb `Scene` out.
+
+Every importer (glTF, OBJ, USD) describes its file with the dataclasses of
+`scenebuild_source` and calls `build_scene`; the mapping rules of issue 4
+live here once (documented in docs/import-mapping.md):
+
+- Units and axes (spec 4.1): every local matrix is conjugated by the source
+  -> vworld conversion C (uniform scale ``100 * meters_per_unit``, and a -90
+  degree turn about X for Z-up sources), geometry is multiplied by C, so the
+  hierarchy stays one-to-one with the source, in centimetres, +Y up, under one
+  HRoot at the origin.
+- Transforms (spec 4.2): `split_matrix` factors a matrix into a gen_ori
+  (translation, rotation, uniform scale) and a residual 3x3 (non-uniform or
+  negative scale, shear).  A residual is baked into the geometry below the
+  node (normals by the inverse transpose, winding flipped when it mirrors) and
+  pushed into the children's matrices, with a HW-W-NONUNIFORM-SCALE /
+  HW-W-NEGATIVE-SCALE / HW-W-SHEAR warning naming the node.
+- Reuse (spec 9.1): a mesh drawn by several nodes (with the same baked
+  residual) becomes one Prototype and an Instance per use.
+- Animation (spec 7.1-7.7): node tracks are resampled by `scenebuild_tracks`
+  to linear segments and become a PRPath/PPath/RPath and a Scaler, each the
+  first child of its own group (an outer group for translation+rotation, an
+  inner one for scale) with ELE_ANI_PRESENT|ELE_ANI_XFORM; color/opacity
+  tracks become Colorer/Opacator groups (ELE_ANI_ATTR).  Key time t maps to
+  alpha t / clip_length, forward_time = clip length, looped forward waveform
+  (one-shot forward with ``options.loop = False``).
+- Baked deformation (spec 7.10): `BakedFrames` become a TLoop group with one
+  child group per frame.
+- Lights, sky, fog (spec 8.3-8.8): at most eight Light aspects, numbered in
+  order, a Sky with the background color and a Fog, all under an
+  EnvironmentProximitySphere (first child of an "environment" group) whose
+  radius encloses the scene.
+- Cameras (spec 8.1-8.2): a TeleportTarget per camera; the first camera also
+  gets an AvatarSoul.
+- LOD (spec 7.13): `SourceNode.lod_levels` become an LOD group, children
+  coarsest first, switch distances from the screen coverages.
+
+The HoloWeb node construction is in `scenebuild_nodes`; the track resampling
+in `scenebuild_tracks`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..diagnostics import Diagnostics
+from ..errors import LimitError
+from ..options import ConvertOptions
+from . import scenebuild_nodes as hw
+from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMaterial,  # noqa: F401
+                                SourceMesh, SourceNode, SourcePrimitive, SourceScene,
+                                SourceTexture)
+from .scenebuild_tracks import Track, align_quaternions, dense_times, evaluate, linearize  # noqa: F401
+
+RESIDUAL_TOLERANCE = 1e-6  # |residual - I| below this counts as a plain gen_ori
+MAX_LIGHTS = 8             # spec 8.4: lights 0..7
+POSITION_TOLERANCE = 2e-4  # animation: fraction of the scene's bounding-box diagonal
+ROTATION_TOLERANCE = 0.1   # animation: degrees
+
+
+# --------------------------------------------------------------------------- transforms
+
+def conversion_matrix(meters_per_unit: float = 1.0, up_axis: str = "Y") -> np.ndarray:
+    """The 4x4 matrix taking source coordinates to vworld centimetres, +Y up (spec 4.1)."""
+    c = np.eye(4) * (100.0 * float(meters_per_unit))
+    c[3, 3] = 1.0
+    if up_axis.upper() == "Z":  # (x, y, z) -> (x, z, -y)
+        turn = np.array([[1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, -1.0, 0, 0], [0, 0, 0, 1.0]])
+        c = turn @ c
+    return c
+
+
+@dataclasses.dataclass(frozen=True)
+class SplitTransform:
+    """A matrix as gen_ori parts plus the residual that a gen_ori cannot hold."""
+
+    translation: np.ndarray   # (3,)
+    rotation: np.ndarray      # (3, 3) proper rotation
+    scale: float              # uniform, > 0
+    residual: np.ndarray      # (3, 3); identity when the matrix was a similarity
+
+    @property
+    def has_residual(self) -> bool:
+        return not np.allclose(self.residual, np.eye(3), rtol=0, atol=RESIDUAL_TOLERANCE)
+
+    def residual_kinds(self) -> list[str]:
+        """Which of 'negative', 'nonuniform', 'shear' the residual contains."""
+        kinds = []
+        q = self.residual
+        if np.linalg.det(q) < 0:
+            kinds.append("negative")
+        sym = 0.5 * (q + q.T)
+        eig = np.abs(np.linalg.eigvalsh(sym))
+        if np.ptp(eig) > 1e-6 * max(eig.max(), 1e-300):
+            offdiag = np.abs(q - np.diag(np.diag(q))).max()
+            kinds.append("shear" if offdiag > 1e-6 * np.abs(q).max() else "nonuniform")
+        return kinds
+
+
+def split_matrix(matrix: np.ndarray) -> SplitTransform:
+    """Factor ``matrix = T @ R @ (s * residual)`` by polar decomposition (spec 4.2).
+
+    The linear part A = R P with R a proper rotation and P symmetric (SVD);
+    s = |det A|^(1/3); residual = P / s has |det| 1 and is the identity exactly
+    when A is a rotation times a uniform positive scale.  A mirror (det < 0)
+    leaves a residual with det -1.
+    """
+    m = np.asarray(matrix, dtype=np.float64)
+    a = m[:3, :3]
+    u, sv, vt = np.linalg.svd(a)
+    r = u @ vt
+    if np.linalg.det(r) < 0:
+        u = u.copy()
+        u[:, -1] = -u[:, -1]
+        sv = sv.copy()
+        sv[-1] = -sv[-1]
+        r = u @ vt
+    p = vt.T @ np.diag(sv) @ vt
+    det = abs(float(np.prod(sv)))
+    s = det ** (1.0 / 3.0) if det > 0 else 0.0
+    residual = p / s if s > 0 else np.eye(3)
+    return SplitTransform(m[:3, 3].copy(), r, s, residual)
+
+
+def bake_linear(prim: SourcePrimitive, linear: np.ndarray) -> SourcePrimitive:
+    """`prim` with positions multiplied by the 3x3 `linear`; normals by its inverse
+    transpose (renormalized); triangle winding flipped when `linear` mirrors."""
+    linear = np.asarray(linear, dtype=np.float64)
+    positions = np.asarray(prim.positions, dtype=np.float64) @ linear.T
+    normals = prim.normals
+    if normals is not None:
+        inv_t = np.linalg.inv(linear).T
+        normals = np.asarray(normals, dtype=np.float64) @ inv_t.T
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        normals = normals / np.where(length > 0, length, 1.0)
+    triangles = prim.triangles
+    if triangles is not None and np.linalg.det(linear) < 0:
+        triangles = np.asarray(triangles)[:, [0, 2, 1]]
+    return dataclasses.replace(prim, positions=positions, normals=normals, triangles=triangles)
+
+
+def trs_matrices(translation: np.ndarray, rotation: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    """(K, 4, 4) matrices T @ R @ S from (K, 3) translations, (K, 4) xyzw quaternions, (K, 3) scales."""
+    q = np.asarray(rotation, dtype=np.float64)
+    q = q / np.maximum(np.linalg.norm(q, axis=1, keepdims=True), 1e-300)
+    x, y, z, w = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    rot = np.empty((len(q), 3, 3))
+    rot[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    rot[:, 0, 1] = 2 * (x * y - z * w)
+    rot[:, 0, 2] = 2 * (x * z + y * w)
+    rot[:, 1, 0] = 2 * (x * y + z * w)
+    rot[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    rot[:, 1, 2] = 2 * (y * z - x * w)
+    rot[:, 2, 0] = 2 * (x * z - y * w)
+    rot[:, 2, 1] = 2 * (y * z + x * w)
+    rot[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    out = np.zeros((len(q), 4, 4))
+    out[:, :3, :3] = rot * np.asarray(scale, dtype=np.float64)[:, None, :]
+    out[:, :3, 3] = translation
+    out[:, 3, 3] = 1.0
+    return out
+
+
+def matrix_to_trs(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(translation, xyzw quaternion, per-axis scale) of a T @ R @ S matrix (negative det on x)."""
+    m = np.asarray(matrix, dtype=np.float64)
+    a = m[:3, :3]
+    scale = np.linalg.norm(a, axis=0)
+    if np.linalg.det(a) < 0:
+        scale[0] = -scale[0]
+    rot = a / np.where(scale != 0, scale, 1.0)
+    return m[:3, 3].copy(), rotation_to_quat(rot), scale
+
+
+def rotation_to_quat(r: np.ndarray) -> np.ndarray:
+    """xyzw quaternion of a proper rotation matrix (Shepperd's method)."""
+    from ..model import quat
+    return np.asarray(quat.from_matrix3(np.asarray(r, dtype=np.float64).tolist()), dtype=np.float64)
+
+
+# --------------------------------------------------------------------------- the build
+
+def build_scene(source: SourceScene, options: ConvertOptions | None = None,
+                diag: Diagnostics | None = None):
+    """Map a `SourceScene` to a HoloWeb `Scene` by the rules in the module docstring.
+
+    The HRoot's children are, in order: Texture and Material nodes (indices
+    1.., referenced by Geoms), Prototypes of reused meshes, then the content:
+    the source's root nodes as Groups -- inside an "environment" Group whose
+    first child is an EnvironmentProximitySphere when the scene has lights,
+    a background or fog.
+    """
+    builder = _Builder(source, options or ConvertOptions(), diag if diag is not None else Diagnostics())
+    return builder.build()
+
+
+class _Slot:
+    """Placeholder for a mesh use in a children list, filled once reuse is known."""
+
+
+@dataclasses.dataclass
+class _Frame:
+    """Traversal state for one source node."""
+
+    node: SourceNode
+    out: list              # the children list the node's HoloWeb nodes go into
+    residual: np.ndarray   # 3x3 pushed down from the ancestors (in vworld axes)
+    world_scale: float     # uniform scale of the parent's frame in vworld cm per unit
+    where: str
+
+
+class _Builder:
+    def __init__(self, source: SourceScene, options: ConvertOptions, diag: Diagnostics):
+        self.src = source
+        self.options = options
+        self.diag = diag
+        self.conv = conversion_matrix(source.meters_per_unit, source.up_axis)
+        self.conv_inv = np.linalg.inv(self.conv)
+        self.unit_cm = 100.0 * float(source.meters_per_unit)
+        self.conv_rot = self.conv[:3, :3] / self.unit_cm
+        self.clip_length = source.clip_length if source.clip_length else _longest_track(source)
+        self.mesh_uses: list[tuple[list, _Slot, SourceMesh, np.ndarray, str]] = []
+        self.lights: list[tuple[list, SourceLight, float, str]] = []
+        self.cameras: list[tuple[list, SourceCamera, str]] = []
+        self.bounds = (np.full(3, -1.0), np.full(3, 1.0))
+        self.diagonal = 1.0
+        self.mat_index: list[int] = []
+        self.tex_index: list[int] = []
+        self.dropped_extras = 0
+
+    # -- entry
+    def build(self):
+        self.diagonal = max(self._estimate_bounds(), 1e-9)
+        appearance, self.mat_index, self.tex_index = hw.materials_and_textures(
+            self.src.materials, self.src.textures, self.diag)
+        content: list = []
+        self._walk([_Frame(n, content, np.eye(3), 1.0, n.path or f"/{n.name or i}")
+                    for i, n in reversed(list(enumerate(self.src.roots)))])
+        prototypes = self._place_meshes()
+        self._place_lights()
+        self._place_cameras()
+        content = self._environment(content)
+        self._report_extras()
+        return hw.scene(self.src.name, [*appearance, *prototypes, *content])
+
+    def _estimate_bounds(self) -> float:
+        """Bounding box of the rest-pose scene in vworld units; returns its diagonal."""
+        lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+        stack = [(n, self.conv) for n in self.src.roots]
+        while stack:
+            node, parent = stack.pop()
+            world = parent @ np.asarray(node.matrix, dtype=np.float64)
+            meshes = [node.mesh] if node.mesh is not None else []
+            if node.baked is not None and node.baked.frames:
+                meshes.append(node.baked.frames[0])
+            for mesh in meshes:
+                for prim in mesh.primitives:
+                    p = np.asarray(prim.positions, dtype=np.float64)
+                    if len(p):
+                        corners = np.array(np.meshgrid(*np.array([p.min(0), p.max(0)]).T)).reshape(3, -1).T
+                        wp = corners @ world[:3, :3].T + world[:3, 3]
+                        lo, hi = np.minimum(lo, wp.min(0)), np.maximum(hi, wp.max(0))
+            if not meshes:
+                lo, hi = np.minimum(lo, world[:3, 3]), np.maximum(hi, world[:3, 3])
+            stack.extend((c, world) for c in node.children + node.lod_levels)
+        if not np.all(np.isfinite(lo)):
+            return 100.0
+        self.bounds = (lo, hi)
+        return float(np.linalg.norm(hi - lo))
+
+    def _report_extras(self) -> None:
+        if self.dropped_extras:
+            self.diag.warn("HW-W-EXTRAS-DROPPED",
+                           f"extras of {self.dropped_extras} source object(s) dropped: the HoloWeb "
+                           f"object model has no component for application data")
+
+    # -- hierarchy
+    def _walk(self, stack: list[_Frame]) -> None:
+        count = 0
+        while stack:
+            frame = stack.pop()
+            count += 1
+            if count > self.options.limits.max_nodes:
+                raise LimitError(f"more than {self.options.limits.max_nodes} nodes",
+                                 code="HW-E-LIMIT-NODES", where=frame.where)
+            if frame.node.lod_levels:
+                self._lod(frame, stack)
+            else:
+                self._node(frame, stack)
+
+    def _node(self, frame: _Frame, stack: list[_Frame]) -> None:
+        node = frame.node
+        if node.extras:
+            self.dropped_extras += 1
+        local = self.conv @ np.asarray(node.matrix, dtype=np.float64) @ self.conv_inv
+        local[:3, :] = frame.residual @ local[:3, :]
+        split = split_matrix(local)
+        xform_tracks = [t for t in node.tracks if t.path in ("translation", "rotation", "scale")]
+        if xform_tracks and self.clip_length > 0:
+            group, inner = self._animated_group(node, xform_tracks, frame, split)
+        else:
+            group = hw.group(node.name, hw.gen_ori(split.translation, split.rotation, split.scale))
+            inner = group
+        if split.has_residual:
+            self._warn_residual(split, node, frame.where)
+        residual = split.residual if split.has_residual else np.eye(3)
+        frame.out.append(group)
+        world_scale = frame.world_scale * split.scale
+        if node.baked is not None:
+            self._baked(node, inner.children, residual, frame.where)
+        elif node.mesh is not None and node.instances:
+            self._instances(node, inner.children, residual, frame.where)
+        elif node.mesh is not None:
+            self._use_mesh(inner.children, node.mesh, residual, frame.where)
+        if node.light is not None:
+            self.lights.append((inner.children, node.light, world_scale, frame.where))
+        if node.camera is not None:
+            self.cameras.append((inner.children, node.camera, frame.where))
+        for i, child in reversed(list(enumerate(node.children))):
+            stack.append(_Frame(child, inner.children, residual, world_scale,
+                                child.path or f"{frame.where}/{child.name or i}"))
+
+    def _instances(self, node: SourceNode, out: list, residual: np.ndarray, where: str) -> None:
+        """One placed use of the node's mesh per instance matrix (EXT_mesh_gpu_instancing)."""
+        for k, extra in enumerate(node.instances):
+            m = self.conv @ np.asarray(extra, dtype=np.float64) @ self.conv_inv
+            m[:3, :] = residual @ m[:3, :]
+            s = split_matrix(m)
+            if s.has_residual:
+                self._warn_residual(s, node, f"{where} instance {k}")
+            holder = hw.group(f"{node.name}#{k}", hw.gen_ori(s.translation, s.rotation, s.scale))
+            out.append(holder)
+            self._use_mesh(holder.children, node.mesh, s.residual if s.has_residual else np.eye(3), where)
+
+    def _warn_residual(self, split: SplitTransform, node: SourceNode, where: str) -> None:
+        label = node.name or where
+        for kind in split.residual_kinds():
+            code, what = {"negative": ("HW-W-NEGATIVE-SCALE", "negative (mirroring) scale"),
+                          "nonuniform": ("HW-W-NONUNIFORM-SCALE", "non-uniform scale"),
+                          "shear": ("HW-W-SHEAR", "shear")}[kind]
+            self.diag.warn(code, f"baked {what} of node '{label}' into its geometry", where)
+
+    # -- transform animation
+    def _animated_group(self, node: SourceNode, tracks: list[Track], frame: _Frame,
+                        rest: SplitTransform):
+        """Groups with PRPath/PPath/RPath and Scaler operators for a TRS-animated node.
+
+        The outer group (named as the node) holds the base translation, rotation
+        and scale of the first sample and a path whose values are *relative*
+        to them (first point: zero offset, identity rotation), so it means the
+        same whether a browser reads PPath/RPath values as offsets from the
+        first point or from the group's transform (spec 7.4-7.6).  An inner
+        group ``<name>#scale`` carries a Scaler relative to the first scale.
+        """
+        rest_t, rest_q, rest_s = matrix_to_trs(np.asarray(node.matrix, dtype=np.float64))
+        times = dense_times(tracks, 0.0, self.clip_length)
+        k = len(times)
+        parts = {"translation": np.repeat(rest_t[None], k, 0), "rotation": np.repeat(rest_q[None], k, 0),
+                 "scale": np.repeat(rest_s[None], k, 0)}
+        for tr in tracks:
+            parts[tr.path] = evaluate(tr, times)
+        mats = self.conv[None] @ trs_matrices(parts["translation"], parts["rotation"], parts["scale"]) \
+            @ self.conv_inv[None]
+        mats[:, :3, :] = frame.residual[None] @ mats[:, :3, :]
+        residual = rest.residual if rest.has_residual else np.eye(3)
+        inv_res = np.linalg.inv(residual)
+        trans = mats[:, :3, 3].copy()
+        rots = np.empty((k, 3, 3))
+        scales = np.empty(k)
+        worst = 0.0
+        for i in range(k):
+            s = split_matrix(np.block([[mats[i, :3, :3] @ inv_res, np.zeros((3, 1))],
+                                       [np.zeros((1, 3)), np.ones((1, 1))]]))
+            rots[i], scales[i] = s.rotation, s.scale
+            worst = max(worst, float(np.abs(s.residual - np.eye(3)).max()))
+        label = node.name or frame.where
+        if worst > 1e-4:
+            self.diag.warn("HW-W-ANIMATED-NONUNIFORM-SCALE",
+                           f"animated non-uniform scale of node '{label}' approximated by a uniform "
+                           f"scale (largest residual {worst:.3g})", frame.where)
+        quats = align_quaternions(np.array([rotation_to_quat(r) for r in rots]))
+        moving_t = np.ptp(trans, axis=0).max() > 1e-9 * self.diagonal
+        moving_r = np.degrees(2 * np.arccos(np.clip(np.abs(quats @ quats[0]), 0, 1))).max() > 1e-6
+        moving_s = np.ptp(scales) > 1e-9 * np.abs(scales).max()
+        base = hw.gen_ori(trans[0], rots[0], scales[0])
+        if not (moving_t or moving_r or moving_s):
+            static = hw.group(node.name, base)
+            return static, static
+        group = hw.group(node.name, base)
+        alphas = times / self.clip_length
+        if moving_t or moving_r:
+            r0_inv = rots[0].T
+            offsets = (trans - trans[0]) @ r0_inv.T / scales[0]          # in the group's frame
+            rel_q = align_quaternions(np.array([rotation_to_quat(r0_inv @ r) for r in rots]))
+            tol = POSITION_TOLERANCE * self.diagonal / max(frame.world_scale * scales[0], 1e-300)
+            kind = "prpath" if moving_t and moving_r else "ppath" if moving_t else "rpath"
+            keep = {0, k - 1}
+            if moving_t:
+                keep |= _kept(alphas, linearize(alphas, offsets, tol)[0])
+            if moving_r:
+                keep |= _kept(alphas, linearize(alphas, rel_q, ROTATION_TOLERANCE, rotation=True)[0])
+            idx = np.array(sorted(keep))
+            values = [offsets[idx]] if moving_t else []
+            if moving_r:
+                values.append(rel_q[idx])
+            hw.attach_operator(group, hw.operator(kind, alphas[idx], np.concatenate(values, axis=1),
+                                                  self.clip_length, self.options.loop, name=f"{label} {kind}"),
+                               xform=True)
+        inner = group
+        if moving_s:
+            kept_a, kept_s = linearize(alphas, (scales / scales[0])[:, None], 1e-4, relative=True)
+            scaler = hw.operator("scaler", kept_a, kept_s, self.clip_length, self.options.loop,
+                                 name=f"{label} scale")
+            if moving_t or moving_r:
+                inner = hw.group(f"{node.name}#scale", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+                group.children.append(inner)
+                hw.attach_operator(inner, scaler, xform=True)
+            else:
+                hw.attach_operator(group, scaler, xform=True)
+        return group, inner
+
+    def _attribute_groups(self, prim: SourcePrimitive, label: str) -> list:
+        """Colorer/Opacator groups for a primitive's color/opacity tracks, outermost first."""
+        groups = []
+        for tr in prim.tracks:
+            if tr.path not in ("color", "opacity") or self.clip_length <= 0:
+                continue
+            times = dense_times([tr], 0.0, self.clip_length)
+            values = evaluate(tr, times)[:, :3 if tr.path == "color" else 1]
+            kept_a, kept_v = linearize(times / self.clip_length, values, 1.0 / 512)
+            kind = "colorer" if tr.path == "color" else "opacator"
+            g = hw.group(f"{label}#{tr.path}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+            hw.attach_operator(g, hw.operator(kind, kept_a, kept_v, self.clip_length, self.options.loop,
+                                              name=f"{label} {tr.path}"), xform=False)
+            groups.append(g)
+        return groups
+
+    # -- meshes
+    def _use_mesh(self, out: list, mesh: SourceMesh, residual: np.ndarray, where: str) -> None:
+        slot = _Slot()
+        out.append(slot)
+        self.mesh_uses.append((out, slot, mesh, residual, where))
+
+    def _place_meshes(self) -> list:
+        """Geoms for meshes used once; one Prototype + an Instance per use for reused ones."""
+        by_key: dict[tuple, list] = {}
+        for use in self.mesh_uses:
+            by_key.setdefault((id(use[2]), np.round(use[3], 9).tobytes()), []).append(use)
+        fills: dict[int, object] = {}
+        prototypes = []
+        lo, hi = self.bounds
+        center, radius = 0.5 * (lo + hi), max(float(np.linalg.norm(hi - lo)), 1.0) * 2.0
+        for uses in by_key.values():
+            _, slot, mesh, residual, where = uses[0]
+            if len(uses) == 1:
+                fills[id(slot)] = self._mesh_group(mesh, residual, where)
+                continue
+            proto = hw.prototype(mesh.name, self._mesh_nodes(mesh, residual, where), center, radius)
+            prototypes.append(proto)
+            for _, slot, _, _, _ in uses:
+                fills[id(slot)] = hw.instance(mesh.name, proto)
+        for out, _, _, _, _ in self.mesh_uses:
+            out[:] = [fills.get(id(n), n) if isinstance(n, _Slot) else n for n in out]
+            out[:] = [n for n in out if n is not None]
+        return prototypes
+
+    def _mesh_group(self, mesh: SourceMesh, residual: np.ndarray, where: str):
+        nodes = self._mesh_nodes(mesh, residual, where)
+        if not nodes:
+            return None
+        if len(nodes) == 1:
+            return nodes[0]
+        return hw.group(mesh.name, hw.gen_ori((0, 0, 0), np.eye(3), 1.0), None, nodes)
+
+    def _mesh_nodes(self, mesh: SourceMesh, residual: np.ndarray, where: str) -> list:
+        """One Geom per primitive (in Colorer/Opacator groups when its color is animated)."""
+        if mesh.extras:
+            self.dropped_extras += 1
+        linear = residual @ self.conv[:3, :3]
+        nodes = []
+        for i, prim in enumerate(mesh.primitives):
+            if prim.primitive_count() == 0:
+                self.diag.warn("HW-W-EMPTY-PRIMITIVE",
+                               f"primitive {i} of mesh '{mesh.name}' draws nothing; dropped", where)
+                continue
+            name = mesh.name if len(mesh.primitives) == 1 else f"{mesh.name}#{i}"
+            mat = prim.material if prim.material is not None and prim.material < len(self.mat_index) else None
+            mat_index = self.mat_index[mat] if mat is not None else 0
+            tex = self.src.materials[mat].texture if mat is not None else None
+            tex_index = self.tex_index[tex] if tex is not None and tex < len(self.tex_index) else 0
+            node = hw.geom(bake_linear(prim, linear), name, self.src.materials, self.options,
+                           mat_index, tex_index, self.diag)
+            for g in reversed(self._attribute_groups(prim, name)):
+                g.children.append(node)
+                node = g
+            nodes.append(node)
+        return nodes
+
+    def _baked(self, node: SourceNode, out: list, residual: np.ndarray, where: str) -> None:
+        """A TLoop group with one child group per baked frame (spec 7.10)."""
+        baked = node.baked
+        length = self.clip_length if self.clip_length > 0 else 1.0
+        group = hw.group(f"{node.name}#frames", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+        for i, mesh in enumerate(baked.frames):
+            nodes = self._mesh_nodes(mesh, residual, where)
+            group.children.append(hw.group(f"{node.name}#frame{i}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0),
+                                           None, nodes))
+        if len(baked.frames) > 1:
+            hw.attach_operator(group, hw.tloop(f"{node.name} frames", length, self.options.loop),
+                               xform=False, attribute=False)
+        out.append(group)
+
+    def _lod(self, frame: _Frame, stack: list[_Frame]) -> None:
+        """An LOD group (spec 7.13): the node and its coarser levels, coarsest first.
+
+        Level i is shown while the screen coverage of the node's bounding
+        sphere exceeds ``lod_coverage[i]`` at a 60 degree field of view:
+        ``distance_i = r / (coverage_i * tan(30 deg))``; the last level has no
+        far limit when its coverage is 0.
+        """
+        node = frame.node
+        levels = [dataclasses.replace(node, lod_levels=[], lod_coverage=[]), *node.lod_levels]
+        coverage = list(node.lod_coverage[:len(levels)])
+        while len(coverage) < len(levels):
+            coverage.append(coverage[-1] / 2 if coverage else 0.5)
+        radius = self._node_radius(node) * frame.world_scale
+        far = [radius / (c * math.tan(math.radians(30.0))) if c > 0 else 1e30 for c in coverage]
+        far = list(np.maximum.accumulate(far))  # coarser levels reach at least as far
+        distances = [far[-1], *far[-2::-1], 0.0]
+        group = hw.group(f"{node.name}#lod", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+        hw.attach_operator(group, hw.lod(f"{node.name} LOD", distances), xform=False, attribute=False)
+        frame.out.append(group)
+        # children coarsest first: the stack pops the last pushed first
+        for level in levels:
+            stack.append(_Frame(level, group.children, frame.residual, frame.world_scale,
+                                level.path or f"{frame.where}/{level.name}"))
+
+    def _node_radius(self, node: SourceNode) -> float:
+        pts = [np.asarray(p.positions, dtype=np.float64) for p in (node.mesh.primitives if node.mesh else [])
+               if len(p.positions)]
+        if not pts:
+            return 0.5 * self.diagonal
+        p = np.concatenate(pts) @ np.asarray(node.matrix, dtype=np.float64)[:3, :3].T
+        return 0.5 * float(np.linalg.norm(p.max(0) - p.min(0))) * self.unit_cm
+
+    # -- lights, cameras, environment
+    def _leaf_orientation(self):
+        """Leaf transform making a leaf look down -Z of the *source* node frame (see docs)."""
+        return hw.gen_ori((0, 0, 0), self.conv_rot, 1.0)
+
+    def _place_lights(self) -> None:
+        for i, (out, light, world_scale, where) in enumerate(self.lights):
+            if i >= MAX_LIGHTS:
+                self.diag.warn("HW-W-TOO-MANY-LIGHTS",
+                               f"light '{light.name or where}' dropped: HoloWeb has {MAX_LIGHTS} numbered "
+                               f"lights (spec 8.4)", where)
+                continue
+            node = hw.light(light, i, self.unit_cm, world_scale)
+            node.transform = self._leaf_orientation()
+            out.append(node)
+
+    def _place_cameras(self) -> None:
+        for i, (out, camera, where) in enumerate(self.cameras):
+            out.append(hw.teleport_target(camera, self._leaf_orientation()))
+            if i == 0:
+                out.append(hw.avatar_soul(camera, self._leaf_orientation()))
+
+    def _environment(self, content: list) -> list:
+        """Wrap the content in an environment group when there are aspects (spec 8.3-8.8)."""
+        aspects = []
+        if self.src.background is not None:
+            aspects.append(hw.sky(self.src.background))
+        if self.src.fog is not None:
+            _, near, far = self.src.fog
+            aspects.append(hw.fog(near * self.unit_cm, far * self.unit_cm))
+        if not aspects and not self.lights:
+            return content
+        lo, hi = self.bounds
+        center = 0.5 * (lo + hi)
+        radius = max(float(np.linalg.norm(hi - lo)), 100.0)  # the box's circumsphere, doubled
+        return [hw.environment(center, radius, aspects, content)]
+
+
+def _kept(alphas: np.ndarray, kept: np.ndarray) -> set[int]:
+    return set(np.searchsorted(alphas, kept).tolist())
+
+
+def _longest_track(source: SourceScene) -> float:
+    longest = 0.0
+    stack = list(source.roots)
+    while stack:
+        node = stack.pop()
+        tracks = list(node.tracks)
+        if node.mesh is not None:
+            tracks += [tr for prim in node.mesh.primitives for tr in prim.tracks]
+        for tr in tracks:
+            if len(tr.times):
+                longest = max(longest, float(np.max(tr.times)))
+        if node.baked is not None and len(node.baked.times):
+            longest = max(longest, float(node.baked.times[-1]))
+        stack.extend(node.children + node.lod_levels)
+    return longest
