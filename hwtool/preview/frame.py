@@ -26,8 +26,8 @@ class Surface:
     specular: tuple[float, float, float] = (0.0, 0.0, 0.0)
     emissive: tuple[float, float, float] = (0.0, 0.0, 0.0)
     shininess: float = 0.0
-    ambient_factor: float = 1.0  # ambient reflectance = ambient_factor x colour
-    diffuse_factor: float = 1.0  # diffuse reflectance = diffuse_factor x colour
+    ambient: tuple[float, float, float] = (1.0, 1.0, 1.0)  # ambient reflectance = ambient x colour
+    diffuse: tuple[float, float, float] = (1.0, 1.0, 1.0)  # diffuse reflectance = diffuse x colour
 
 
 @dataclasses.dataclass
@@ -94,15 +94,21 @@ class DepthCue:
         return self.front_scale + (self.rear_scale - self.front_scale) * t
 
 
+DEFAULT_BACKGROUND = (0.18, 0.2, 0.24)
+
+
 @dataclasses.dataclass
 class Environment:
     """The active aspects (spec 8.3-8.8), defaults where no sphere defines one."""
 
     lights: list[LightSource] = dataclasses.field(default_factory=list)
     ambient: tuple[float, float, float] = (0.2, 0.2, 0.2)  # global ambient (GL's default)
-    background: tuple[float, float, float] = (0.18, 0.2, 0.24)
+    background: tuple[float, float, float] = DEFAULT_BACKGROUND  # Sky colour, also the fog colour
+    background_ramp: tuple | None = None  # ((t, r, g, b), ...), t 0 = straight down, 1 = up
+    background_texture: tuple | None = None  # (TextureImage, BackgroundMapping value)
     fog: DepthCue | None = None
-    clip: tuple[float | None, float | None] = (None, None)  # front, rear distances if set
+    clip: tuple[float, float] | None = None  # front, rear distances from the eye
+    fade: tuple[tuple[float, float, float], float] | None = None  # colour, level
     sources: dict[str, str] = dataclasses.field(default_factory=dict)  # attribute -> node path
 
 

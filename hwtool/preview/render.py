@@ -19,6 +19,7 @@ import numpy as np
 
 from . import clip as clipping
 from . import raster
+from .background import background as background_image
 from .camera import Camera
 from .frame import Frame, Mesh
 from .shading import fog_factors, light_vertices, vertex_normals
@@ -81,8 +82,12 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
                          code="HW-E-PREVIEW-SIZE")
     env = frame.environment
     background = np.asarray(env.background, dtype=np.float32)
-    color = np.empty((sh, sw, 3), dtype=np.float32)
-    color[:] = background
+    backdrop = background_image(env, camera, width, height, k)
+    if backdrop is None:
+        color = np.empty((sh, sw, 3), dtype=np.float32)
+        color[:] = background
+    else:
+        color = np.ascontiguousarray(backdrop, dtype=np.float32)
     depth = np.ones((sh, sw), dtype=np.float32)
 
     eye = np.asarray(camera.eye, dtype=np.float64)
@@ -182,6 +187,9 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
         x, y, z, iw = to_screen(c)
         raster.draw_points(x, y, z, a, pts, color, depth, size_px=k, fog_color=fog_color)
 
+    if env.fade is not None:  # spec 8.3 fade: (1 - level) * scene + level * colour
+        fade_color, level = env.fade
+        color = color * (1.0 - level) + np.asarray(fade_color, dtype=np.float32) * level
     image = color.reshape(height, k, width, k, 3).mean(axis=(1, 3)) if k > 1 else color
     image = np.clip(image * 255.0 + 0.5, 0, 255).astype(np.uint8)
     stats["render_ms"] = round((time.perf_counter() - start) * 1000.0, 3)

@@ -45,8 +45,8 @@ def light_vertices(positions: np.ndarray, normals: np.ndarray, color: np.ndarray
                    global_ambient) -> np.ndarray:
     """(N, 3) lit colours.  positions are relative to the eye (world axes), lights too."""
     n = _unit(np.asarray(normals, dtype=np.float64))
-    ka = color * surface.ambient_factor
-    kd = color * surface.diffuse_factor
+    ka = color * np.asarray(surface.ambient, dtype=np.float64)
+    kd = color * np.asarray(surface.diffuse, dtype=np.float64)
     ks = np.asarray(surface.specular, dtype=np.float64)
     out = np.asarray(surface.emissive, dtype=np.float64) + ka * np.asarray(global_ambient, dtype=np.float64)
     view = _unit(-positions)
