@@ -451,12 +451,17 @@ def _face_primitive(data: ObjData, bucket: _Bucket, material: int | None, where:
             diag.warn("HW-W-OBJ-PARTIAL-ATTRIBUTE", f"only some face corners have {name}; "
                       f"{name} dropped for this part", where=where)
     keys = np.stack([v, t if use_t else np.zeros_like(v), n if use_n else np.zeros_like(v)], axis=1)
-    unique, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    span = keys.max(axis=0) + 1
+    if float(span[0]) * float(span[1]) * float(span[2]) < 2.0 ** 62:  # one int64 key: much faster
+        packed = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+        _, first, inverse = np.unique(packed, return_index=True, return_inverse=True)
+    else:
+        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
     order = np.argsort(first, kind="stable")  # vertices in order of first use
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     corner_vertex = rank[inverse.reshape(-1)]
-    unique = unique[order]
+    unique = keys[first[order]]
     corner_tris = triangulate(sizes, data.positions[v])
     triangles = corner_vertex[corner_tris]
     positions = data.positions[unique[:, 0]]

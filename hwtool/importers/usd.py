@@ -48,6 +48,7 @@ from ..diagnostics import Diagnostics
 from ..errors import HwError, LimitError
 
 MAX_SAMPLES = 4000  # time samples per animated prim
+MAX_FRAMES = 1000  # baked frames per deforming mesh
 LOD_NAME = re.compile(r"(^|[^a-z])(lod|levelofdetail|levels?_?of_?detail)", re.IGNORECASE)
 _SKIP_TYPES = {"Material", "Shader", "NodeGraph", "GeomSubset", "Skeleton", "SkelAnimation",
                "BlendShape", "RenderSettings", "RenderProduct", "RenderVar"}
@@ -78,7 +79,8 @@ class _UsdReader:
         self.geometry = MeshReader(diag, self.materials.material_of)
         self.mesh_cache: dict[str, object] = {}
         self.variant_key = ""  # set while reading inside a non-selected variant
-        self.tracks: list = []  # every xform track, times in time codes until `_retime`
+        self.tracks: list = []  # every track, times in time codes until `_retime`
+        self.baked: list = []  # BakedFrames, times in time codes until `_retime`
         self.node_count = 0
         self.warned: set[str] = set()
 
@@ -141,6 +143,8 @@ class _UsdReader:
         if prim.IsA(UsdGeom.Xformable):
             node.matrix, node.tracks = self._transform(prim)
         node.mesh = self._geometry(prim)
+        if node.mesh is not None and kind == "Mesh":
+            self._deformation(prim, node)
         if kind == "PointInstancer":
             self._point_instancer(prim, node)
         elif kind == "Camera":
@@ -177,6 +181,40 @@ class _UsdReader:
             prims = reader(prim, self.rest_time)
             self.mesh_cache[key] = SourceMesh(name=prim.GetName(), primitives=prims) if prims else None
         return self.mesh_cache[key]
+
+    def _deformation(self, prim, node) -> None:
+        """Time-sampled points: frames at `options.bake_fps` for a TLoop (spec 7.10), or rest pose."""
+        from pxr import Usd, UsdGeom
+
+        from .scenebuild_source import BakedFrames, SourceMesh
+
+        points = UsdGeom.Mesh(prim).GetPointsAttr()
+        samples = points.GetTimeSamples()
+        if len(samples) < 2:
+            return
+        where = str(prim.GetPath())
+        if not self.options.bake:
+            self.diag.warn("HW-W-USD-DEFORM", "deforming points not baked (--no-bake): rest pose",
+                           where)
+            return
+        lo, hi = self.meta["start"], self.meta["end"]
+        if lo is None or hi is None or hi <= lo:
+            lo, hi = float(samples[0]), float(samples[-1])
+        seconds = (hi - lo) / self.meta["tcps"]
+        count = int(round(seconds * self.options.bake_fps)) + 1
+        if count > MAX_FRAMES:
+            self.diag.warn("HW-W-USD-DEFORM", f"{count} frames at {self.options.bake_fps} fps "
+                           f"capped to {MAX_FRAMES}", where)
+            count = MAX_FRAMES
+        codes = np.linspace(lo, hi, max(count, 2))
+        frames = [SourceMesh(name=f"{prim.GetName()}@{c:g}",
+                             primitives=self.geometry.mesh(prim, Usd.TimeCode(float(c)),
+                                                           with_tracks=False))
+                  for c in codes]
+        node.baked = BakedFrames(times=codes.copy(), frames=frames)
+        node.mesh = None
+        self.baked.append(node.baked)
+        self.diag.info("HW-I-USD-DEFORM", f"deforming points baked to {len(frames)} frames", where)
 
     # -- transforms and their animation -------------------------------------------------------
     def _local(self, xformable, time) -> np.ndarray:
@@ -234,9 +272,13 @@ class _UsdReader:
         """Track times from time codes to seconds from the start; the clip length."""
         tcps = self.meta["tcps"]
         start, end = self.meta["start"], self.meta["end"]
-        if not self.tracks:
+        self.tracks.extend(self.geometry.tracks)
+        if not self.tracks and not self.baked:
             return None
-        t0 = start if start is not None else min(float(t.times[0]) for t in self.tracks)
+        firsts = [float(t.times[0]) for t in self.tracks] + [float(b.times[0]) for b in self.baked]
+        t0 = start if start is not None else min(firsts)
+        for b in self.baked:
+            b.times = (np.asarray(b.times, dtype=np.float64) - t0) / tcps
         for t in self.tracks:
             t.times = (np.asarray(t.times, dtype=np.float64) - t0) / tcps
             keep = t.times >= 0

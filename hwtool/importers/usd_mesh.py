@@ -35,6 +35,8 @@ def _array(value, width: int | None = None) -> np.ndarray | None:
     except (TypeError, ValueError):
         return None
     if width is not None:
+        if width == 1 and arr.ndim == 1:
+            arr = arr.reshape(-1, 1)
         if arr.size == 0 or arr.ndim != 2 or arr.shape[1] != width:
             return None
     return arr
@@ -89,9 +91,33 @@ class MeshReader:
         self.diag = diag
         self.material_of = material_of
         self.subdiv_seen = False
+        self.tracks: list = []  # colour/opacity tracks made, times in time codes
+
+    def attribute_tracks(self, prim) -> list:
+        """Tracks of time-sampled constant displayColor/displayOpacity (-> Colorer/Opacator)."""
+        from pxr import Usd, UsdGeom
+
+        from .scenebuild_tracks import Track
+
+        out = []
+        api = UsdGeom.PrimvarsAPI(prim)
+        for name, path, width in (("displayColor", "color", 3), ("displayOpacity", "opacity", 1)):
+            pv = api.GetPrimvar(name)
+            if not pv or pv.GetInterpolation() != "constant":
+                continue
+            samples = pv.GetAttr().GetTimeSamples()
+            if len(samples) < 2:
+                continue
+            values = [_array(pv.ComputeFlattened(Usd.TimeCode(t)), width) for t in samples]
+            if any(v is None for v in values):
+                continue
+            out.append(Track(path, np.asarray(samples, dtype=np.float64),
+                             np.stack([v[0] for v in values]), "LINEAR"))
+        self.tracks.extend(out)
+        return out
 
     # -- Mesh ---------------------------------------------------------------------------------
-    def mesh(self, prim, time) -> list:
+    def mesh(self, prim, time, with_tracks: bool = True) -> list:
         from pxr import UsdGeom
 
         from .polygons import triangulate
@@ -166,6 +192,7 @@ class MeshReader:
         tri_face = face_of_corner[corner_tris[:, 0]] if len(corner_tris) else np.zeros(0, np.int64)
 
         groups = self._subsets(prim, len(counts), where)
+        tracks = self.attribute_tracks(prim) if with_tracks else []
         prims = []
         for faces_mask, material in groups:
             tris = triangles[faces_mask[tri_face]] if faces_mask is not None else triangles
@@ -177,7 +204,7 @@ class MeshReader:
                 normals=None if normals is None else _unit(normals[used]),
                 colors=None if colors is None else colors[used],
                 texcoords=None if texcoords is None else texcoords[used],
-                material=material))
+                material=material, tracks=list(tracks)))
         return prims
 
     def _subsets(self, prim, n_faces: int, where: str):

@@ -378,3 +378,48 @@ def test_truncated_usdc_is_rejected(tmp_path):
 def test_live_sweep_of_shared_usd_fixtures(path):
     src, diag = load(path, allow_external=True)
     assert not diag.errors
+
+
+def test_deforming_points_are_baked_to_frames(tmp_path):
+    path = write(tmp_path, """(
+    startTimeCode = 0
+    endTimeCode = 24
+    timeCodesPerSecond = 24
+)
+def Mesh "m" {
+    int[] faceVertexCounts = [3]
+    int[] faceVertexIndices = [0, 1, 2]
+    point3f[] points.timeSamples = {
+        0: [(0, 0, 0), (1, 0, 0), (0, 1, 0)],
+        24: [(0, 0, 0), (3, 0, 0), (0, 1, 0)],
+    }
+}
+""")
+    src, _ = load(path, bake_fps=10.0)
+    node = src.roots[0]
+    assert node.mesh is None and len(node.baked.frames) == 11
+    assert node.baked.times[0] == 0 and node.baked.times[-1] == pytest.approx(1.0)
+    mid = node.baked.frames[5].primitives[0].positions
+    assert mid[:, 0].max() == pytest.approx(2.0)  # USD interpolates points linearly
+    src, diag = load(path, bake=False)
+    assert src.roots[0].mesh is not None and "HW-W-USD-DEFORM" in codes(diag)
+
+
+def test_display_color_time_samples_become_a_color_track(tmp_path):
+    path = write(tmp_path, """(
+    timeCodesPerSecond = 24
+)
+def Mesh "m" {
+    int[] faceVertexCounts = [3]
+    int[] faceVertexIndices = [0, 1, 2]
+    point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+    color3f[] primvars:displayColor.timeSamples = { 12: [(1, 0, 0)], 36: [(0, 0, 1)] }
+    float[] primvars:displayOpacity.timeSamples = { 12: [1], 36: [0.5] }
+}
+""")
+    src, _ = load(path)
+    prim = src.roots[0].mesh.primitives[0]
+    tracks = {t.path: t for t in prim.tracks}
+    assert tracks["color"].times.tolist() == [0.0, 1.0]  # time 0 = the first sample
+    assert tracks["color"].values.tolist() == [[1, 0, 0], [0, 0, 1]]
+    assert tracks["opacity"].values[:, 0].tolist() == [1.0, 0.5]
