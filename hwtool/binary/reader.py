@@ -41,13 +41,13 @@ def from_bytes(data: bytes | bytearray | memoryview, limits: Limits | None = Non
                                f"{layout.VERSION_MAJOR}.{layout.VERSION_MINOR}",
                                code="HW-E-HWB-VERSION", where=at_byte(4))
     body_end = size - layout.TRAILER.size
-    if count > limits.max_nodes:
-        raise LimitError(f"file declares {count} nodes; the cap is {limits.max_nodes}",
-                         code="HW-E-LIMIT-NODES", where=at_byte(8))
     if count * layout.RECORD.size > body_end - layout.HEADER.size:
         raise FormatError(f"file declares {count} nodes, but {body_end - layout.HEADER.size} "
                           f"bytes cannot hold that many {layout.RECORD.size}-byte records",
                           code="HW-E-HWB-COUNT", where=at_byte(8))
+    if count > limits.max_nodes:
+        raise LimitError(f"file declares {count} nodes; the cap is {limits.max_nodes}",
+                         code="HW-E-LIMIT-NODES", where=at_byte(8))
     if root_count > count or (count and not root_count):
         raise FormatError(f"file declares {root_count} roots for {count} nodes",
                           code="HW-E-HWB-COUNT", where=at_byte(12))

@@ -11,6 +11,7 @@ is used); children follow the components or mix with them.
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 from typing import Any
 
@@ -173,12 +174,14 @@ class Parser:
     def gen_ori(self):
         from ..model.transform import GenOri
         parts: dict[str, Any] = {}
+        if self.accept("ident", "identity"):
+            return GenOri()
         for key, n in (("translation", 3), ("rotation", 4), ("scale", 1)):
             if self.accept("ident", key):
                 values = self.reals(n, f"{key} value")
                 parts[key] = values[0] if n == 1 else values
         if not parts:
-            raise self.error(self.lx.peek(), "translation, rotation or scale")
+            raise self.error(self.lx.peek(), "identity, or translation, rotation and/or scale")
         return GenOri(**parts)
 
     def bracketed(self, item, what: str) -> list:
@@ -232,8 +235,11 @@ class Parser:
         try:
             return bytes(assemble([text for text, _ in lines]))
         except HwError as exc:
-            raise syntax_error(f"bad command listing: {exc.message}"
-                               + (f" ({exc.where})" if exc.where else ""), line, col) from None
+            # The listing counts its own lines from 1; say where that is in this file.
+            m = re.fullmatch(r"(\d+):(\d+)", exc.where or "")
+            if m and 1 <= int(m.group(1)) <= len(lines):
+                line, col = lines[int(m.group(1)) - 1][1], int(m.group(2))
+            raise syntax_error(f"bad command listing: {exc.message}", line, col) from None
 
     def value(self, comp, what: str):
         ct = comp.ctype
@@ -386,6 +392,10 @@ class Parser:
                                       else tok.text == "payload"):
                 self.component(frame, tok)
                 continue
+            if frame is not None and tok.text == "name":
+                raise syntax_error(f"expected a component of {frame.tok.text}, found 'name' (a name "
+                                   f"goes in the node header: {frame.tok.text} \"...\" {{)",
+                                   tok.line, tok.col)
             if frame is not None and not has_children(frame.cls):
                 raise syntax_error(f"expected a component of {frame.tok.text} "
                                    f"({', '.join(_fields(frame.cls))}) or '}}', found '{tok.text}'",

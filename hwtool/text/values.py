@@ -11,11 +11,10 @@ as itself.
 from __future__ import annotations
 
 import math
-import struct
 
 from ..errors import ValidationError
+from ..model.f32 import f32
 
-_F32 = struct.Struct(">f")
 _F32_CACHE: dict[float, str] = {}
 
 
@@ -36,16 +35,13 @@ def format_f32(x: float) -> str:
     if x != x:
         raise ValidationError("NaN cannot be written (not a valid component value)",
                               code="HW-E-HWT-NAN")
-    try:
-        v = _F32.unpack(_F32.pack(x))[0]
-    except OverflowError:
-        v = math.copysign(math.inf, x)
+    v = f32(x)
     if math.isinf(v) or v == 0.0:  # v is 0.0 when x underflows
         text = repr(v)
     else:
         for digits in range(1, 10):
             candidate = float(f"{v:.{digits}g}")
-            if _F32.unpack(_F32.pack(candidate))[0] == v:
+            if f32(candidate) == v:
                 text = repr(candidate)
                 break
         else:  # unreachable: 9 significant digits always round-trip a float32

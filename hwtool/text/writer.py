@@ -40,17 +40,37 @@ def _hex_block(data: bytes, indent: str) -> str:
         return "hex {}"
     inner = indent + INDENT
     body = "\n".join(inner + line for line in V.hex_lines(bytes(data)))
-    return f"hex {{  # {len(data)} bytes\n{body}\n{indent}}}"
+    return f"hex {{  # {_count(len(data), 'byte')}\n{body}\n{indent}}}"
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def _floats(fmt: Callable[[float], str]) -> Formatter:
     return lambda v, indent, ctx: " ".join(fmt(x) for x in v)
 
 
+_IDENTITY = "translation 0.0 0.0 0.0 rotation 0.0 0.0 0.0 1.0 scale 1.0"
+
+
 def _gen_ori(v, indent, ctx) -> str:
     t = " ".join(V.format_f64(x) for x in v.translation)
     r = " ".join(V.format_f32(x) for x in v.rotation)
-    return f"translation {t} rotation {r} scale {V.format_f64(v.scale)}"
+    text = f"translation {t} rotation {r} scale {V.format_f64(v.scale)}"
+    return "identity" if text == _IDENTITY else text
+
+
+def _ucoord(coord) -> str:
+    """Each axis as the model's shortest exact length with a unit (spec 4.1)."""
+    from ..model.ucoord import exact_cm, format_length_auto
+    parts = []
+    for raw in coord.raw:
+        try:
+            parts.append(format_length_auto(raw))
+        except HwError:  # the shortest text rounds out of range at the very edge: be exact
+            parts.append(exact_cm(raw))
+    return ", ".join(parts)
 
 
 def _records(layout: str) -> Formatter:
@@ -61,7 +81,7 @@ def _records(layout: str) -> Formatter:
             return "[]"
         inner = indent + INDENT
         lines = [f"{inner}({' '.join(f(x) for f, x in zip(fmts, row))})" for row in rows]
-        return f"[  # {len(rows)} rows\n" + "\n".join(lines) + f"\n{indent}]"
+        return f"[  # {_count(len(rows), 'row')}\n" + "\n".join(lines) + f"\n{indent}]"
     return fmt
 
 
@@ -85,7 +105,7 @@ def _geometry(cg, indent, ctx) -> str:
     if listing is None:
         lines.append(f"{inner}data {_hex_block(bytes(cg.data), inner)}")
     else:
-        lines.append(f"{inner}commands {{  # {len(cg.data)} bytes")
+        lines.append(f"{inner}commands {{  # {_count(len(cg.data), 'byte')}")
         lines.extend(inner + INDENT + line for line in listing)
         lines.append(f"{inner}}}")
     lines.append(f"{indent}}}")
@@ -104,7 +124,7 @@ def _listing(cg) -> list[str] | None:
         lines = listing.disassemble(cg)
         if listing.assemble(lines) != bytes(cg.data):
             return None
-    except HwError:
+    except Exception:  # noqa: BLE001 - any stream the listing cannot express stays hex, exactly
         return None
     if any(line.strip() == "}" or "\n" in line for line in lines):
         return None
@@ -127,7 +147,7 @@ def _formatter(ctype: CType, comp) -> Formatter:
         CType.COLOR3F: _floats(V.format_f32),
         CType.QUAT4F: _floats(V.format_f32),
         CType.GEN_ORI: _gen_ori,
-        CType.UCOORD: lambda v, i, c: v.to_text(),
+        CType.UCOORD: lambda v, i, c: _ucoord(v),
         CType.ENUM: lambda v, i, c: V.enum_name(comp.enum(v)),
         CType.FLAGS: lambda v, i, c: V.flags_text(v, comp.enum),
         CType.REF: lambda v, i, c: c.ref(v),

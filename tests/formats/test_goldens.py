@@ -1,0 +1,63 @@
+"""Golden files both ways: hand-written .hwt -> the stored .hwb, and .hwb -> canonical text."""
+
+from __future__ import annotations
+
+import pytest
+
+from hwtool.binary.reader import from_bytes
+from hwtool.binary.writer import to_bytes
+from hwtool.model import ALL_KINDS, Flags, HRoot
+from hwtool.text.parser import from_text
+from hwtool.text.writer import to_text
+
+NAMES = ["every_kind", "large_universe"]
+
+
+def _walk(scene):
+    stack = list(reversed(scene.roots))
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(reversed(getattr(node, "children", [])))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_text_compiles_to_golden_binary(fixtures_dir, name):
+    text = (fixtures_dir / "scenes" / f"{name}.hwt").read_text(encoding="utf-8")
+    golden = (fixtures_dir / "scenes" / f"{name}.hwb").read_bytes()
+    assert to_bytes(from_text(text)) == golden
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_golden_binary_gives_canonical_text(fixtures_dir, name):
+    golden = (fixtures_dir / "scenes" / f"{name}.hwb").read_bytes()
+    canonical = to_text(from_bytes(golden))
+    assert to_bytes(from_text(canonical)) == golden
+    assert to_text(from_text(canonical)) == canonical
+    # the hand-written file means the same scene as its canonical form
+    hand = (fixtures_dir / "scenes" / f"{name}.hwt").read_text(encoding="utf-8")
+    assert to_text(from_text(hand)) == canonical
+
+
+def test_every_kind_fixture_covers_every_kind_and_flag(fixtures_dir):
+    scene = from_bytes((fixtures_dir / "scenes" / "every_kind.hwb").read_bytes())
+    nodes = list(_walk(scene))
+    assert {type(n) for n in nodes} >= set(ALL_KINDS)
+    seen = Flags.NONE
+    for n in nodes:
+        seen |= n.flags
+    assert all(flag in seen for flag in Flags if flag)
+
+
+def test_large_universe_roots_are_light_years_apart(fixtures_dir):
+    from fractions import Fraction
+
+    from hwtool.model.ucoord import LY_CM, ONE_CM
+    scene = from_bytes((fixtures_dir / "scenes" / "large_universe.hwb").read_bytes())
+    sol, proxima = scene.roots
+    assert isinstance(sol, HRoot) and isinstance(proxima, HRoot)
+    # exact: 4.2465 ly in raw units, never through a float
+    assert proxima.position.x - sol.position.x == 42465 * LY_CM * ONE_CM // 10000
+    # -1e-30 cm rounded once to the nearest 2**-128 cm
+    assert proxima.position.y == round(Fraction(-1, 10 ** 30) * ONE_CM)
+    assert "4.2465 ly" in to_text(scene)
