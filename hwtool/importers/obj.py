@@ -467,8 +467,7 @@ def _face_primitive(data: ObjData, bucket: _Bucket, material: int | None, where:
     positions = data.positions[unique[:, 0]]
     texcoords = None
     if use_t:
-        st = data.texcoords[unique[:, 1]]
-        texcoords = np.stack([st[:, 0], 1.0 - st[:, 1]], axis=1)  # OBJ v up -> glTF v down
+        texcoords = data.texcoords[unique[:, 1]]  # v up, as SourceScene and HoloWeb want
     normals = data.normals[unique[:, 2]] if use_n else None
     colors = data.colors[unique[:, 0]] if data.colors is not None else None
     return SourcePrimitive(positions=positions, triangles=triangles.astype(np.int64),

@@ -25,8 +25,8 @@ HoloWeb mapping rules then live in `scenebuild` (docs/import-mapping.md, "USD"):
   ``intensity * 2^exposure``.  Cameras -> perspective (vertical aperture and
   focal length give the field of view) or orthographic.
 - A variant set whose name says LOD (``LOD``, ``lod``, ``levelOfDetail``...)
-  becomes LOD levels, one per variant in name order (finest first); each level
-  is flattened into one mesh.  Other variant sets keep their selection.
+  becomes LOD levels, one per variant in name order (finest first), each with
+  its own subtree.  Other variant sets keep their selection.
 - Units: metersPerUnit and upAxis go to scenebuild (Z-up turned to +Y up);
   an X-up stage is turned here.  Skinned meshes (UsdSkel) are imported in
   their rest pose with a warning; invisible prims and guide/proxy purposes are
@@ -359,21 +359,21 @@ class _UsdReader:
         levels = []
         from pxr import Usd
 
+        from .scenebuild_source import SourceNode
+
         predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
         with _session_edit(self.stage):
             for choice in choices:
                 vset.SetVariantSelection(choice)
                 self.variant_key = f"{prim.GetPath()}{{{lod_sets[0]}={choice}}}"
                 p = self.stage.GetPrimAtPath(prim.GetPath())
-                kids = []
-                for child in p.GetFilteredChildren(predicate):
-                    sub = self._template(child)
-                    if sub is not None:
-                        kids.append(sub)
-                levels.append(_flatten(f"{prim.GetName()} {choice}", kids, self._geometry(p)))
+                kids = [sub for sub in map(self._template, p.GetFilteredChildren(predicate))
+                        if sub is not None]
+                levels.append(SourceNode(name=f"{prim.GetName()} {choice}", mesh=self._geometry(p),
+                                         children=kids, path=f"{prim.GetPath()}{{{choice}}}"))
             vset.SetVariantSelection(selected)
             self.variant_key = ""
-        node.mesh = levels[0].mesh
+        node.mesh, node.children = levels[0].mesh, levels[0].children
         node.lod_levels = levels[1:]
         # USD has no switch distances: screen coverages halve per level; the last never culls
         node.lod_coverage = [0.5 ** (i + 1) for i in range(len(levels) - 1)] + [0.0]
@@ -481,25 +481,6 @@ def _copy_tree(node):
             dst.children.append(copy)
             stack.append((child, copy))
     return root
-
-
-def _flatten(name: str, nodes: list, own_mesh):
-    """One SourceNode whose mesh holds every primitive of `nodes` in the holder's frame."""
-    import dataclasses
-
-    from .scenebuild import bake_linear
-    from .scenebuild_source import SourceMesh, SourceNode
-
-    prims = list(own_mesh.primitives) if own_mesh is not None else []
-    stack = [(n, np.asarray(n.matrix, dtype=np.float64)) for n in nodes]
-    while stack:
-        n, m = stack.pop()
-        if n.mesh is not None:
-            for p in n.mesh.primitives:
-                baked = bake_linear(p, m[:3, :3])
-                prims.append(dataclasses.replace(baked, positions=baked.positions + m[:3, 3]))
-        stack.extend((c, m @ np.asarray(c.matrix, dtype=np.float64)) for c in n.children)
-    return SourceNode(name=name, mesh=SourceMesh(name=name, primitives=prims) if prims else None)
 
 
 def read(path: Path, options, diag: Diagnostics):

@@ -6,8 +6,8 @@ then corners with equal attributes are merged into vertices, so seams and hard
 edges stay sharp while smooth meshes keep one vertex per point.  Polygons are
 triangulated by `polygons.triangulate` (ear clipping for concave ones);
 ``orientation = "leftHanded"`` reverses the winding so front faces are
-counter-clockwise as the SourceScene wants.  ``st`` is flipped to the glTF
-convention (v down) that SourceScene uses.
+counter-clockwise as the SourceScene wants.  ``st`` keeps USD's v-up
+convention, which is SourceScene's (the glTF importer flips to it).
 
 A GeomSubset family ``materialBind`` splits a mesh into one primitive per
 subset (faces in no subset form one more).  Subdivision surfaces are imported
@@ -183,8 +183,6 @@ class MeshReader:
             c_c = np.concatenate([np.ones((len(o_c), 3)), o_c], axis=1)
         vertex_of_corner, vertex_point, attrs = _merge_corners(indices, [n_c, c_c, t_c])
         normals, colors, texcoords = attrs
-        if texcoords is not None:
-            texcoords = np.stack([texcoords[:, 0], 1.0 - texcoords[:, 1]], axis=1)
         positions = points[vertex_point]
         corner_tris = triangulate(counts, points[indices])
         triangles = vertex_of_corner[corner_tris]

@@ -180,10 +180,10 @@ def test_vertex_colors_and_w_components(tmp_path):
     p = primitives(src)[0]
     assert p.colors is not None and p.colors.shape == (len(p.positions), 3)
     assert np.all((p.colors >= 0) & (p.colors <= 1)) and len(np.unique(p.colors, axis=0)) > 1
-    src, _ = load_text(tmp_path, "v 1 2 3 0.5\nv 4 5 6 2\nv 7 8 10 1\nvt 0.25 0.5 1\nf 1/1 2/1 3/1\n")
+    src, _ = load_text(tmp_path, "v 1 2 3 0.5\nv 4 5 6 2\nv 7 8 10 1\nvt 0.25 0.75 1\nf 1/1 2/1 3/1\n")
     p = primitives(src)[0]
     assert p.positions.tolist() == [[1, 2, 3], [4, 5, 6], [7, 8, 10]]
-    assert p.texcoords[0].tolist() == [0.25, 0.5]  # OBJ v up -> v down: 1 - 0.5
+    assert p.texcoords[0].tolist() == [0.25, 0.75]  # v up kept (SourceScene's convention)
 
 
 def test_lines_and_points():

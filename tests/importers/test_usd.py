@@ -316,12 +316,14 @@ def Xform "thing" (
     src, diag = load(path)
     thing = src.roots[0]
     assert len(thing.lod_levels) == 1
-    assert sum(len(p.triangles) for p in thing.mesh.primitives) == 12  # lod0, finest
-    coarse = thing.lod_levels[0].mesh.primitives
-    assert sum(len(p.triangles) for p in coarse) == 2
-    assert coarse[0].positions[:, 1].min() == 2  # the level's own transform is baked in
+    # lod0 (finest) is the node itself: the cube under it
+    assert [c.name for c in thing.children] == ["c"]
+    assert len(thing.children[0].mesh.primitives[0].triangles) == 12
+    coarse = thing.lod_levels[0]
+    assert [c.name for c in coarse.children] == ["x"]
+    assert coarse.children[0].matrix[1, 3] == 2
+    assert len(coarse.children[0].children[0].mesh.primitives[0].triangles) == 2
     assert thing.lod_coverage[0] > thing.lod_coverage[-1] == 0.0
-    assert not thing.children  # the variants are the levels, not extra children
     assert "HW-I-USD-LOD" in codes(diag)
 
 
