@@ -21,6 +21,7 @@ from . import tables as _tables
 
 _apply_set_table = njit(cache=True)(_tables.apply_set_table)
 _wrap_relative = njit(cache=True)(_normals.wrap_relative)
+_unfold_normal = njit(cache=True)(_normals.unfold_normal)
 
 # error codes (decoder.ERRORS maps them to messages and HwError codes)
 OK = 0
@@ -31,6 +32,7 @@ E_BAD_NORMAL = 4
 E_SHORT_STRIP = 5
 E_BAD_ENTRY = 6
 E_EMPTY_SLOT = 7
+E_CAPACITY = 8          # output arrays too small: call again with max_events(nbits)
 
 # command kinds of the 8-bit header (section 3)
 K_VERTEX, K_NORMAL, K_COLOR, K_MESHREF, K_STATE, K_TABLE, K_PASS, K_NOOP, K_EOS, K_SKIP8, K_RESERVED = range(11)
@@ -41,6 +43,15 @@ EV_MESHREF = 1
 
 # per-vertex flag bits
 VF_TEX = 1
+
+
+@njit(cache=True)
+def unfold_normals(table, codes):
+    """(N, 3) float64 normals of (N, 4) codes (sextant, octant, u, v)."""
+    out = np.empty((codes.shape[0], 3), np.float64)
+    for i in range(codes.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2] = _unfold_normal(table, codes[i, 0], codes[i, 1], codes[i, 2], codes[i, 3])
+    return out
 
 
 @njit(cache=True)
@@ -122,22 +133,18 @@ def _entry(tables, table, h6):
 
 
 @njit(cache=True)
-def _grow(a, need):
-    if need <= a.shape[0]:
-        return a
-    shape = (max(need, 2 * a.shape[0]),) + a.shape[1:]
-    b = np.empty(shape, a.dtype)
-    b[:a.shape[0]] = a
-    return b
+def max_events(nbits):
+    """No stream of `nbits` bits outputs more vertices (every command has >= 8 bits)."""
+    return nbits // 8 + 2
 
 
 @njit(cache=True)
-def decode_stream(data, nbits, buffer_type):
+def decode_stream(data, nbits, buffer_type, cap_events):
     """Decode `nbits` bits of `data` (uint8, padded with >= 8 zero bytes).
 
-    buffer_type: 0 points, 1 lines, 2 triangles.  Returns a tuple, see decoder.py.
+    buffer_type: 0 points, 1 lines, 2 triangles.  Output arrays hold `cap_events`
+    vertex events; more stop with E_CAPACITY.  Returns a tuple, see decoder.py.
     """
-    cap_events = nbits // 8 + 2
     ev_bit = np.empty(cap_events, np.int64)
     ev_kind = np.empty(cap_events, np.int8)
     ev_rep = np.empty(cap_events, np.int8)
@@ -148,6 +155,7 @@ def decode_stream(data, nbits, buffer_type):
     vcol = np.empty((cap_events, 4), np.int32)
     vflag = np.empty(cap_events, np.int8)
     tris = np.empty((cap_events, 3), np.int32)
+    tri_mode = np.empty(cap_events, np.int8)    # rnt | rct << 1 | flipped << 2 (decoder.py replicates)
     lines = np.empty((cap_events, 2), np.int32)
     points = np.empty(cap_events, np.int32)
     tables = np.zeros((3, 64, 5), np.int64)
@@ -233,9 +241,8 @@ def decode_stream(data, nbits, buffer_type):
                 top = (top + 1) & 15
                 mb_pos[top, 0], mb_pos[top, 1], mb_pos[top, 2] = cx, cy, cz
                 mb_vertex[top] = -2      # set to the output vertex below
-            piece_bundled = (bnv, bcv)
             for piece in range(2):
-                if not piece_bundled[piece]:
+                if (piece == 0 and not bnv) or (piece == 1 and not bcv):
                     continue
                 h6 = next_header
                 piece_bit = next_bit
@@ -433,6 +440,9 @@ def decode_stream(data, nbits, buffer_type):
         if not emit:
             continue
         # ---- output one vertex (spec 12.12.1)
+        if n_ev >= cap_events:
+            status, err_bit = E_CAPACITY, ev_at
+            break
         flag = VF_TEX if tex else 0
         if color_seen:
             if tex:
@@ -452,11 +462,6 @@ def decode_stream(data, nbits, buffer_type):
                 if same:
                     vid = cand
         if vid < 0:
-            if n_v >= vpos.shape[0]:
-                vpos = _grow(vpos, n_v + 1)
-                vnrm = _grow(vnrm, n_v + 1)
-                vcol = _grow(vcol, n_v + 1)
-                vflag = _grow(vflag, n_v + 1)
             vid = n_v
             n_v += 1
             vpos[vid, 0], vpos[vid, 1], vpos[vid, 2] = cx, cy, cz
@@ -506,35 +511,11 @@ def decode_stream(data, nbits, buffer_type):
             else:
                 sa, sb, sc = sb, sc, vid
                 flip = 1 - flip
-            ta, tb = sa, sb
-            if rnt or rct:
-                # replicate the completing vertex's normal/color over the triangle (12.12.3)
-                for corner in range(2):
-                    src = ta if corner == 0 else tb
-                    need_n = rnt and (vnrm[src, 0] != vnrm[sc, 0] or vnrm[src, 1] != vnrm[sc, 1]
-                                      or vnrm[src, 2] != vnrm[sc, 2] or vnrm[src, 3] != vnrm[sc, 3])
-                    need_c = rct and (vcol[src, 0] != vcol[sc, 0] or vcol[src, 1] != vcol[sc, 1]
-                                      or vcol[src, 2] != vcol[sc, 2] or vcol[src, 3] != vcol[sc, 3])
-                    if need_n or need_c:
-                        vpos = _grow(vpos, n_v + 1)
-                        vnrm = _grow(vnrm, n_v + 1)
-                        vcol = _grow(vcol, n_v + 1)
-                        vflag = _grow(vflag, n_v + 1)
-                        for k in range(3):
-                            vpos[n_v, k] = vpos[src, k]
-                        for k in range(4):
-                            vnrm[n_v, k] = vnrm[sc, k] if need_n else vnrm[src, k]
-                            vcol[n_v, k] = vcol[sc, k] if need_c else vcol[src, k]
-                        vflag[n_v] = vflag[src]
-                        if corner == 0:
-                            ta = n_v
-                        else:
-                            tb = n_v
-                        n_v += 1
             if flip:
-                tris[n_tri, 0], tris[n_tri, 1], tris[n_tri, 2] = sc, tb, ta
+                tris[n_tri, 0], tris[n_tri, 1], tris[n_tri, 2] = sc, sb, sa
             else:
-                tris[n_tri, 0], tris[n_tri, 1], tris[n_tri, 2] = ta, tb, sc
+                tris[n_tri, 0], tris[n_tri, 1], tris[n_tri, 2] = sa, sb, sc
+            tri_mode[n_tri] = rnt | (rct << 1) | (flip << 2)
             n_tri += 1
     if status == OK and buffer_type == 2 and 0 < have < 3:
         status, err_bit = E_SHORT_STRIP, strip_bit
@@ -542,4 +523,4 @@ def decode_stream(data, nbits, buffer_type):
     return (status, err_bit, flags,
             ev_bit[:n_ev], ev_kind[:n_ev], ev_rep[:n_ev], ev_aux[:n_ev], ev_vertex[:n_ev],
             vpos[:n_v], vnrm[:n_v], vcol[:n_v], vflag[:n_v],
-            tris[:n_tri], lines[:n_line], points[:n_pt])
+            tris[:n_tri], tri_mode[:n_tri], lines[:n_line], points[:n_pt])

@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import FormatError, at_bit
 from ..model.geometry import BufferType, CompressedGeometry
-from .normals import decode_normals
+from .normals import normal_table
 
 # kernel status -> (HwError code, message)
 ERRORS = {
@@ -82,6 +82,37 @@ class DecodedGeometry:
         return len(self.positions)
 
 
+def replicate_over_triangles(vpos, vnrm, vcol, vflag, tris, tri_mode):
+    """rnt / rct (spec 12.12.3): give the other two corners of each such triangle the
+    normal / color of the vertex that completed it, as new vertices where they differ."""
+    rnt = (tri_mode & 1) != 0
+    rct = (tri_mode & 2) != 0
+    last = np.where((tri_mode & 4) != 0, 0, 2)          # corner of the completing vertex
+    rows = np.arange(len(tris))
+    done = tris[rows, last]
+    tris = tris.copy()
+    pieces = [vpos], [vnrm], [vcol], [vflag]
+    count = len(vpos)
+    for corner in range(3):
+        src = tris[:, corner]
+        new_n = np.where(rnt[:, None], vnrm[done], vnrm[src])
+        new_c = np.where(rct[:, None], vcol[done], vcol[src])
+        change = (corner != last) & ((new_n != vnrm[src]).any(1) | (new_c != vcol[src]).any(1))
+        idx = np.nonzero(change)[0]
+        if not len(idx):
+            continue
+        key = np.concatenate([vpos[src[idx]], new_n[idx], new_c[idx], vflag[src[idx], None]], axis=1)
+        uniq, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+        take = src[idx][first]
+        pieces[0].append(vpos[take])
+        pieces[1].append(new_n[idx][first])
+        pieces[2].append(new_c[idx][first])
+        pieces[3].append(vflag[take])
+        tris[idx, corner] = count + inverse.reshape(-1)
+        count += len(uniq)
+    return (*(np.concatenate(p) for p in pieces), tris)
+
+
 def _kernel():
     from . import decode_kernel
     return decode_kernel
@@ -108,18 +139,26 @@ def decode_bytes(data: bytes, buffer_type: int = BufferType.TRIANGLE, events: bo
     raw = np.frombuffer(bytes(data), dtype=np.uint8)
     padded = np.zeros(raw.size + 8, dtype=np.uint8)
     padded[:raw.size] = raw
+    kernel = _kernel()
+    nbits = 8 * raw.size
+    # A first guess at the output size keeps allocation small; rare dense streams run again.
+    result = kernel.decode_stream(padded, nbits, int(buffer_type), nbits // 20 + 64)
+    if result[0] == kernel.E_CAPACITY:
+        result = kernel.decode_stream(padded, nbits, int(buffer_type), kernel.max_events(nbits))
     (status, err_bit, flags, ev_bit, ev_kind, ev_rep, ev_aux, ev_vertex,
-     vpos, vnrm, vcol, vflag, tris, lines, points) = _kernel().decode_stream(padded, 8 * raw.size, int(buffer_type))
+     vpos, vnrm, vcol, vflag, tris, tri_mode, lines, points) = result
     if status:
         code, message = ERRORS[int(status)]
         raise FormatError(message, code=code, where=at_bit(int(err_bit)))
+    if tri_mode.any() and (tri_mode & 3).any():
+        vpos, vnrm, vcol, vflag, tris = replicate_over_triangles(vpos, vnrm, vcol, vflag, tris, tri_mode)
     normal_seen, color_plain_seen, tex_seen, cap_seen, bits_used = (int(f) for f in flags)
     out = DecodedGeometry(positions=vpos.astype(np.float64) / 32768.0, triangles=tris, lines=lines,
                           points=points, positions_fixed=vpos, vertex_order=ev_vertex,
                           replacement_codes=ev_rep, bits_used=bits_used)
     if normal_seen:
         out.normal_codes = vnrm
-        out.normals = decode_normals(vnrm[:, 0], vnrm[:, 1], vnrm[:, 2], vnrm[:, 3])
+        out.normals = _kernel().unfold_normals(normal_table(), vnrm)
     if color_plain_seen or tex_seen:
         out.colors_fixed = vcol
         is_tex = (vflag & 1) != 0

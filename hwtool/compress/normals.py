@@ -59,47 +59,45 @@ def decode_normals(sextant, octant, u, v) -> np.ndarray:
 
     u, v are on the 6-bit grid; entries outside the patch must have been
     rejected by the caller (the decoder does).  Special normals come out with
-    Java 3D's signed zeros.
+    Java 3D's signed zeros.  Runs `unfold_normal` compiled by numba.
     """
+    from .decode_kernel import unfold_normals
     sextant, octant, u, v = _as_int(sextant, octant, u, v)
-    uc = np.clip(u, 0, GRID)
-    vc = np.clip(v, 0, GRID)
-    t = normal_table()[uc, vc]
-    x, y, z = t[..., 0].copy(), t[..., 1].copy(), t[..., 2].copy()
-    m = (sextant & 4) != 0
-    x[m], z[m] = z[m], x[m].copy()
-    m = (sextant & 2) != 0
-    y[m], z[m] = z[m], y[m].copy()
-    m = (sextant & 1) != 0
-    x[m], y[m] = y[m], x[m].copy()
-    z = np.where((octant & 1) != 0, -z, z)
-    y = np.where((octant & 2) != 0, -y, y)
-    x = np.where((octant & 4) != 0, -x, x)
-    out = np.stack([x, y, z], axis=-1)
-    special = sextant >= 6
-    if special.any():
-        out[special] = special_normals(sextant[special], octant[special])
-    return out
+    shape = np.broadcast(sextant, octant, u, v).shape
+    codes = np.stack([np.broadcast_to(a, shape).reshape(-1) for a in (sextant, octant, u, v)], axis=1)
+    return unfold_normals(normal_table(), codes).reshape(shape + (3,))
 
 
-def special_normals(sextant, octant) -> np.ndarray:
-    """The special normals of sextants 6 and 7 (compressed-geometry.md 8.2)."""
-    sextant, octant = _as_int(sextant, octant)
-    out = np.zeros(sextant.shape + (3,), dtype=np.float64)
-    axis = (octant & 1) == 0
-    which = ((sextant & 1) << 1) | ((octant >> 2) & 1)     # 0 x, 1 y, 2/3 z
-    sign = np.where((octant & 2) != 0, -1.0, 1.0)
-    for k in range(3):
-        hit = (which == k) if k < 2 else (which >= 2)
-        out[..., k] = np.where(axis, np.where(hit, 1.0, 0.0) * sign, out[..., k])
-    diag = ~axis
-    sx = np.where((sextant & 1) != 0, -1.0, 1.0)
-    sy = np.where((octant & 4) != 0, -1.0, 1.0)
-    sz = np.where((octant & 2) != 0, -1.0, 1.0)
-    out[..., 0] = np.where(diag, sx * INV_SQRT3, out[..., 0])
-    out[..., 1] = np.where(diag, sy * INV_SQRT3, out[..., 1])
-    out[..., 2] = np.where(diag, sz * INV_SQRT3, out[..., 2])
-    return out
+def unfold_normal(table, sextant, octant, u, v):
+    """(x, y, z) of one encoded normal: table entry, reverse un-swap, signs; or a
+    special normal for sextant 6/7 (compressed-geometry.md 8.1-8.2).  Written
+    for numba (the decoder kernel compiles it)."""
+    if sextant >= 6:
+        if (octant & 1) == 0:                           # axis: 0 x, 1 y, 2/3 z
+            which = ((sextant & 1) << 1) | ((octant >> 2) & 1)
+            sign = -1.0 if (octant & 2) else 1.0
+            return ((1.0 if which == 0 else 0.0) * sign, (1.0 if which == 1 else 0.0) * sign,
+                    (1.0 if which >= 2 else 0.0) * sign)
+        return (-INV_SQRT3 if sextant & 1 else INV_SQRT3, -INV_SQRT3 if octant & 4 else INV_SQRT3,
+                -INV_SQRT3 if octant & 2 else INV_SQRT3)
+    uc = min(max(u, 0), GRID)
+    vc = min(max(v, 0), GRID)
+    x = table[uc, vc, 0]
+    y = table[uc, vc, 1]
+    z = table[uc, vc, 2]
+    if sextant & 4:
+        x, z = z, x
+    if sextant & 2:
+        y, z = z, y
+    if sextant & 1:
+        x, y = y, x
+    if octant & 1:
+        z = -z
+    if octant & 2:
+        y = -y
+    if octant & 4:
+        x = -x
+    return x, y, z
 
 
 def fold(normals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -177,30 +175,40 @@ def encode_normals(normals, bits: int = 6) -> tuple[np.ndarray, np.ndarray, np.n
     return sextant, octant, u, v
 
 
-def apply_relative(sextant: int, octant: int, u: int, v: int, du: int, dv: int):
+def wrap_relative(sextant, octant, u, v, du, dv):
     """Decoder semantics of a relative normal (compressed-geometry.md 8.3).
 
-    Returns the new (sextant, octant, u, v), or None when the result is not a
-    table point (both wraps negative, or still outside the patch after the wrap,
-    or a wrap out of a special normal) -- the decoder's FormatError cases.
+    Returns (ok, sextant, octant, u, v).  ok is False when the result is not a
+    table point: both wraps negative, still outside the patch after the wrap,
+    or a wrap out of a special normal (the decoder's FormatError cases).
+    Written for numba too: the decoder kernel compiles this very function.
     """
     u += du
     v += dv
     if u >= 0 and v >= 0 and u + v <= GRID:
-        return sextant, octant, u, v
+        return True, sextant, octant, u, v
     if sextant >= 6:
-        return None
+        return False, sextant, octant, u, v
     if u < 0 and v >= 0:
-        u, sextant = -u, int(FLIP_U[sextant])
+        u = -u
+        sextant = FLIP_U[sextant]
     elif u >= 0 and v < 0:
-        v, octant = -v, octant ^ int(FLIP_V_OCTANT[sextant])
+        v = -v
+        octant = octant ^ FLIP_V_OCTANT[sextant]
     elif u >= 0 and v >= 0:
-        u, v, sextant = GRID - u, GRID - v, int(FLIP_UV[sextant])
+        u = GRID - u
+        v = GRID - v
+        sextant = FLIP_UV[sextant]
     else:
-        return None
-    if u < 0 or v < 0 or u + v > GRID:
-        return None
-    return sextant, octant, u, v
+        return False, sextant, octant, u, v
+    ok = u >= 0 and v >= 0 and u + v <= GRID
+    return ok, sextant, octant, u, v
+
+
+def apply_relative(sextant: int, octant: int, u: int, v: int, du: int, dv: int):
+    """`wrap_relative` for Python callers: the new (sextant, octant, u, v) or None."""
+    ok, s, o, uu, vv = wrap_relative(sextant, octant, u, v, du, dv)
+    return (int(s), int(o), int(uu), int(vv)) if ok else None
 
 
 def relative_deltas(prev, nxt):
