@@ -527,8 +527,8 @@ def _material_of(mtl: MtlMaterial, texture: int | None):
     return SourceMaterial(
         name=mtl.name, base_color=(*mtl.diffuse, opacity), emissive=mtl.emissive or (0.0, 0.0, 0.0),
         metallic=0.0,
-        # Blinn-Phong exponent -> roughness (the usual 2/(Ns+2) Beckmann equivalence)
-        roughness=float(np.sqrt(2.0 / (max(shininess, 0.0) + 2.0))),
+        # the inverse of scenebuild's roughness -> exponent map (2 / r^4 - 2), so Ns survives
+        roughness=float((2.0 / (min(max(shininess, 0.0), 128.0) + 2.0)) ** 0.25),
         alpha_mode="BLEND" if opacity < 1.0 else "OPAQUE", texture=texture, extras=extras)
 
 
