@@ -122,9 +122,15 @@ def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: 
     need_abs = np.asarray(need_abs, dtype=np.int64)
     if need_rel.size == 0:
         return Table([], [], []), np.zeros(0, dtype=np.int64)
-    groups, inverse, group_counts = np.unique(np.stack([need_rel, need_abs], axis=1), axis=0,
-                                              return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
+    # group the elements by (need_rel, need_abs): a bincount over a combined key
+    key = (need_rel + 1) * 128 + (need_abs + 1)
+    hist = np.bincount(key)
+    present = np.nonzero(hist)[0]
+    groups = np.stack([present // 128 - 1, present % 128 - 1], axis=1)
+    group_counts = hist[present]
+    lookup = np.zeros(hist.shape[0], dtype=np.int64)
+    lookup[present] = np.arange(present.shape[0])
+    inverse = lookup[key]
     candidates = sorted({Token(False, int(r), shift) for r, _ in groups if r >= 0}
                         | {Token(True, int(a), shift) for _, a in groups if a >= 0},
                         key=lambda t: (t.absolute, t.n))
