@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 
-from ..errors import ValidationError
+from ..errors import HwError, ValidationError
 from ..model.f32 import f32
 
 _F32_CACHE: dict[float, str] = {}
@@ -101,3 +101,15 @@ def flags_text(value: int, enum_cls, lower: bool = False) -> str:
     if not names:
         return "none" if lower else "NONE"
     return " | ".join(names)
+
+
+def ucoord_text(coord) -> str:
+    """Each axis as the model's shortest exact length with a unit (spec 4.1)."""
+    from ..model.ucoord import exact_cm, format_length_auto
+    parts = []
+    for raw in coord.raw:
+        try:
+            parts.append(format_length_auto(raw))
+        except HwError:  # the shortest text rounds out of range at the very edge: be exact
+            parts.append(exact_cm(raw))
+    return ", ".join(parts)

@@ -61,18 +61,6 @@ def _gen_ori(v, indent, ctx) -> str:
     return "identity" if text == _IDENTITY else text
 
 
-def _ucoord(coord) -> str:
-    """Each axis as the model's shortest exact length with a unit (spec 4.1)."""
-    from ..model.ucoord import exact_cm, format_length_auto
-    parts = []
-    for raw in coord.raw:
-        try:
-            parts.append(format_length_auto(raw))
-        except HwError:  # the shortest text rounds out of range at the very edge: be exact
-            parts.append(exact_cm(raw))
-    return ", ".join(parts)
-
-
 def _records(layout: str) -> Formatter:
     fmts = [V.format_f32 if c == "f" else V.format_f64 for c in layout]
 
@@ -147,7 +135,7 @@ def _formatter(ctype: CType, comp) -> Formatter:
         CType.COLOR3F: _floats(V.format_f32),
         CType.QUAT4F: _floats(V.format_f32),
         CType.GEN_ORI: _gen_ori,
-        CType.UCOORD: lambda v, i, c: _ucoord(v),
+        CType.UCOORD: lambda v, i, c: V.ucoord_text(v),
         CType.ENUM: lambda v, i, c: V.enum_name(comp.enum(v)),
         CType.FLAGS: lambda v, i, c: V.flags_text(v, comp.enum),
         CType.REF: lambda v, i, c: c.ref(v),

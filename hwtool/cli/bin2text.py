@@ -1,0 +1,35 @@
+"""`hwtool bin2text IN.hwb -o OUT.hwt`: disassemble HoloWeb binary into canonical text.
+
+The input is always read as `.hwb` and the output is the canonical `.hwt`
+(components in declaration order, geometry as its command listing);
+`-o -` writes the text to stdout.  Without `-o` the output is the input's
+name with the `.hwt` extension.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .common import run
+
+
+@click.command(context_settings={"help_option_names": ["-h", "--help"]})
+@click.argument("source", type=click.Path(path_type=Path, dir_okay=False, allow_dash=False))
+@click.option("-o", "--output", "target", type=click.Path(path_type=Path, dir_okay=False, allow_dash=True),
+              default=None, help="Output .hwt file ('-' for stdout; default: SOURCE with .hwt).")
+@run
+def command(source, target):
+    """Disassemble the .hwb binary file SOURCE into canonical .hwt text (lossless).
+
+    \b
+      hwtool bin2text world.hwb -o world.hwt
+      hwtool bin2text world.hwb -o - | less
+    """
+    from ..binary.reader import read_file
+    from ..text.writer import write_file
+
+    scene = read_file(source)
+    write_file(scene, target if target is not None else source.with_suffix(".hwt"))
+    return 0
