@@ -44,7 +44,7 @@ from ..atomic import write_bytes
 from ..diagnostics import Diagnostics
 from ..model import LightType
 from .meshdata import as_png, image_mime, mesh_data
-from .scenetree import ExportNode, ExportTree, export_tree, keyframe_times, sample_node
+from .scenetree import ExportNode, ExportTree, export_tree, keyframe_times, sample_node, visibility_keys
 
 CM_TO_M = 0.01
 CAMERA_YFOV = math.radians(60.0)
@@ -400,7 +400,7 @@ class _Writer:
                 continue
             if node.operators:
                 self.transform_channels(node, target, length)
-            if node.visibility:
+            if node.switch is not None:
                 self.visibility_channel(node, target, length)
         if self.channels:
             self.lists["animations"].append({"name": "holoweb", "channels": self.channels,
@@ -426,7 +426,7 @@ class _Writer:
                                   "target": {"node": target, "path": path}})
 
     def visibility_channel(self, node: ExportNode, target: int, length: float) -> None:
-        steps = [(t, v) for t, v in node.visibility if 0 <= t <= length]
+        steps = visibility_keys(node, length)
         if not steps or all(v == steps[0][1] for _, v in steps) and steps[0][1]:
             return
         g = node.transform

@@ -32,7 +32,7 @@ from ..atomic import write_bytes, write_text
 from ..diagnostics import Diagnostics
 from ..model import Geom
 from .meshdata import image_mime, mesh_data
-from .scenetree import ExportNode, export_tree
+from .scenetree import ExportNode, export_tree, visibility_keys
 
 
 def write(scene, path, options, diag: Diagnostics) -> dict:
@@ -90,7 +90,7 @@ class _ObjWriter:
         self.out.write(f"mtllib {self.path.with_suffix('.mtl').name}\n")
 
     def node(self, node: ExportNode, parent: np.ndarray, prefix: str) -> None:
-        if node.visibility and not node.visibility[0][1]:
+        if node.switch is not None and not visibility_keys(node, 0.0)[0][1]:
             return
         world = parent @ node.local_matrix(0.0)
         name = f"{prefix}/{node.name}" if prefix else node.name or "node"

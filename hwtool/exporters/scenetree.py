@@ -68,7 +68,7 @@ class ExportNode:
     camera: object = None          # TeleportTarget or AvatarSoul
     lod_levels: list["ExportNode"] = dataclasses.field(default_factory=list)  # coarser, finest first
     lod_distances: tuple = ()      # the LOD operator's distances (spec 7.13)
-    visibility: list[tuple[float, bool]] | None = None   # TLoop frame: (time, shown) steps
+    switch: tuple | None = None    # TLoop frame: (operator, child index, parent's child count)
     children: list["ExportNode"] = dataclasses.field(default_factory=list)
     source: object = None
 
@@ -353,18 +353,26 @@ class _Builder:
         """Each frame a child node, visible while the TLoop shows it (spec 7.10)."""
         self.tloops.append(op)
         count = len(frames) + 1
-        times = sorted(set(_breakpoints(op, 0.0, max(_operator_span(op), 1e-9), switch_count=count)))
-        shown = [anim.tloop_index(anim.alpha(op, t), count) for t in times]
         for i, frame in enumerate(frames, start=1):
-            nodes = self.node(frame, ancestors) if not isinstance(frame, Geom) else []
             if isinstance(frame, Geom):
                 node = ExportNode(frame.name, source=frame)
                 self.add_primitive(node, frame, ancestors)
                 node.mesh_name, node.mesh_key = frame.name, (id(frame),)
                 nodes = [node]
+            else:
+                nodes = self.node(frame, ancestors)
             for node in nodes:
-                node.visibility = [(t, s == i) for t, s in zip(times, shown)]
+                node.switch = (op, i, count)
                 out.children.append(node)
+
+
+def visibility_keys(node: ExportNode, length: float) -> list[tuple[float, bool]]:
+    """(time, shown) steps over [0, length] of a TLoop frame node (spec 7.10)."""
+    if node.switch is None:
+        return []
+    op, index, count = node.switch
+    times = _breakpoints(op, 0.0, max(length, 1e-9), switch_count=count)
+    return [(t, anim.tloop_index(anim.alpha(op, t), count) == index) for t in times]
 
 
 def _operator_span(op) -> float:
@@ -424,7 +432,7 @@ def keyframe_times(node: ExportNode, length: float) -> list[tuple[float, float]]
 
     Where a value jumps (a loop snapping back), the key at the jump holds the
     value from the left (sampled just before it) and a second key a little
-    later holds the new value, since LINEAR channels cannot jump.
+    later (1e-4 s) holds the value there, since LINEAR channels cannot jump.
     """
     times = set()
     for op in node.operators:
@@ -440,8 +448,42 @@ def keyframe_times(node: ExportNode, length: float) -> list[tuple[float, float]]
         keys.append((t, before))
         after = t + 1e-4 * max(1.0, abs(t))
         if after < length:
-            keys.append((after, t))
-    return keys
+            keys.append((after, after))
+    return _split_wide_turns(node, keys)
+
+
+def _split_wide_turns(node: ExportNode, keys: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Add keys inside segments that turn by more than ~50 degrees.
+
+    glTF and USD slerp between keys along the shorter arc, which is
+    ambiguous at a half turn; HoloWeb's slerp runs between *control points*
+    (which may be half a turn apart).  Splitting at the model's own midpoint
+    values makes every segment short, and the chain of short slerps follows
+    the same great arc, so the result stays exact.
+    """
+    if not any(op.KIND in ("RPath", "PRPath") for op in node.operators):
+        return keys
+    out = [keys[0]]
+    for nxt in keys[1:]:
+        pending = [nxt]
+        while pending:
+            cur = out[-1]
+            b = pending[-1]
+            if b[1] - cur[1] < 0.5 * (b[0] - cur[0]) or b[0] - cur[0] < 1e-6:  # a jump, or too short
+                out.append(pending.pop())
+                continue
+            qa = _unit(node.local_genori(cur[1]).rotation)
+            qb = _unit(node.local_genori(b[1]).rotation)
+            if abs(float(qa @ qb)) >= 0.9:
+                out.append(pending.pop())
+                continue
+            pending.append((0.5 * (cur[0] + b[0]), 0.5 * (cur[1] + b[1])))
+    return out
+
+
+def _unit(q) -> np.ndarray:
+    q = np.asarray(q, dtype=np.float64)
+    return q / np.linalg.norm(q)
 
 
 def sample_node(node: ExportNode, keys: list[tuple[float, float]]):
@@ -450,7 +492,7 @@ def sample_node(node: ExportNode, keys: list[tuple[float, float]]):
     for _, t in keys:
         g = node.local_genori(t)
         trans.append(g.translation)
-        rots.append(g.normalized().rotation)
+        rots.append(_unit(g.rotation))
         scales.append(g.scale)
     rots = np.asarray(rots, dtype=np.float64)
     for i in range(1, len(rots)):  # keep consecutive quaternions in one hemisphere

@@ -44,7 +44,7 @@ from ..diagnostics import Diagnostics
 from ..errors import HwIOError
 from ..model import LightType
 from .meshdata import image_mime, mesh_data
-from .scenetree import ExportNode, export_tree, keyframe_times, sample_node
+from .scenetree import ExportNode, export_tree, keyframe_times, sample_node, visibility_keys
 
 TIME_CODES_PER_SECOND = 24.0
 FOCAL_LENGTH = 20.0      # with the aperture below: 60 degrees vertical field of view
@@ -153,9 +153,9 @@ class _UsdWriter:
             self.lod(node, xform, child_names)
         else:
             self.content(node, prim_path, child_names)
-        if node.visibility:
+        if node.switch is not None:
             attr = xform.CreateVisibilityAttr()
-            for t, shown in node.visibility:
+            for t, shown in visibility_keys(node, self.length):
                 attr.Set(UsdGeom.Tokens.inherited if shown else UsdGeom.Tokens.invisible,
                          t * TIME_CODES_PER_SECOND)
 
