@@ -1,0 +1,198 @@
+"""USD all the way to a HoloWeb Scene (scenebuild + codec) and through the CLI."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hwtool import api
+from hwtool.diagnostics import Diagnostics
+from hwtool.model.node import children_of
+from hwtool.options import ConvertOptions
+
+from .test_usd_import import CATALOG_TRIANGLES, USD, usd_files
+
+pytest.importorskip("hwtool.compress.geom", reason="codec encoder (make_geom) not available yet")
+
+
+def read(path: Path, **options):
+    diag = Diagnostics(echo=False)
+    return api.read_scene(path, ConvertOptions(**options), diag), diag
+
+
+def walk(scene):
+    stack = list(reversed(scene.roots))
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(reversed(children_of(node)))
+
+
+def kinds(scene, kind):
+    return [n for n in walk(scene) if type(n).__name__ == kind]
+
+
+def named(scene, name):
+    return next(n for n in walk(scene) if n.name == name)
+
+
+def decoded_triangles(scene) -> int:
+    """Triangles drawn: Geoms outside Prototypes, plus a Prototype's once per Instance."""
+    from hwtool.compress.geom import decode_geom
+
+    def tris(node):
+        return sum(len(decode_geom(g).triangles) for g in _geoms(node))
+
+    total = 0
+    for root in scene.roots:
+        for node in children_of(root):
+            if type(node).__name__ != "Prototype":
+                total += tris(node)
+    protos = {id(p): tris(p) for p in kinds(scene, "Prototype")}
+    for inst in kinds(scene, "Instance"):
+        total += protos[id(inst.prototype)]
+    return total
+
+
+def _geoms(node):
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if type(n).__name__ == "Geom":
+            yield n
+        if type(n).__name__ != "Prototype" or n is node:
+            stack.extend(children_of(n))
+
+
+@pytest.mark.parametrize("path", usd_files(USD), ids=lambda p: str(p.relative_to(USD)))
+def test_every_copied_usd_fixture_converts(path):
+    scene, diag = read(path, allow_external=True)
+    assert type(scene.roots[0]).__name__ == "HRoot"
+    assert not diag.errors
+    name = str(path.relative_to(USD))
+    if name in CATALOG_TRIANGLES:
+        assert decoded_triangles(scene) == CATALOG_TRIANGLES[name]
+
+
+def test_box_animated_operators_and_times():
+    scene, _ = read(USD / "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz")
+    ops = [n for n in walk(scene) if type(n).__name__ in ("PPath", "RPath", "PRPath")]
+    assert {type(o).__name__ for o in ops} == {"PPath", "RPath"}
+    for op in ops:
+        assert op.forward_time == pytest.approx(89 / 24)
+        alphas = [p[0] for p in op.points]
+        assert alphas[0] == 0.0 and alphas[-1] == 1.0 and np.all(np.diff(alphas) > 0)
+    # the translation keys of node_0 end at 3.7083 s (the last time code, 89): alpha 1
+    assert named(scene, "node_0").children[0] in ops
+
+
+def test_rotation_turns_come_through(tmp_path):
+    scene, _ = read(USD / "tinyusdz/tests/usda/timesamples-001.usda")
+    rpath = kinds(scene, "RPath")
+    assert len(rpath) == 1
+    assert rpath[0].forward_time > 0
+
+
+def test_units_metres_per_unit_and_up_axis():
+    from hwtool.compress.geom import decode_geom
+
+    folder = USD / "usd-wg/test_assets/foundation/stage_configuration"
+    scene, _ = read(folder / "metersPerUnit/metersPerUnit_10.usda", allow_external=True)
+    cube = next(g for g in kinds(scene, "Geom") if g.name == "cube_10")
+    # a default Cube has size 2; 2 units of 10 m = 2000 cm
+    assert np.allclose(np.ptp(decode_geom(cube).positions, axis=0), 2000.0, rtol=1e-3)
+    scene, diag = read(folder / "upAxis/upAxis_Z.usda", allow_external=True)
+    # the +Z axis cube of a Z-up file points up (+Y) in HoloWeb; 1.1 units of 1 cm
+    assert np.allclose(named(scene, "Z").transform.translation, (0, 1.1, 0), atol=1e-9)
+    assert np.allclose(named(scene, "Y").transform.translation, (0, 0, -1.1), atol=1e-9)
+    assert "HW-W-NONUNIFORM-SCALE" in {i.code for i in diag.warnings}
+    scene, _ = read(folder / "upAxis/upAxis_Y.usda", allow_external=True)
+    assert np.allclose(named(scene, "Y").transform.translation, (0, 1.1, 0), atol=1e-9)
+
+
+def test_point_instancer_is_one_prototype_and_four_instances():
+    scene, _ = read(USD / "tinyusdz/tests/usda/pointinstancer-001.usda")
+    protos, instances = kinds(scene, "Prototype"), kinds(scene, "Instance")
+    assert len(protos) == 1 and len(instances) == 4
+    assert all(i.prototype is protos[0] for i in instances)
+    assert decoded_triangles(scene) == 48
+
+
+def test_lights_go_under_an_environment_sphere_and_cameras_become_targets():
+    scene, _ = read(USD / "tinyusdz/models/blendshape.usda")
+    assert len(kinds(scene, "EnvironmentProximitySphere")) == 1
+    lights = kinds(scene, "Light")
+    assert len(lights) == 2
+    assert len(kinds(scene, "TeleportTarget")) == 1 and len(kinds(scene, "AvatarSoul")) == 1
+
+
+def test_lod_variant_set_becomes_an_lod_node(tmp_path):
+    path = tmp_path / "lod.usda"
+    path.write_text("""#usda 1.0
+def Xform "thing" (
+    variants = { string lod = "high" }
+    prepend variantSets = "lod"
+) {
+    variantSet "lod" = {
+        "high" {
+            def Sphere "s" {
+                double radius = 1
+            }
+        }
+        "low" {
+            def Cube "c" {
+                double size = 2
+            }
+        }
+    }
+}
+""")
+    scene, _ = read(path)
+    lods = kinds(scene, "LOD")
+    assert len(lods) == 1
+    d = list(lods[0].distances)
+    assert all(a >= b for a, b in zip(d, d[1:]))
+    # the LOD's group: the operator, then the levels coarsest first ("low" < "high" by name)
+    group = next(n for n in walk(scene) if children_of(n) and children_of(n)[0] is lods[0])
+    assert len(children_of(group)) == 3
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "hwtool", *map(str, args)], capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.mark.parametrize("name, content", [
+    ("syntax.usda", b"#usda 1.0\ndef Xform \"a\" {\n  float x = \n"),
+    ("notzip.usdz", b"not a zip"),
+    ("garbage.usdc", b"PXR-USDC" + bytes(200)),
+])
+def test_cli_malformed_usd_is_one_line_and_exit_1(tmp_path, name, content):
+    bad = tmp_path / name
+    bad.write_bytes(content)
+    out = tmp_path / "out.hwb"
+    result = _cli("convert", bad, "-o", out)
+    assert result.returncode == 1, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and "HW-E-USD" in lines[0]
+    assert "Traceback" not in result.stderr and not out.exists()
+
+
+def test_cli_converts_usdz_to_hwb(tmp_path):
+    out = tmp_path / "box.hwb"
+    result = _cli("convert", USD / "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz", "-o", out)
+    assert result.returncode == 0, result.stderr
+    assert "Warning:" not in result.stderr  # pxr's own stderr lines never leak
+    assert decoded_triangles(api.read_scene(out)) == 254
+
+
+def test_camera_becomes_a_teleport_target_at_the_camera_position():
+    scene, _ = read(USD / "usd-wg/test_assets/_common/animated_cube_translation.usda")
+    assert len(kinds(scene, "TeleportTarget")) == 1
+    camera = named(scene, "camera")  # metersPerUnit 0.01: the file's units are centimetres
+    assert np.allclose(camera.transform.translation, (50, 0, 1129.0351765518724))
+    assert any(type(c).__name__ == "TeleportTarget" for c in children_of(camera))
