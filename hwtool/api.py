@@ -52,4 +52,11 @@ def convert(source: str | Path, target: str | Path, options: ConvertOptions | No
     diag = diag if diag is not None else Diagnostics()
     formats.output_format(Path(target), format_name)  # fail on a bad target before reading
     scene = read_scene(source, options, diag)
-    return write_scene(scene, target, options, diag, format_name)
+    lod_stats = None
+    if options.lod or options.lod_error:
+        from .optimize.lod import build_lods
+        lod_stats = build_lods(scene, options, diag)
+    stats = write_scene(scene, target, options, diag, format_name)
+    if lod_stats is not None:
+        stats = {**stats, "lod": lod_stats}
+    return stats

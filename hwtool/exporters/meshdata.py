@@ -2,7 +2,7 @@
 
 The stream's positions live in the normalized cube; the Geom's Transform
 (bounding-box centre and scale) maps them to the model coordinates of the
-Geom's parent.  Normals turn with the rotation only and are renormalized.
+Geom's parent.  Normals turn with the rotation only and are renormalized here.
 Decoding is cached per Geom so a mesh shared by many instances, or written
 by several exporters of one run, is decoded once.
 """
@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from ..model import Geom, quat
+from ..model import Geom
 
 
 @dataclasses.dataclass
@@ -30,31 +30,28 @@ class MeshData:
 _CACHE: dict[int, tuple[Geom, MeshData]] = {}
 
 
-def mesh_data(geom: Geom, *, normalized_coordinates: bool = False) -> MeshData:
-    """Decode `geom` (cached); `normalized_coordinates` skips the Geom's transform."""
-    key = id(geom) * 2 + int(normalized_coordinates)
-    hit = _CACHE.get(key)
+def mesh_data(geom: Geom) -> MeshData:
+    """Decode `geom` in its parent's coordinates (cached per Geom)."""
+    from ..compress.geom import decode_geom
+
+    hit = _CACHE.get(id(geom))
     if hit is not None and hit[0] is geom:
         return hit[1]
-    decoded = geom.geometry.decode()
-    positions = np.asarray(decoded.positions, dtype=np.float64)
+    decoded = decode_geom(geom)
     normals = decoded.normals
-    if not normalized_coordinates:
-        positions = geom.transform.apply_points(positions)
-        if normals is not None:
-            r = np.asarray(quat.to_matrix3(quat.normalize(geom.transform.rotation)))
-            normals = np.asarray(normals, dtype=np.float64) @ r.T
     if normals is not None:
+        normals = np.asarray(normals, dtype=np.float64)
         length = np.linalg.norm(normals, axis=1, keepdims=True)
         normals = np.where(length > 0, normals / np.where(length > 0, length, 1.0), [0.0, 0.0, 1.0])
     colors = None if decoded.colors is None else np.clip(np.asarray(decoded.colors, np.float64), 0, 1)
-    data = MeshData(positions, np.asarray(decoded.triangles, np.int64).reshape(-1, 3),
+    data = MeshData(np.asarray(decoded.positions, dtype=np.float64),
+                    np.asarray(decoded.triangles, np.int64).reshape(-1, 3),
                     np.asarray(decoded.lines, np.int64).reshape(-1, 2),
                     np.asarray(decoded.points, np.int64).reshape(-1), normals, colors,
                     None if decoded.texcoords is None else np.asarray(decoded.texcoords, np.float64))
     if len(_CACHE) > 256:
         _CACHE.clear()
-    _CACHE[key] = (geom, data)
+    _CACHE[id(geom)] = (geom, data)
     return data
 
 

@@ -5,19 +5,16 @@ from __future__ import annotations
 import json
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-import reference  # noqa: E402
-import scenes  # noqa: E402
-from hw_gltf_eval import Gltf  # noqa: E402
+from hwtool.diagnostics import Diagnostics
+from hwtool.exporters import gltf
 
-from hwtool.diagnostics import Diagnostics  # noqa: E402
-from hwtool.exporters import gltf  # noqa: E402
+from . import reference, scenes
+from .hw_gltf_eval import Gltf
 
 HERE = Path(__file__).parent
 ROOT = HERE.parent.parent
