@@ -129,3 +129,17 @@ def test_cli_converts_an_obj_to_hwb(tmp_path):
     assert result.returncode == 0, result.stderr
     scene = api.read_scene(out)
     assert decoded_triangles(scene) == 1368
+
+
+SHARED_OBJ = Path(__file__).resolve().parents[3] / "shared" / "fixtures" / "obj"
+SHARED_ONLY = {"common-3d-test-models/spot/spot_triangulated.obj": 5856}  # not copied (size)
+
+
+@pytest.mark.skipif(not SHARED_OBJ.is_dir(), reason="shared fixtures not present")
+@pytest.mark.parametrize("path", sorted(SHARED_OBJ.rglob("*.obj")) if SHARED_OBJ.is_dir() else [],
+                         ids=lambda p: str(p.relative_to(SHARED_OBJ)))
+def test_live_sweep_shared_obj_converts(path):
+    scene, diag = read(path)
+    assert not diag.errors
+    name = str(path.relative_to(SHARED_OBJ))
+    assert decoded_triangles(scene) == {**CATALOG_TRIANGLES, **SHARED_ONLY}[name]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -196,3 +197,27 @@ def test_camera_becomes_a_teleport_target_at_the_camera_position():
     camera = named(scene, "camera")  # metersPerUnit 0.01: the file's units are centimetres
     assert np.allclose(camera.transform.translation, (50, 0, 1129.0351765518724))
     assert any(type(c).__name__ == "TeleportTarget" for c in children_of(camera))
+
+
+def test_animated_triangle_quarter_turns():
+    """The USDZ twin of glTF AnimatedTriangle: a turn about Z in 1 s (25 codes at 24 per second)."""
+    scene, _ = read(USD / "usd-wg/test_assets/USDZ/AnimatedTriangle/AnimatedTriangle.usdz")
+    (rpath,) = kinds(scene, "RPath")
+    assert rpath.forward_time == pytest.approx(1.0)
+    pts = np.array(rpath.points, dtype=np.float64)
+    for alpha, degrees in ((0.25, 90.0), (0.5, 180.0), (0.75, 270.0)):
+        q = np.array([np.interp(alpha, pts[:, 0], pts[:, k]) for k in range(1, 5)])
+        q /= np.linalg.norm(q)
+        angle = math.degrees(2 * math.atan2(q[2], q[3])) % 360  # about +Z
+        assert angle == pytest.approx(degrees, abs=1.0)
+
+
+SHARED = Path(__file__).resolve().parents[3] / "shared" / "fixtures"
+
+
+@pytest.mark.skipif(not (SHARED / "usd").is_dir(), reason="shared fixtures not present")
+@pytest.mark.parametrize("path", usd_files(SHARED / "usd") if (SHARED / "usd").is_dir() else [],
+                         ids=lambda p: str(p.relative_to(SHARED)))
+def test_live_sweep_shared_usd_converts(path):
+    scene, diag = read(path, allow_external=True)
+    assert type(scene.roots[0]).__name__ == "HRoot" and not diag.errors
