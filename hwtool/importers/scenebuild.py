@@ -449,31 +449,22 @@ class _Builder:
         by_key: dict[tuple, list] = {}
         for use in self.mesh_uses:
             by_key.setdefault((id(use[2]), np.round(use[3], 9).tobytes()), []).append(use)
-        fills: dict[int, object] = {}
+        fills: dict[int, list] = {}
         prototypes = []
         lo, hi = self.bounds
         center, radius = 0.5 * (lo + hi), max(float(np.linalg.norm(hi - lo)), 1.0) * 2.0
         for uses in by_key.values():
             _, slot, mesh, residual, where = uses[0]
             if len(uses) == 1:
-                fills[id(slot)] = self._mesh_group(mesh, residual, where)
+                fills[id(slot)] = self._mesh_nodes(mesh, residual, where)
                 continue
             proto = hw.prototype(mesh.name, self._mesh_nodes(mesh, residual, where), center, radius)
             prototypes.append(proto)
             for _, slot, _, _, _ in uses:
-                fills[id(slot)] = hw.instance(mesh.name, proto)
+                fills[id(slot)] = [hw.instance(mesh.name, proto)]
         for out, _, _, _, _ in self.mesh_uses:
-            out[:] = [fills.get(id(n), n) if isinstance(n, _Slot) else n for n in out]
-            out[:] = [n for n in out if n is not None]
+            out[:] = [m for n in out for m in (fills.get(id(n), []) if isinstance(n, _Slot) else [n])]
         return prototypes
-
-    def _mesh_group(self, mesh: SourceMesh, residual: np.ndarray, where: str):
-        nodes = self._mesh_nodes(mesh, residual, where)
-        if not nodes:
-            return None
-        if len(nodes) == 1:
-            return nodes[0]
-        return hw.group(mesh.name, hw.gen_ori((0, 0, 0), np.eye(3), 1.0), None, nodes)
 
     def _mesh_nodes(self, mesh: SourceMesh, residual: np.ndarray, where: str) -> list:
         """One Geom per primitive (in Colorer/Opacator groups when its color is animated)."""
