@@ -36,6 +36,7 @@ import bisect
 import math
 from typing import Any
 
+from ..errors import ValidationError
 from . import quat
 from .enums import Waveform
 from .transform import GenOri
@@ -153,7 +154,8 @@ def interpolate_records(points, a: float, quaternion_columns: slice | None = Non
     slerped and normalized instead of lerped.
     """
     if not points:
-        raise ValueError("an elemental operator without control points has no value")
+        raise ValidationError("an elemental operator without control points has no value",
+                              code="HW-E-ALPHA-EMPTY")
     alphas = [p[0] for p in points]
     i, w = _bracket(alphas, a)
     v0 = points[i][1:]
@@ -302,7 +304,24 @@ def continuous_time_zero(op: Any, t: float, **new_timing: float) -> float:
         return op.time_zero
     new = _Timing(op, **new_timing)
     segments, looping = _segments(new.waveform, *_durations(new))
-    if where == "after":
-        return t - op.phase - sum(d for d, _, _ in segments) if not looping else op.time_zero
-    tau = sum(d for d, _, _ in segments[:where]) + frac * segments[where][0]
-    return t - op.phase - tau
+    if where == "after":  # at the final value: the end of the last ramp (one-shot: of everything)
+        tau = sum(d for d, _, _ in (segments[:-1] if looping else segments))
+    else:
+        tau = sum(d for d, _, _ in segments[:where]) + frac * segments[where][0]
+    return _settle(new, t, alpha(op, t), t - op.phase - tau)
+
+
+def _settle(new: _Timing, t: float, target: float, time_zero: float) -> float:
+    """Nudge `time_zero` by a few ulps when rounding put t across a segment boundary."""
+    best, best_err = time_zero, math.inf
+    for direction in (-math.inf, math.inf):
+        candidate = time_zero
+        for _ in range(4):
+            new.time_zero = candidate
+            err = abs(alpha(new, t) - target)
+            if err < best_err:
+                best, best_err = candidate, err
+            if err <= 1e-12:
+                return candidate
+            candidate = math.nextafter(candidate, direction)
+    return best

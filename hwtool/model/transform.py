@@ -122,9 +122,9 @@ class GenOri:
     def from_matrix(cls, matrix, *, tolerance: float = 1e-6) -> "GenOri":
         """Decompose a 4x4 matrix (HSJMatToGenOri); refuses what a gen_ori cannot hold.
 
-        `tolerance` is relative: the upper 3x3 divided by the cube root of its
-        determinant must be orthonormal within it (float32 matrices of
-        importers need about 1e-6).  Error codes: ``HW-E-MATRIX-SHAPE``,
+        `tolerance` is relative: the columns of the upper 3x3 must be
+        perpendicular and of equal length within it (float32 matrices of
+        importers need about 1e-6); the scale is their mean length.  Error codes: ``HW-E-MATRIX-SHAPE``,
         ``-NONFINITE``, ``-PROJECTIVE``, ``-SINGULAR``, ``-MIRROR``,
         ``-NONUNIFORM-SCALE``, ``-SHEAR``.
         """
@@ -139,18 +139,19 @@ class GenOri:
         if np.any(np.abs(m[3, :3]) > tolerance * size) or abs(m[3, 3] - 1.0) > tolerance:
             raise GenOriError("matrix has a projective last row (not 0 0 0 1)", code="HW-E-MATRIX-PROJECTIVE")
         det = float(np.linalg.det(a))
-        if det == 0.0 or abs(det) < 1e-300:
+        if det == 0.0 or abs(det) < 1e-300 or not np.all(np.linalg.norm(a, axis=0) > 0):
             raise GenOriError("matrix is singular (scale 0)", code="HW-E-MATRIX-SINGULAR")
         if det < 0:
             raise GenOriError("matrix mirrors (negative determinant); a gen_ori scale is positive",
                               code="HW-E-MATRIX-MIRROR")
-        scale = det ** (1.0 / 3.0)
-        r = a / scale
-        if not np.allclose(r.T @ r, np.eye(3), rtol=0.0, atol=tolerance * 10):
-            lengths = np.linalg.norm(a, axis=0)
-            if np.ptp(lengths) > tolerance * 10 * lengths.max():
-                raise GenOriError(f"matrix has non-uniform scale {tuple(float(v) for v in lengths)}",
-                                  code="HW-E-MATRIX-NONUNIFORM-SCALE")
-            raise GenOriError("matrix has shear", code="HW-E-MATRIX-SHEAR")
+        lengths = np.linalg.norm(a, axis=0)
+        gram = (a.T @ a) / np.outer(lengths, lengths)
+        if np.abs(gram - np.eye(3)).max() > tolerance * 10:
+            raise GenOriError("matrix has shear (its axes are not perpendicular)", code="HW-E-MATRIX-SHEAR")
+        if np.ptp(lengths) > tolerance * 10 * lengths.max():
+            raise GenOriError(f"matrix has non-uniform scale {tuple(float(v) for v in lengths)}",
+                              code="HW-E-MATRIX-NONUNIFORM-SCALE")
+        scale = float(lengths.sum() / 3.0)
+        r = a / lengths
         q = quat.from_matrix3(r)
         return cls(tuple(float(v) for v in m[:3, 3]), q, scale)

@@ -140,19 +140,36 @@ def _decimal(n: int, digits: int) -> str:
 
 
 def format_length(raw: int, unit: str = "cm") -> str:
-    """The shortest decimal in `unit` that parses back to exactly `raw` (unit appended)."""
+    """The shortest decimal in `unit` that parses back to exactly `raw` (unit appended).
+
+    The decimals that parse to `raw` form an interval centred on its exact
+    value, so rounding the exact value to more digits never leaves it: the
+    fewest fractional digits that work are found by bisection.
+    """
     check_raw(raw)
     u = unit_cm(unit)
     if raw == 0:
         return f"0 {unit}"
     value = Fraction(raw, ONE_CM) / u
-    digits = 0
-    while True:
-        n = _round_half_even(value * 10 ** digits)
-        text = _decimal(n, digits)
-        if parse_length(f"{text} {unit}") == raw:
-            return f"{text} {unit}"
-        digits += 1
+    scale = u * ONE_CM
+
+    def candidate(digits: int) -> int:
+        return _round_half_even(value * 10 ** digits)
+
+    def works(digits: int) -> bool:
+        return _round_half_even(Fraction(candidate(digits), 10 ** digits) * scale) == raw
+
+    hi = max(1, len(str(scale.numerator // scale.denominator + 1))) + 2
+    while not works(hi):  # always ends: 10**-hi below the resolution
+        hi *= 2
+    lo = 0
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if works(mid):
+            hi = mid
+        else:
+            lo = mid + 1
+    return f"{_decimal(candidate(lo), lo)} {unit}"
 
 
 def format_length_auto(raw: int, units=AUTO_UNITS) -> str:
