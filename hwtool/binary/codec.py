@@ -225,23 +225,37 @@ def _enc_geometry(cg: Any) -> bytes:
                                 v[0], v[1], v[2], len(data)) + data
 
 
+_GEOMETRY_TYPES: dict = {}
+
+
+def _geometry_types() -> tuple:
+    """(CompressedGeometry, {u8: BufferType}, DataPresent, {u8: DataPresent}), made once."""
+    if not _GEOMETRY_TYPES:
+        from ..model.geometry import BufferType, CompressedGeometry, DataPresent
+        _GEOMETRY_TYPES["t"] = (CompressedGeometry, {int(b): b for b in BufferType}, DataPresent, {})
+    return _GEOMETRY_TYPES["t"]
+
+
 def _dec_geometry(buf: bytes, pos: int, end: int, ctx: DecodeContext, what: str) -> tuple[Any, int]:
-    from ..model.geometry import BufferType, CompressedGeometry, DataPresent
+    cg_cls, buffer_types, present_cls, presents = _geometry_types()
     size = layout.GEOMETRY.size
     if pos + size > end:
         raise _short(pos, size, end, what)
     btype, present, v0, v1, v2, n = layout.GEOMETRY.unpack_from(buf, pos)
-    try:
-        btype = BufferType(btype)
-    except ValueError:
+    buffer_type = buffer_types.get(btype)
+    if buffer_type is None:
         raise FormatError(f"{what}: unknown buffer type {btype}", code="HW-E-HWB-ENUM",
-                          where=at_byte(pos)) from None
+                          where=at_byte(pos))
     start = pos + size
     if n > end - start:
         raise FormatError(f"{what}: {n} data bytes declared, {end - start} left in the record",
                           code="HW-E-HWB-COUNT", where=at_byte(pos + size - 4))
-    cg = CompressedGeometry(buffer_type=btype, data_present=DataPresent(present),
-                            data=bytes(buf[start:start + n]), version=(v0, v1, v2))
+    flags = presents.get(present)
+    if flags is None:
+        flags = presents[present] = present_cls(present)
+    cg = object.__new__(cg_cls)
+    cg.__dict__.update(buffer_type=buffer_type, data_present=flags,
+                       data=buf[start:start + n], version=(v0, v1, v2))
     return cg, start + n
 
 

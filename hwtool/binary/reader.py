@@ -18,15 +18,18 @@ from ..model.scene import Scene
 from ..options import Limits
 from . import layout
 from .codec import DecodeContext, codec_for
-from .structure import UnknownNode, has_children, instance_cycle
+from .structure import UnknownNode, gc_paused, has_children, instance_cycle
 
 
 def from_bytes(data: bytes | bytearray | memoryview, limits: Limits | None = None) -> Scene:
     """Decode a whole `.hwb` file.  Raises FormatError / LimitError / UnsupportedError."""
+    with gc_paused():
+        return _decode(bytes(data), limits or Limits())
+
+
+def _decode(buf: bytes, limits: Limits) -> Scene:
     from ..model.node import KINDS_BY_ID
 
-    limits = limits or Limits()
-    buf = bytes(data)
     size = len(buf)
     if size < layout.MIN_FILE:
         if not layout.MAGIC.startswith(buf[:4]):

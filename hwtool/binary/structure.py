@@ -12,7 +12,9 @@ a `RecursionError` (CONTRACT.md, "Hostile and broken input").
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import gc
 from typing import Iterator
 
 from ..errors import LimitError, ValidationError, at_node
@@ -37,13 +39,33 @@ class UnknownNode(Node):
     children: list = dataclasses.field(default_factory=list)
 
 
+_GROUP_KIND: dict[type, bool] = {}
+_REF_FIELDS: dict[type, tuple] = {}
+
+
 def has_children(cls: type) -> bool:
     """Whether a node class is a group kind (declares a CHILDREN component)."""
-    cached = cls.__dict__.get("_hw_has_children")
+    cached = _GROUP_KIND.get(cls)
     if cached is None:
-        cached = cls is UnknownNode or any(c.ctype is CType.CHILDREN for _, c in fields_of(cls))
-        setattr(cls, "_hw_has_children", cached)
+        cached = _GROUP_KIND[cls] = (cls is UnknownNode or
+                                     any(c.ctype is CType.CHILDREN for _, c in fields_of(cls)))
     return cached
+
+
+@contextlib.contextmanager
+def gc_paused() -> Iterator[None]:
+    """Pause the cyclic garbage collector while a file's nodes are made or walked.
+
+    Building 100,000 nodes otherwise triggers repeated full collections that
+    scan every node already built, which costs more than the decoding itself.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def node_label(node: Node) -> str:
@@ -85,14 +107,23 @@ def preorder(scene: Scene, max_depth: int | None = None) -> list[tuple[Node, int
     return out
 
 
+def ref_fields(cls: type) -> tuple[tuple[str, bool], ...]:
+    """(name, is a list) of the REF and REFS components of a node class."""
+    cached = _REF_FIELDS.get(cls)
+    if cached is None:
+        cached = _REF_FIELDS[cls] = tuple((name, comp.ctype is CType.REFS) for name, comp in fields_of(cls)
+                                          if comp.ctype in (CType.REF, CType.REFS))
+    return cached
+
+
 def iter_refs(node: Node) -> Iterator[tuple[str, Node | None]]:
     """(component name, referenced node) for every REF and REFS component of a node."""
-    for fname, comp in fields_of(node):
-        if comp.ctype is CType.REF:
-            yield fname, getattr(node, fname)
-        elif comp.ctype is CType.REFS:
+    for fname, many in ref_fields(type(node)):
+        if many:
             for target in getattr(node, fname):
                 yield fname, target
+        else:
+            yield fname, getattr(node, fname)
 
 
 def _is_prototype(node: object) -> bool:
@@ -110,6 +141,8 @@ def instance_cycle(nodes: list[Node], parents: list[int], index: dict[int, int])
     # For every node that refers to a Prototype, find which prototypes enclose it.
     uses: dict[int, set[int]] = {}
     for i, node in enumerate(nodes):
+        if not ref_fields(type(node)):
+            continue
         for _, target in iter_refs(node):
             if target is None or not _is_prototype(target):
                 continue
@@ -149,8 +182,12 @@ def check_references(order: list[tuple[Node, int]]) -> dict[int, int]:
     """
     index = {id(node): i for i, (node, _) in enumerate(order)}
     nodes = [node for node, _ in order]
+    if not any(ref_fields(type(node)) for node in nodes):
+        return index
     parents = parent_indices(order)
     for i, node in enumerate(nodes):
+        if not ref_fields(type(node)):
+            continue
         for fname, target in iter_refs(node):
             if target is not None and id(target) not in index:
                 raise ValidationError(f"{node_label(node)}: {fname} refers to a node that is not "

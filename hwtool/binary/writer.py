@@ -15,7 +15,7 @@ from ..errors import HwError, ValidationError, at_node
 from ..model.scene import Scene
 from . import layout
 from .codec import codec_for, describe_encode_error
-from .structure import UnknownNode, check_references, has_children, node_label, preorder
+from .structure import UnknownNode, check_references, gc_paused, has_children, node_label, preorder
 
 _ENCODE_ERRORS = (struct.error, TypeError, ValueError, OverflowError, AttributeError, KeyError,
                   IndexError)
@@ -24,6 +24,11 @@ _ENCODE_ERRORS = (struct.error, TypeError, ValueError, OverflowError, AttributeE
 def to_bytes(scene: Scene) -> bytes:
     """The `.hwb` bytes of a scene.  Raises ValidationError for what cannot be written
     (values out of range, NaN, references outside the scene, cycles)."""
+    with gc_paused():
+        return _encode(scene)
+
+
+def _encode(scene: Scene) -> bytes:
     order = preorder(scene)
     index = check_references(order)
     if len(order) > 0xFFFFFFFF - 1:

@@ -117,3 +117,15 @@ def test_same_bytes_in_processes_with_different_hash_seeds(fixtures_dir):
     assert len(outputs) == 1
     digest = outputs.pop().split()[0]
     assert len(digest) == 64
+
+
+def test_decoded_geometry_matches_a_constructed_one(fixtures_dir):
+    """The reader builds CompressedGeometry without its constructor; it must hold the same."""
+    from hwtool.model import CompressedGeometry, Geom
+    scene = from_bytes((fixtures_dir / "scenes" / "large_universe.hwb").read_bytes())
+    cg = scene.roots[0].children[0].geometry
+    assert isinstance(scene.roots[0].children[0], Geom)
+    made = CompressedGeometry(buffer_type=cg.buffer_type, data_present=cg.data_present,
+                              data=cg.data, version=cg.version)
+    assert vars(made) == vars(cg)
+    assert {k: type(v) for k, v in vars(made).items()} == {k: type(v) for k, v in vars(cg).items()}
