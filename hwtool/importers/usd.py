@@ -279,13 +279,8 @@ class _UsdReader:
         t0 = start if start is not None else min(firsts)
         for b in self.baked:
             b.times = (np.asarray(b.times, dtype=np.float64) - t0) / tcps
-        for t in self.tracks:
+        for t in self.tracks:  # samples before the start keep shaping the curve; none is played
             t.times = (np.asarray(t.times, dtype=np.float64) - t0) / tcps
-            keep = t.times >= 0
-            if not keep.all():  # samples before the start time code are not played
-                first = max(int(np.argmax(keep)) - 1, 0)
-                t.times, t.values = t.times[first:], t.values[first:]
-                t.times[0] = max(t.times[0], 0.0) if len(t.times) > 1 and t.times[1] > 0 else t.times[0]
         if start is not None and end is not None and end > start:
             return (end - start) / tcps
         return None

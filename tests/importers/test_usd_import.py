@@ -139,23 +139,33 @@ def test_layers_outside_the_input_folder_are_refused():
     assert info.value.code == "HW-E-USD-EXTERNAL" and "--allow-external" in info.value.message
 
 
-def test_hierarchy_names_and_xform_ops():
-    src, _ = load(USD / "tinyusdz/models/translated-cube.usdc")
-    names = [n.name for n in nodes(src)]
-    assert names[0] == "root" if "root" in names else True
-    cube = next(n for n in nodes(src) if n.mesh)
-    world = np.eye(4)
-    # compose the matrices down to the mesh: a translation in the file shows up
-    path = []
-    stack = [(r, r.matrix) for r in src.roots]
+@pytest.mark.parametrize("name", [
+    "usd-wg/test_assets/schemaTests/usdGeom/transforms/complex_transform.usda",
+    "usd-wg/test_assets/schemaTests/usdGeom/transforms/matrix_transform.usda",
+    "usd-wg/test_assets/schemaTests/usdGeom/transforms/weird_matrix_transform.usda",
+    "usd-wg/test_assets/schemaTests/usdGeom/transforms/xforms_nested.usda",
+    "usd-wg/test_assets/schemaTests/usdGeom/transforms/scopes_and_xforms_nested.usda",
+    "tinyusdz/models/translated-cube.usdc",
+    "tinyusdz/tests/usda/xform-002.usda",
+])
+def test_composed_node_matrices_equal_pxr_world_transforms(name):
+    """Every xformOp kind: the SourceNode chain reproduces ComputeLocalToWorldTransform."""
+    from pxr import Usd, UsdGeom
+
+    src, _ = load(USD / name, allow_external=True)
+    stage = Usd.Stage.Open(str(USD / name))
+    cache = UsdGeom.XformCache(Usd.TimeCode.EarliestTime())
+    checked = 0
+    stack = [(n, n.matrix) for n in src.roots]
     while stack:
-        n, m = stack.pop()
-        if n is cube:
-            world = m
-            break
-        stack.extend((c, m @ c.matrix) for c in n.children)
-    assert np.abs(world[:3, 3]).max() > 0
-    assert not path
+        node, world = stack.pop()
+        prim = stage.GetPrimAtPath(node.path)
+        if prim and prim.IsA(UsdGeom.Xformable):
+            expected = np.array(cache.GetLocalToWorldTransform(prim)).T
+            assert np.allclose(world, expected, atol=1e-9), node.path
+            checked += 1
+        stack.extend((c, world @ c.matrix) for c in node.children)
+    assert checked >= 1
 
 
 def test_animated_translate_becomes_a_track_in_seconds():
@@ -166,6 +176,25 @@ def test_animated_translate_becomes_a_track_in_seconds():
     assert tr.times[0] == 0 and tr.times[-1] == pytest.approx(10 / 24)
     assert tr.values[0].tolist() == [4, 5, 6] and tr.values[-1].tolist() == [14, 20, 30]
     assert np.allclose(node.matrix[:3, 3], [4, 5, 6])  # rest = first sample
+
+
+def test_time_codes_per_second_and_start_time(tmp_path):
+    path = write(tmp_path, """(
+    timeCodesPerSecond = 12
+    startTimeCode = 10
+    endTimeCode = 34
+)
+def Xform "x" {
+    double3 xformOp:translate.timeSamples = { 10: (0, 0, 0), 34: (6, 0, 0) }
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}
+""")
+    src, _ = load(path)
+    tr = src.roots[0].tracks[0]
+    assert src.clip_length == pytest.approx(2.0)
+    assert tr.times[0] == 0.0 and tr.times[-1] == pytest.approx(2.0)
+    i = int(np.argmin(np.abs(tr.times - 1.0)))
+    assert tr.times[i] == pytest.approx(1.0) and tr.values[i][0] == pytest.approx(3.0)
 
 
 def test_many_turns_of_rotation_are_sampled_densely():
