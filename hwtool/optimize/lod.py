@@ -29,6 +29,7 @@ from ..diagnostics import Diagnostics
 from ..model import LOD, BufferType, Flags, GenOri, Geom, Group, Instance, Prototype, Scene, children_of
 from ..options import ConvertOptions
 from .lodchain import REFERENCE, Level, chain_by_error, chain_by_fractions, switch_distances
+from .simplify import weld
 
 MIN_TRIANGLES = 16  # smaller meshes gain nothing from an LOD chain
 
@@ -96,7 +97,8 @@ def _lod_group(geom: Geom, path: str, options: ConvertOptions, diag: Diagnostics
     triangles = np.asarray(decoded.triangles, dtype=np.int64)
     if len(triangles) < MIN_TRIANGLES:
         return None
-    positions = np.asarray(decoded.positions, dtype=np.float64)
+    positions, triangles, normals, colors, texcoords = weld(
+        decoded.positions, triangles, decoded.normals, decoded.colors, decoded.texcoords)
     lo, hi = positions[triangles.ravel()].min(axis=0), positions[triangles.ravel()].max(axis=0)
     diagonal = float(np.linalg.norm(hi - lo))
     if options.lod:
@@ -112,8 +114,8 @@ def _lod_group(geom: Geom, path: str, options: ConvertOptions, diag: Diagnostics
             continue
         mesh = level.mesh
         level_nodes.append(make_geom(
-            mesh.positions, mesh.triangles, normals=mesh.take(decoded.normals),
-            colors=mesh.take(decoded.colors), texcoords=mesh.take(decoded.texcoords),
+            mesh.positions, mesh.triangles, normals=mesh.take(normals),
+            colors=mesh.take(colors), texcoords=mesh.take(texcoords),
             name=f"{name}.lod{k}" if name else f"lod{k}", color=geom.color, opacity=geom.opacity,
             material_index=geom.material_index, texture_index=geom.texture_index,
             position_bits=options.position_bits, normal_bits=options.normal_bits,

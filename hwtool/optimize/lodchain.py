@@ -67,13 +67,13 @@ class _Measure:
 
     def __init__(self, positions, triangles, samples):
         self.samples = samples
-        self.full = SurfaceDistance(positions, triangles, samples)
+        self.full = SurfaceDistance(positions, triangles)
         self.full_points, _ = surface_samples(positions, np.asarray(triangles), samples, seed=11)
 
     def __call__(self, mesh: SimplifiedMesh) -> float:
         if len(mesh.triangles) == 0:
             return float("inf")
-        level = SurfaceDistance(mesh.positions, mesh.triangles, self.samples)
+        level = SurfaceDistance(mesh.positions, mesh.triangles)
         points, _ = surface_samples(mesh.positions, mesh.triangles, self.samples, seed=11)
         return float(max(self.full(points).max(), level(self.full_points).max()))
 
@@ -106,19 +106,37 @@ def chain_by_error(positions, triangles, max_error: float, backend="fast-simplif
         low_fraction = MIN_TRIANGLES / count
         if low_fraction >= high:
             break
-        best, lo, hi = None, math.log(low_fraction), math.log(high)
-        for _ in range(7):
-            mid = math.exp((lo + hi) / 2)
-            mesh = simplify(positions, triangles, mid, backend)
-            if search(mesh) <= target:
-                best, hi = (mid, mesh), math.log(mid)
-            else:
-                lo = math.log(mid)
-        if best is None or len(best[1].triangles) > 0.9 * levels[-1].triangles:
+        found = _coarsest_within(positions, triangles, target, low_fraction, high, search, backend)
+        # the search measures with fewer samples: confirm with the full measure, finer if needed
+        level = None
+        for _ in range(4):
+            if found is None:
+                break
+            fraction, mesh = found
+            error = measure(mesh)
+            if error <= target:
+                level = Level(fraction, mesh, error)
+                break
+            fraction = math.sqrt(fraction * high)
+            found = (fraction, simplify(positions, triangles, fraction, backend))
+        if level is None or level.triangles > 0.9 * levels[-1].triangles:
             continue
-        levels.append(Level(best[0], best[1], measure(best[1])))
-        high = best[0]
+        levels.append(level)
+        high = level.fraction
     return levels
+
+
+def _coarsest_within(positions, triangles, target, low, high, search, backend):
+    """(fraction, mesh) of the fewest triangles whose searched error is <= target, by bisection."""
+    best, lo, hi = None, math.log(low), math.log(high)
+    for _ in range(7):
+        mid = math.exp((lo + hi) / 2)
+        mesh = simplify(positions, triangles, mid, backend)
+        if search(mesh) <= target:
+            best, hi = (mid, mesh), math.log(mid)
+        else:
+            lo = math.log(mid)
+    return best
 
 
 def switch_distances(levels_finest_first: list[Level], diagonal: float, scale: float = 1.0,

@@ -1,13 +1,13 @@
 """Geometric error between two triangle meshes: sampled symmetric Hausdorff distance.
 
 Used to measure each LOD level against the full mesh (spec 7.13 switch
-distances come from it).  Each surface is sampled (its vertices, triangle
-centroids and area-weighted random points from a fixed seed, so the result is
+distances come from it).  Each surface is sampled (triangle centroids and
+corners, and area-weighted random points from a fixed seed, so the result is
 deterministic); each sample's distance to the other surface is the exact
-point-to-triangle distance to the candidate triangles found through a k-d tree
-of dense samples of that surface.  The result never underestimates the
-distance from a sample, and with the dense candidate set it is close to the
-true Hausdorff distance (it can miss a maximum that falls between samples).
+point-to-triangle distance to candidate triangles found through a k-d tree of
+seven points inside every triangle of that surface.  The result never
+underestimates the distance from a sample, and is close to the true Hausdorff
+distance (it can miss a maximum that falls between samples).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 SAMPLES = 20_000        # random samples per surface, besides vertices and centroids
-CANDIDATES = 12         # nearest dense samples whose triangles are tested exactly
+CANDIDATES = 16         # nearest candidate points whose triangles are tested exactly
 SEED = 7
 
 
@@ -60,17 +60,20 @@ def _min_distances():
 class SurfaceDistance:
     """Distances from query points to one triangle surface."""
 
-    def __init__(self, positions: np.ndarray, triangles: np.ndarray, samples: int = SAMPLES):
+    def __init__(self, positions: np.ndarray, triangles: np.ndarray):
         from scipy.spatial import cKDTree
 
         self.positions = np.asarray(positions, dtype=np.float64)
         self.triangles = np.asarray(triangles, dtype=np.int64)
-        points, self.owner = surface_samples(self.positions, self.triangles, samples)
-        # dense enough for candidates: every triangle's centroid and its corners
+        # candidates: each triangle's centroid and points just inside it near its corners
+        # and edge midpoints, so a query on or near a triangle finds that triangle
         tri = self.positions[self.triangles]
+        centroid = tri.mean(axis=1)
+        mids = 0.5 * (tri + np.roll(tri, -1, axis=1))
+        inset = 0.8 * np.concatenate([tri, mids], axis=1) + 0.2 * centroid[:, None, :]
+        points = np.concatenate([centroid, inset.reshape(-1, 3)])
         ids = np.arange(len(self.triangles))
-        points = np.concatenate([points, tri.mean(axis=1), tri.reshape(-1, 3)])
-        self.owner = np.concatenate([self.owner, ids, np.repeat(ids, 3)])
+        self.owner = np.concatenate([ids, np.repeat(ids, 6)])
         self.tree = cKDTree(points)
         self.corners = np.ascontiguousarray(self.positions[self.triangles])
 
@@ -91,8 +94,8 @@ def hausdorff(a_positions, a_triangles, b_positions, b_triangles, samples: int =
     """Symmetric Hausdorff distance between two surfaces (sampled; see module doc)."""
     if len(a_triangles) == 0 or len(b_triangles) == 0:
         return 0.0 if len(a_triangles) == len(b_triangles) else float("inf")
-    to_b = SurfaceDistance(b_positions, b_triangles, samples)
-    to_a = SurfaceDistance(a_positions, a_triangles, samples)
+    to_b = SurfaceDistance(b_positions, b_triangles)
+    to_a = SurfaceDistance(a_positions, a_triangles)
     a_points, _ = surface_samples(np.asarray(a_positions, float), np.asarray(a_triangles), samples, SEED + 1)
     b_points, _ = surface_samples(np.asarray(b_positions, float), np.asarray(b_triangles), samples, SEED + 1)
     return float(max(to_b(a_points).max(), to_a(b_points).max()))

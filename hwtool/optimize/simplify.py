@@ -33,6 +33,27 @@ class SimplifiedMesh:
         return None if attribute is None else attribute[self.source_vertex]
 
 
+def weld(positions: np.ndarray, triangles: np.ndarray, *attributes):
+    """Merge vertices equal in position *and* every attribute; returns (positions, triangles, *attributes).
+
+    Decoded streams repeat vertices (a vertex sent twice, poles and seams of
+    parametric surfaces); unmerged, each repeat is a border the simplifier
+    erodes.  Vertices that differ in any attribute (a hard edge, a texture
+    seam) stay split.
+    """
+    columns = [np.asarray(positions, dtype=np.float64)]
+    columns += [np.asarray(a, dtype=np.float64).reshape(len(positions), -1) for a in attributes if a is not None]
+    key = np.ascontiguousarray(np.concatenate(columns, axis=1))
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    order = np.argsort(first)                      # keep the first-seen order of vertices
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    keep = first[order]
+    remapped = rank[inverse.reshape(-1)][np.asarray(triangles, dtype=np.int64)]
+    return (columns[0][keep], remapped,
+            *[None if a is None else np.asarray(a)[keep] for a in attributes])
+
+
 def simplify(positions: np.ndarray, triangles: np.ndarray, fraction: float,
              backend: str = "fast-simplification") -> SimplifiedMesh:
     """Keep about `fraction` of the triangles (1.0 returns the mesh unchanged)."""

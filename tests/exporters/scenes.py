@@ -55,7 +55,7 @@ def sphere(radius=20.0, rings=16, segments=24):
                 triangles.append((a, b, c))
             if i < rings - 1:
                 triangles.append((b, d, c))
-    p = np.array(positions)
+    p = np.round(np.array(positions), 12) + 0.0   # exact duplicates at the poles and the seam
     return p * radius, np.array(triangles), p
 
 

@@ -1,0 +1,185 @@
+"""LOD chains: simplification, measured error, spec 7.13 distances, scene rewriting, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from hwtool.compress.geom import decode_geom, make_geom
+from hwtool.diagnostics import Diagnostics
+from hwtool.model import LOD, GenOri, Geom, Group, HRoot, Instance, Prototype, Scene
+from hwtool.model import animation as anim
+from hwtool.optimize.lod import build_lods
+from hwtool.optimize.lodchain import REFERENCE, Level, chain_by_error, chain_by_fractions, switch_distances
+from hwtool.optimize.meshdistance import hausdorff, point_triangle_distance
+from hwtool.optimize.simplify import simplify, weld
+from hwtool.options import ConvertOptions
+
+from exporters.scenes import sphere
+
+
+def grid(n=20, z=0.0):
+    x, y = np.meshgrid(np.linspace(0, 1, n), np.linspace(0, 1, n))
+    p = np.c_[x.ravel(), y.ravel(), np.full(n * n, z)]
+    tris = []
+    for i in range(n - 1):
+        for j in range(n - 1):
+            a = i * n + j
+            tris += [(a, a + 1, a + n + 1), (a, a + n + 1, a + n)]
+    return p, np.array(tris)
+
+
+def test_point_triangle_distance_regions():
+    a, b, c = np.array([[0.0, 0, 0]]), np.array([[1.0, 0, 0]]), np.array([[0.0, 1, 0]])
+    cases = {(0.2, 0.2, 3.0): 3.0,          # above the face
+             (-1.0, -1.0, 0.0): math.sqrt(2),  # vertex a region
+             (0.5, -2.0, 0.0): 2.0,         # edge ab region
+             (1.0, 1.0, 0.0): math.sqrt(0.5)}  # edge bc region
+    for p, expected in cases.items():
+        assert point_triangle_distance(np.array([p]), a, b, c)[0] == pytest.approx(expected)
+
+
+def test_hausdorff_of_offset_planes_is_the_offset():
+    p0, t0 = grid(12, 0.0)
+    p1, t1 = grid(7, 0.125)
+    assert hausdorff(p0, t0, p1, t1) == pytest.approx(0.125, rel=1e-3)  # sampled: an upper bound
+    assert hausdorff(p0, t0, p0, t0) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_simplify_keeps_the_fraction_and_attributes():
+    p, t, n = sphere(radius=10.0, rings=24, segments=32)
+    s = simplify(p, t, 0.25)
+    assert abs(len(s.triangles) - 0.25 * len(t)) <= 0.05 * len(t)
+    assert s.triangles.max() < len(s.positions)
+    carried = s.take(n)
+    # every surviving vertex keeps its own normal, which still points outwards
+    assert np.all(np.einsum("ij,ij->i", carried, s.positions) > 0)
+    full = simplify(p, t, 1.0)
+    assert full.triangles is t or np.array_equal(full.triangles, t)
+
+
+def welded_sphere():
+    p, t, n = sphere(radius=10.0, rings=24, segments=32)
+    return weld(p, t, n)
+
+
+def test_weld_merges_only_true_duplicates():
+    p, t, n = sphere(radius=10.0, rings=8, segments=8)
+    wp, wt, wn = weld(p, t, n)
+    assert len(wp) == 8 * 7 + 2          # one vertex per pole, the seam closed
+    assert np.allclose(wp[wt], p[t]) and np.allclose(wn, wp / 10.0)
+    split = n.copy()
+    split[0] = -split[0]                   # a different normal keeps a vertex apart
+    assert len(weld(p, t, split)[0]) == len(wp) + 1
+
+
+def test_chain_by_fractions_orders_levels_and_errors():
+    p, t, _ = welded_sphere()
+    levels = chain_by_fractions(p, t, [1.0, 0.5, 0.25, 0.1])
+    assert [lv.fraction for lv in levels] == [1.0, 0.5, 0.25, 0.1]
+    counts = [lv.triangles for lv in levels]
+    assert counts == sorted(counts, reverse=True) and counts[0] == len(t)
+    errors = [lv.error for lv in levels]
+    assert errors[0] == 0.0 and all(e > 0 for e in errors[1:])
+    assert errors[-1] > errors[1]
+    assert errors[-1] < 0.2 * 10.0  # a tenth of the triangles still looks like the sphere
+
+
+def test_chain_by_error_respects_each_target():
+    p, t, _ = welded_sphere()
+    diag = float(np.linalg.norm(p.max(0) - p.min(0)))
+    target = 0.005 * diag
+    levels = chain_by_error(p, t, target)
+    assert levels[0].fraction == 1.0 and len(levels) >= 3
+    for k, lv in enumerate(levels[1:]):
+        assert lv.error <= target * 2 ** 4
+    for lv, nxt in zip(levels, levels[1:]):
+        assert nxt.triangles < lv.triangles
+
+
+def test_switch_distances_follow_the_pixel_rule():
+    levels = [Level(1.0, None, 0.0), Level(0.5, None, 0.1), Level(0.1, None, 0.4)]
+    d = switch_distances(levels, diagonal=10.0)
+    k = REFERENCE.image_height / (2 * math.tan(math.radians(REFERENCE.fov_degrees) / 2))
+    assert d == pytest.approx([10.0 * k, 0.4 * k, 0.1 * k, 0.0])
+    assert all(a > b for a, b in zip(d, d[1:]))
+    # non-monotone measurements still give decreasing distances
+    d2 = switch_distances([Level(1.0, None, 0.0), Level(0.5, None, 0.3), Level(0.1, None, 0.2)], 10.0)
+    assert all(a >= b for a, b in zip(d2, d2[1:]))
+
+
+def _scene():
+    p, t, n = sphere(radius=10.0, rings=24, segments=32)
+    ball = make_geom(p, t, normals=n, name="ball", color=(0.5, 0.2, 0.1), material_index=0)
+    shared = make_geom(p * 0.5, t, normals=n, name="pebble")
+    proto = Prototype(name="pebble_proto", children=[shared])
+    tiny = make_geom(p[:4], np.array([(0, 1, 2), (0, 2, 3)]), name="tiny")
+    root = HRoot(name="r", children=[
+        proto, Group(name="g", transform=GenOri(translation=(5.0, 0, 0)), children=[ball, tiny]),
+        Instance(name="i1", prototype=proto), Instance(name="i2", prototype=proto,
+                                                        transform=GenOri(translation=(30.0, 0, 0)))])
+    return Scene([root]), ball, shared
+
+
+def test_build_lods_rewrites_geoms_as_spec_7_13_wants():
+    scene, ball, shared = _scene()
+    stats = build_lods(scene, ConvertOptions(lod=(1.0, 0.5, 0.25)), Diagnostics(echo=False))
+    group = scene.roots[0].children[1]
+    lod_group = group.children[0]
+    assert isinstance(lod_group, Group) and lod_group.name == "ball"
+    op, *levels = lod_group.children
+    assert isinstance(op, LOD)
+    assert levels[-1] is ball                      # the full mesh, bit for bit, nearest
+    counts = [len(decode_geom(g).triangles) for g in levels]
+    assert counts == sorted(counts)                 # coarsest first
+    d = op.distances
+    assert len(d) == len(levels) + 1 and d[-1] == 0.0
+    assert all(a > b for a, b in zip(d, d[1:]))
+    # the model's selection: far -> coarse, near -> the original, beyond d[0] -> nothing
+    n = len(lod_group.children)
+    assert anim.lod_child(d, d[0] * 2, n) == 0
+    assert anim.lod_child(d, (d[0] + d[1]) / 2, n) == 1
+    assert lod_group.children[anim.lod_child(d, 1e-6, n)] is ball
+    # the operator sits at the mesh centre, in the group's units
+    pos = decode_geom(ball).positions
+    assert op.transform.translation == pytest.approx(tuple((pos.min(0) + pos.max(0)) / 2), abs=1e-9)
+    # too small to simplify: left alone
+    assert group.children[1].name == "tiny" and isinstance(group.children[1], Geom)
+    # the prototype's mesh is simplified once for both instances
+    proto = scene.roots[0].children[0]
+    assert isinstance(proto.children[0].children[0], LOD)
+    paths = [m["path"] for m in stats["meshes"]]
+    assert len(paths) == 2 and sum("pebble" in p for p in paths) == 1
+    for mesh in stats["meshes"]:
+        levels = mesh["levels"]
+        assert [lv["fraction"] for lv in levels] == [1.0, 0.5, 0.25]
+        assert levels[0]["error"] == 0.0 and levels[-1]["error"] > 0
+        assert levels[-1]["shown_beyond"] > levels[0]["shown_beyond"] == 0.0
+    assert stats["reference"]["fov_degrees"] == 60.0 and stats["reference"]["image_height"] == 1080
+
+
+def test_build_lods_levels_keep_appearance():
+    scene, ball, _ = _scene()
+    build_lods(scene, ConvertOptions(lod=(1.0, 0.3)), Diagnostics(echo=False))
+    coarse = scene.roots[0].children[1].children[0].children[1]
+    assert coarse.color == ball.color and coarse.material_index == ball.material_index
+    assert decode_geom(coarse).normals is not None
+
+
+def test_cli_convert_with_lod_reports_levels(tmp_path, fixtures_dir):
+    from hwtool.cli import main as cli_main
+
+    src = fixtures_dir / "cg" / "sphere_p10n4.cg"
+    out = tmp_path / "sphere.hwb"
+    result = CliRunner().invoke(cli_main, ["convert", str(src), "-o", str(out), "--lod", "1,0.5,0.1", "--json"])
+    assert result.exit_code == 0, result.output
+    report = json.loads(result.stdout)
+    lod = report["stats"]["lod"]
+    levels = lod["meshes"][0]["levels"]
+    assert [lv["fraction"] for lv in levels] == [1.0, 0.5, 0.1]
+    assert levels[1]["triangles"] < levels[0]["triangles"]
+    assert out.exists()
