@@ -61,3 +61,22 @@ def test_large_universe_roots_are_light_years_apart(fixtures_dir):
     # -1e-30 cm rounded once to the nearest 2**-128 cm
     assert proxima.position.y == round(Fraction(-1, 10 ** 30) * ONE_CM)
     assert "4.2465 ly" in to_text(scene)
+
+
+def test_format_doc_lists_every_kind_as_the_model_declares_it(fixtures_dir):
+    """docs/hwb-format.md must stay a complete description: its kind table matches the model."""
+    from hwtool.model import CType, fields_of
+    doc = (fixtures_dir.parent / "docs" / "hwb-format.md").read_text(encoding="utf-8")
+    for cls in ALL_KINDS:
+        comps = []
+        for name, comp in fields_of(cls):
+            if comp.ctype is CType.CHILDREN:
+                continue
+            t = comp.ctype.value
+            if comp.ctype is CType.RECORDS:
+                t += f"({comp.layout})"
+            if comp.ctype is CType.ENUM:
+                t += f"({comp.enum.__name__})"
+            comps.append(f"{name}:{t}")
+        group = "yes" if any(c.ctype is CType.CHILDREN for _, c in fields_of(cls)) else "no"
+        assert f"| {cls.KIND_ID} | {cls.KIND} | {group} | {' '.join(comps)} |" in doc, cls.KIND
