@@ -18,9 +18,7 @@ from hwtool.model.validate import validate
 from hwtool.model.walk import iter_nodes
 from hwtool.options import ConvertOptions
 
-from .gltf_helpers import ensure_make_geom, glb
-
-ensure_make_geom()
+from .gltf_helpers import glb
 
 ROOT = Path(__file__).resolve().parents[2]
 GLTF = ROOT / "fixtures" / "gltf"

@@ -18,9 +18,7 @@ from hwtool.model import animation as anim
 from hwtool.model.validate import validate
 from hwtool.model.walk import iter_nodes
 
-from .gltf_helpers import ensure_make_geom, world_transforms
-
-ensure_make_geom()
+from .gltf_helpers import world_transforms
 
 finite = st.floats(-10, 10, allow_nan=False)
 
