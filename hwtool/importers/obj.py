@@ -246,8 +246,13 @@ def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
             colors = colors / 255.0
             diag.warn("HW-W-OBJ-COLOR-RANGE", "vertex colours above 1 read as 0..255 and divided by 255")
         colors = np.clip(np.nan_to_num(colors, nan=1.0), 0.0, 1.0)
-    data = ObjData(positions, colors, np.asarray(tex, np.float64).reshape(-1, 2),
-                   np.asarray(nrm, np.float64).reshape(-1, 3), list(buckets.values()), mtllibs,
+    texcoords = np.asarray(tex, np.float64).reshape(-1, 2)
+    normals = np.asarray(nrm, np.float64).reshape(-1, 3)
+    for name, arr in (("texture coordinates", texcoords), ("normals", normals)):
+        if not np.all(np.isfinite(arr)):
+            diag.warn("HW-W-OBJ-NONFINITE", f"non-finite {name} replaced by 0")
+            arr[~np.isfinite(arr)] = 0.0
+    data = ObjData(positions, colors, texcoords, normals, list(buckets.values()), mtllibs,
                    objects, ignored)
     _check_forward_indices(data, diag)
     return data
@@ -468,10 +473,19 @@ def _face_primitive(data: ObjData, bucket: _Bucket, material: int | None, where:
     texcoords = None
     if use_t:
         texcoords = data.texcoords[unique[:, 1]]  # v up, as SourceScene and HoloWeb want
-    normals = data.normals[unique[:, 2]] if use_n else None
+    normals = unit_normals(data.normals[unique[:, 2]], diag, where) if use_n else None
     colors = data.colors[unique[:, 0]] if data.colors is not None else None
     return SourcePrimitive(positions=positions, triangles=triangles.astype(np.int64),
                            normals=normals, colors=colors, texcoords=texcoords, material=material)
+
+
+def unit_normals(normals: np.ndarray, diag: Diagnostics, where: str) -> np.ndarray | None:
+    """Normals scaled to unit length; None (with a warning) when some have no direction."""
+    length = np.linalg.norm(normals, axis=1, keepdims=True)
+    if np.any(length <= 1e-30):
+        diag.warn("HW-W-OBJ-NORMALS", "zero-length normals: normals of this part dropped", where=where)
+        return None
+    return normals / length
 
 
 def _vertex_subset(data: ObjData, indices: np.ndarray):

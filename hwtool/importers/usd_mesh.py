@@ -197,6 +197,9 @@ class MeshReader:
             if not len(tris):
                 continue
             used, remap = np.unique(tris, return_inverse=True)
+            if normals is not None and np.any(np.linalg.norm(normals[used], axis=1) <= 1e-30):
+                self.diag.warn("HW-W-USD-NORMALS", "zero-length normals: normals dropped", where=where)
+                normals = None
             prims.append(SourcePrimitive(
                 positions=positions[used], triangles=remap.reshape(-1, 3),
                 normals=None if normals is None else _unit(normals[used]),

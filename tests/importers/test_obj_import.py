@@ -272,3 +272,32 @@ def test_malformed_obj_is_one_formaterror_with_a_location(tmp_path, text, where)
         load_text(tmp_path, text)
     assert info.value.where == where
     assert "\n" not in info.value.one_line()
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_TOKENS = st.sampled_from(["v", "vt", "vn", "f", "l", "p", "o", "g", "usemtl", "mtllib", "s", "#",
+                           "1", "-1", "0", "2/1", "1//1", "3/2/1", "-2/-1", "0.5", "1e309", "nan",
+                           "x", "/", "//", "\\", "\t", "é", "1/1/1/1"])
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.lists(_TOKENS, min_size=1, max_size=6).map(" ".join), max_size=25))
+def test_random_statements_parse_or_fail_with_a_formaterror(tmp_path, lines):
+    try:
+        src, _ = load_text(tmp_path, "\n".join(lines))
+    except FormatError as exc:
+        assert "\n" not in exc.one_line()
+        return
+    for p in primitives(src):
+        assert p.triangles.max(initial=-1) < len(p.positions)
+        for arr in (p.positions, p.normals, p.texcoords, p.colors):
+            assert arr is None or np.all(np.isfinite(arr))
+
+
+def test_normals_are_unit_length_and_zero_ones_dropped(tmp_path):
+    src, _ = load_text(tmp_path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 2\nf 1//1 2//1 3//1\n")
+    assert np.allclose(primitives(src)[0].normals, [0, 0, 1])
+    src, diag = load_text(tmp_path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n")
+    assert primitives(src)[0].normals is None and "HW-W-OBJ-NORMALS" in codes(diag)
