@@ -144,14 +144,22 @@ class Lexer:
         if self._peeked is not None:
             raise RuntimeError("raw_block after peek")  # a parser bug, not input
         line, col = self.where()
-        end = self.text.find("}", self.pos)
-        if end < 0:
-            raise syntax_error("unterminated block: expected '}'", line, col)
-        raw = self.text[self.pos:end]
-        if "#" in raw:
-            raw = "\n".join(part.split("#", 1)[0] for part in raw.split("\n"))
-        self._advance_to(end + 1)
-        return raw, line, col
+        text = self.text
+        pos = self.pos
+        parts: list[str] = []
+        while True:
+            close = text.find("}", pos)
+            hash_ = text.find("#", pos)
+            if close < 0:
+                raise syntax_error("unterminated block: expected '}'", line, col)
+            if 0 <= hash_ < close:  # a comment: skip to the end of its line ('}' in it too)
+                parts.append(text[pos:hash_])
+                eol = text.find("\n", hash_)
+                pos = len(text) if eol < 0 else eol
+                continue
+            parts.append(text[pos:close])
+            self._advance_to(close + 1)
+            return "".join(parts), line, col
 
     def raw_lines(self) -> tuple[list[tuple[str, int]], int, int]:
         """Lines up to a line holding only '}' (consumed), for a command listing.

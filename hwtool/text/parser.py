@@ -176,10 +176,17 @@ class Parser:
         parts: dict[str, Any] = {}
         if self.accept("ident", "identity"):
             return GenOri()
-        for key, n in (("translation", 3), ("rotation", 4), ("scale", 1)):
-            if self.accept("ident", key):
-                values = self.reals(n, f"{key} value")
-                parts[key] = values[0] if n == 1 else values
+        sizes = {"translation": 3, "rotation": 4, "scale": 1}
+        while True:
+            tok = self.lx.peek()
+            n = sizes.get(tok.text) if tok.kind == "ident" else None
+            if n is None:
+                break
+            self.lx.next()
+            if tok.text in parts:
+                raise syntax_error(f"{tok.text} given twice in one transform", tok.line, tok.col)
+            values = self.reals(n, f"{tok.text} value")
+            parts[tok.text] = values[0] if n == 1 else values
         if not parts:
             raise self.error(self.lx.peek(), "identity, or translation, rotation and/or scale")
         return GenOri(**parts)

@@ -19,6 +19,8 @@ F32 = st.floats(width=32, allow_nan=False)
 INTS = {CType.U8: (0, 0xFF), CType.U16: (0, 0xFFFF), CType.U32: (0, 0xFFFFFFFF),
         CType.I32: (-(1 << 31), (1 << 31) - 1)}
 RAW = st.integers(-(1 << 255), (1 << 255) - 1) | st.integers(-(1 << 200), 1 << 200).map(lambda v: v << 20)
+# names that become .hwt labels, collide, look generated, or are any text
+NAMES = st.sampled_from(["", "door", "door", "n1", "_x9", "two words"]) | st.text(max_size=8)
 UNKNOWN_IDS = st.integers(0, 0xFFFF).filter(lambda k: k not in KINDS_BY_ID)
 
 
@@ -58,7 +60,7 @@ def value_strategy(comp):
 def node_of(draw, cls):
     if cls is UnknownNode:
         return UnknownNode(kind_id=draw(UNKNOWN_IDS), payload=draw(st.binary(max_size=16)))
-    kwargs = {"name": draw(st.text(max_size=8))}
+    kwargs = {"name": draw(NAMES)}
     for name, comp in fields_of(cls):
         if comp.ctype in (CType.REF, CType.REFS, CType.CHILDREN) or name == "name":
             continue
