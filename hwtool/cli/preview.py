@@ -125,10 +125,14 @@ def command(source, output, time_, times, animate, camera, fit, turntable, size,
     previewer = Previewer(scene, source=source, options=options, diag=diag)
     progress = _Progress(len(frames))
     images, shots = [], []
+    steady = None  # one automatic camera for a whole --times sequence, framing every frame
+    if camera is None and times is not None:
+        steady = previewer.camera(frames[0][0], width, height, fov=fov, over=[t for t, _ in frames])
     with report.timed("render"):
         for i, (t, azimuth) in enumerate(frames):
             progress.step(i)
-            shot = previewer.shot(t, width, height, samples=samples, name=camera, fov=fov, azimuth=azimuth)
+            shot = previewer.shot(t, width, height, samples=samples, name=camera, fov=fov, azimuth=azimuth,
+                                  camera=steady)
             shots.append(shot)
             if animate:
                 images.append(shot.result.image)

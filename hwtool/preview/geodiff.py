@@ -2,16 +2,15 @@
 
 Both scenes are evaluated at time 0 without a viewer (finest LOD levels,
 immediate links, transforms applied, `evaluate.py`), and their triangles
-pooled.  Each surface is sampled (area-weighted, a fixed seed, plus every
-vertex) and every sample's nearest point on the *other* surface is found
-exactly: a k-d tree over the other side's triangle centroids gives candidate
-triangles, `trimesh.triangles.closest_point` the exact point on each, and a
-second tree over the other side's samples bounds the answer for triangles
-larger than their neighbourhood.  From these:
+pooled.  Each surface is sampled (`optimize.meshdistance.surface_samples`:
+centroids, corners and area-weighted points, fixed seeds) and every sample's
+nearest point on the *other* surface is found exactly among candidate faces
+(`nearest_on_surface`).  From these:
 
 - symmetric Hausdorff distance (max of the two directed maxima) and mean
   surface distance (mean of the two directed means), both also divided by
-  the bounding-box diagonal of A;
+  the bounding-box diagonal of A; distances under `TOLERANCE` of the diagonal
+  are floating-point rounding and count as 0;
 - normal angle error: the angle between a sample's face normal and the normal
   of the nearest face on the other side, in degrees (mean, 95th percentile,
   max), orientation included (a flipped face counts 180);
@@ -26,11 +25,13 @@ import numpy as np
 
 from ..model import LOD, ElementalOperator, Scene
 from ..model.walk import iter_nodes
+from ..optimize.meshdistance import surface_samples
 from .frame import Frame
 
 SAMPLES = 20000
 CANDIDATES = 12
 SEED = 20261213
+TOLERANCE = 1e-9  # of the diagonal: closer than this is the same point (float rounding)
 
 
 def surface(frame: Frame) -> tuple[np.ndarray, np.ndarray]:
@@ -52,47 +53,74 @@ def _face_normals(tri_xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return cross / np.where(area > 0, area, 1.0)[:, None], area / 2.0
 
 
-def sample_surface(vertices, triangles, count=SAMPLES, seed=SEED):
-    """(points, face index of each) area-weighted on the triangles, plus the used vertices."""
-    tri_xyz = vertices[triangles]
-    _, area = _face_normals(tri_xyz)
-    rng = np.random.default_rng(seed)
-    if area.sum() <= 0:
-        faces = np.zeros(0, dtype=np.int64)
-        points = np.zeros((0, 3))
-    else:
-        faces = rng.choice(len(triangles), size=count, p=area / area.sum())
-        r1, r2 = rng.random(count), rng.random(count)
-        s = np.sqrt(r1)
-        w = np.stack([1 - s, s * (1 - r2), s * r2], axis=1)
-        points = np.einsum("ij,ijk->ik", w, tri_xyz[faces])
-    corner_faces = np.repeat(np.arange(len(triangles)), 3)
-    _, first = np.unique(triangles.reshape(-1), return_index=True)
-    return (np.concatenate([points, vertices[triangles.reshape(-1)[first]]]),
-            np.concatenate([faces, corner_faces[first]]))
+def _exact(points, tri_xyz, cand, normals=None, face_normals=None, tolerance=0.0):
+    """(distance, face) of the closest candidate: cand is (n, k) face indices per point.
 
-
-def nearest_on_surface(points, vertices, triangles, other_samples=None):
-    """(distance, nearest face) from each point to the triangle surface."""
-    from scipy.spatial import cKDTree
+    With `normals` (the points' own face normals), among candidates within
+    `tolerance` of the closest the best-aligned face wins (a point on an edge
+    is as near to both faces; its own side's face is the one to compare with).
+    """
     import trimesh.triangles as ttri
 
+    k = cand.shape[1]
+    repeated = np.repeat(points, k, axis=0)
+    closest = ttri.closest_point(tri_xyz[cand.reshape(-1)], repeated)
+    dist = np.linalg.norm(closest - repeated, axis=1).reshape(len(points), k)
+    rows = np.arange(len(points))
+    if normals is None:
+        best = dist.argmin(axis=1)
+    else:
+        tied = dist <= dist.min(axis=1, keepdims=True) + tolerance
+        align = np.einsum("nkj,nj->nk", face_normals[cand], normals)
+        best = np.where(tied, align, -np.inf).argmax(axis=1)
+    return dist[rows, best], cand[rows, best]
+
+
+def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, normals=None):
+    """(distance, nearest face) from each point to the triangle surface, exactly.
+
+    First guess: the owners of the `CANDIDATES` nearest of the surface's own
+    `samples` (points, owner faces; dense and area-weighted) and the nearest face
+    centroids, measured exactly (`trimesh.triangles.closest_point`).  Then every
+    face that could still be closer -- its centroid within the guess plus its
+    bounding radius; faces are binned by radius so each bin is one ball query --
+    is measured too, for the points farther than `tolerance`.  `normals`: see `_exact`.
+    """
+    from scipy.spatial import cKDTree
+
     tri_xyz = vertices[triangles]
+    face_normals, _ = _face_normals(tri_xyz)
     centroids = tri_xyz.mean(axis=1)
-    k = min(CANDIDATES, len(triangles))
-    _, cand = cKDTree(centroids).query(points, k=k)
-    cand = cand.reshape(len(points), k)
-    flat = cand.reshape(-1)
-    closest = ttri.closest_point(tri_xyz[flat], np.repeat(points, k, axis=0))
-    dist = np.linalg.norm(closest - np.repeat(points, k, axis=0), axis=1).reshape(len(points), k)
-    best = dist.argmin(axis=1)
-    distance = dist[np.arange(len(points)), best]
-    face = cand[np.arange(len(points)), best]
-    if other_samples is not None and len(other_samples[0]):
-        sample_d, sample_i = cKDTree(other_samples[0]).query(points)
-        better = sample_d < distance
-        distance = np.where(better, sample_d, distance)
-        face = np.where(better, other_samples[1][sample_i], face)
+    radius = np.linalg.norm(tri_xyz - centroids[:, None, :], axis=2).max(axis=1)
+    sample_points, owners = samples
+    k1 = min(CANDIDATES, len(sample_points))
+    k2 = min(CANDIDATES // 2, len(triangles))
+    _, near_samples = cKDTree(sample_points).query(points, k=k1)
+    _, near_centroids = cKDTree(centroids).query(points, k=k2)
+    cand = np.concatenate([owners[near_samples.reshape(len(points), k1)],
+                           near_centroids.reshape(len(points), k2)], axis=1)
+    distance, face = _exact(points, tri_xyz, cand, normals, face_normals, tolerance)
+    todo = np.flatnonzero(distance > tolerance)
+    if todo.size == 0:
+        return distance, face
+    bins = np.floor(np.log2(np.maximum(radius, 1e-300))).astype(np.int64)
+    for b in np.unique(bins):
+        members = np.flatnonzero(bins == b)
+        reach = float(radius[members].max())
+        hits = cKDTree(centroids[members]).query_ball_point(points[todo], distance[todo] + reach)
+        counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
+        if counts.sum() == 0:
+            continue
+        owner_point = np.repeat(todo, counts)
+        faces = members[np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])]
+        d, _ = _exact(points[owner_point], tri_xyz, faces[:, None])
+        order = np.lexsort((d, owner_point))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = owner_point[order][1:] != owner_point[order][:-1]
+        pick = order[first]
+        better = d[pick] < distance[owner_point[pick]] - tolerance
+        distance[owner_point[pick][better]] = d[pick][better]
+        face[owner_point[pick][better]] = faces[pick][better]
     return distance, face
 
 
@@ -133,12 +161,15 @@ def compare(frame_a: Frame, frame_b: Frame, scene_a: Scene, scene_b: Scene) -> d
         return out
     lo = va.min(axis=0)
     diagonal = float(np.linalg.norm(va.max(axis=0) - lo)) or 1.0
-    samples_a = sample_surface(va, ta)
-    samples_b = sample_surface(vb, tb, seed=SEED + 1)
-    d_ab, f_ab = nearest_on_surface(samples_a[0], vb, tb, samples_b)
-    d_ba, f_ba = nearest_on_surface(samples_b[0], va, ta, samples_a)
+    samples_a = surface_samples(va, ta, SAMPLES, SEED)
+    samples_b = surface_samples(vb, tb, SAMPLES, SEED + 1)
+    tolerance = diagonal * TOLERANCE
     normals_a, _ = _face_normals(va[ta])
     normals_b, _ = _face_normals(vb[tb])
+    d_ab, f_ab = nearest_on_surface(samples_a[0], vb, tb, samples_b, tolerance, normals_a[samples_a[1]])
+    d_ba, f_ba = nearest_on_surface(samples_b[0], va, ta, samples_a, tolerance, normals_b[samples_b[1]])
+    d_ab = np.where(d_ab <= tolerance, 0.0, d_ab)  # rounding of the closest-point arithmetic
+    d_ba = np.where(d_ba <= tolerance, 0.0, d_ba)
     cos_ab = np.einsum("ij,ij->i", normals_a[samples_a[1]], normals_b[f_ab])
     cos_ba = np.einsum("ij,ij->i", normals_b[samples_b[1]], normals_a[f_ba])
     angles = np.degrees(np.arccos(np.clip(np.concatenate([cos_ab, cos_ba]), -1.0, 1.0)))

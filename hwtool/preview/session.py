@@ -86,8 +86,12 @@ class Previewer:
         return [vp.name for vp in self.evaluator.viewpoints(t) if vp.name]
 
     def camera(self, t: float, width: int, height: int, *, name: str | None = None,
-               fov: float = DEFAULT_FOV, azimuth: float = AZIMUTH) -> Camera:
-        """The viewer at time t: the named viewpoint, or the automatic framing camera."""
+               fov: float = DEFAULT_FOV, azimuth: float = AZIMUTH, over: list[float] | None = None) -> Camera:
+        """The viewer at time t: the named viewpoint, or the automatic framing camera.
+
+        `over`: frame the union of the bounds at these times instead (one steady
+        camera for a whole animation).
+        """
         if name is not None:
             for vp in self.evaluator.viewpoints(t):
                 if vp.name == name:
@@ -95,7 +99,8 @@ class Previewer:
             names = ", ".join(sorted(set(self.viewpoint_names(t)))) or "none"
             raise UsageError(f"no TeleportTarget or AvatarSoul named '{name}' (have: {names})",
                              code="HW-E-PREVIEW-CAMERA")
-        bounds = self.evaluator.frame(t, None).bounds()
+        boxes = [b for b in (self.evaluator.frame(u, None).bounds() for u in (over or [t])) if b is not None]
+        bounds = (np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)) if boxes else None
         if bounds is None:
             return Camera(eye=(0.0, 0.0, 0.0), fov_y=fov, near=1.0, far=1000.0, name="(empty)")
         cam = fit_bounds(*bounds, fov_y=fov, aspect=width / height, azimuth_deg=azimuth,
@@ -103,8 +108,10 @@ class Previewer:
         return dataclasses.replace(cam, name="(fit)")
 
     def shot(self, t: float, width: int, height: int, *, samples: int = 1, name: str | None = None,
-             fov: float = DEFAULT_FOV, azimuth: float = AZIMUTH) -> Shot:
-        camera = self.camera(t, width, height, name=name, fov=fov, azimuth=azimuth)
+             fov: float = DEFAULT_FOV, azimuth: float = AZIMUTH, camera: Camera | None = None) -> Shot:
+        """Render time t from `camera`, else from `camera(t, ...)` (near/far fitted to the frame)."""
+        if camera is None:
+            camera = self.camera(t, width, height, name=name, fov=fov, azimuth=azimuth)
         frame = self.evaluator.frame(t, camera)
         camera = with_clip_distances(camera, frame)
         return Shot(t, camera, render(frame, camera, width, height, samples), frame)
