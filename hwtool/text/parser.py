@@ -60,6 +60,7 @@ class Parser:
         self.labels: dict[str, Any] = {}
         self.fixups: list[tuple[Any, str, Any]] = []
         self.node_count = 0
+        self.assembled: dict[tuple, bytes] = {}  # listings repeat (shared geometry)
 
     # --- token helpers ----------------------------------------------------------
     def error(self, tok: Token, expected: str) -> FormatError:
@@ -239,8 +240,13 @@ class Parser:
         except ImportError:
             raise syntax_error("this hwtool cannot assemble command listings; use data hex { ... }",
                                line, col) from None
+        key = tuple(text for text, _ in lines)
+        cached = self.assembled.get(key)
+        if cached is not None:
+            return cached
         try:
-            return bytes(assemble([text for text, _ in lines]))
+            data = self.assembled[key] = bytes(assemble(list(key)))
+            return data
         except HwError as exc:
             # The listing counts its own lines from 1; say where that is in this file.
             m = re.fullmatch(r"(\d+):(\d+)", exc.where or "")

@@ -27,6 +27,7 @@ _GENERATED = re.compile(r"n\d+\Z")
 class _Ctx:
     def __init__(self, labels: dict[int, str]):
         self.labels = labels
+        self.listings: dict[tuple, list[str] | None] = {}  # streams repeat (shared geometry)
 
     def ref(self, target: Any) -> str:
         return "none" if target is None else "@" + self.labels[id(target)]
@@ -89,7 +90,10 @@ def _geometry(cg, indent, ctx) -> str:
         f"{inner}present {V.flags_text(cg.data_present, DataPresent, lower=True)}",
         f"{inner}version {' '.join(str(int(x)) for x in cg.version)}",
     ]
-    listing = _listing(cg)
+    key = (bytes(cg.data), int(cg.buffer_type), int(cg.data_present), tuple(cg.version))
+    listing = ctx.listings.get(key, False)
+    if listing is False:
+        listing = ctx.listings[key] = _listing(cg)
     if listing is None:
         lines.append(f"{inner}data {_hex_block(bytes(cg.data), inner)}")
     else:
