@@ -26,7 +26,10 @@ nodes with a transform, a mesh, a light or a camera, and animation channels.
   group with an EnvironmentProximitySphere first, a "<name> scale" group
   carrying a Scaler, a "<name> LOD" group, a group of the primitives of
   one mesh, Colorer/Opacator groups around one Geom) are folded into the
-  node they belong to, so glTF -> .hwb -> glTF keeps the source hierarchy.
+  node they belong to, and so are an Instance named like its Prototype
+  (a node drawing a shared mesh) and a Light, TeleportTarget or AvatarSoul
+  with an identity transform (the light or camera of the node it hangs on),
+  so glTF -> .hwb -> glTF keeps the source hierarchy.
 
 Everything is in vworld units (cm); exporters convert units.
 """
@@ -240,6 +243,21 @@ class _Builder:
 
     def fold(self, out: ExportNode, child, ancestors: list, where: str) -> bool:
         """Fold an importer-made structural group into `out`; True when done."""
+        if isinstance(child, Light) and child.transform.is_identity() and out.light is None:
+            out.light = child            # the light of the node it hangs on
+            return True
+        if isinstance(child, (TeleportTarget, AvatarSoul)) and child.transform.is_identity():
+            if out.camera is None:
+                out.camera = child       # the camera of the node it hangs on
+                return True
+            if out.camera.name == child.name:
+                return True              # the AvatarSoul made for the first camera
+        if (isinstance(child, Instance) and child.transform.is_identity() and not child.children
+                and child.prototype is not None and child.name == child.prototype.name
+                and not out.primitives and out.mesh_key is None):
+            self.instance(out, child, ancestors, where)   # a node drawing a shared mesh
+            if out.mesh_key is not None:
+                return True
         if not isinstance(child, Group) or not child.transform.is_identity():
             return False
         kids = children_of(child)
@@ -263,10 +281,11 @@ class _Builder:
             out.lod_levels, out.lod_distances = lod.lod_levels, lod.lod_distances
             out.children.extend(lod.children)
             return True
-        # a mesh's primitives grouped, or a Colorer/Opacator around one Geom
+        # a mesh's primitives grouped ("<mesh>#<i>"), or a Colorer/Opacator around a Geom
         if not out.primitives:
             geoms = self.mesh_geoms(child, inner)
-            if geoms is not None:
+            wrapper = isinstance(first, ATTRIBUTE_OPERATORS)
+            if geoms is not None and (wrapper or all(g.name.startswith(f"{child.name}#") for g, _ in geoms)):
                 for g, anc in geoms:
                     self.add_primitive(out, g, anc)
                 out.mesh_name = child.name
