@@ -52,7 +52,9 @@ class _Bucket:
     material: str
     face_sizes: list[int] = dataclasses.field(default_factory=list)
     face_lines: list[int] = dataclasses.field(default_factory=list)
-    corners: list[int] = dataclasses.field(default_factory=list)  # v, vt, vn triples (-1: none)
+    face_tokens: list[str] = dataclasses.field(default_factory=list)  # corners as written
+    face_counts: list[int] = dataclasses.field(default_factory=list)  # (#v, #vt, #vn) per face
+    corners: np.ndarray | None = None  # (C, 3) v, vt, vn indices (-1: none), after parsing
     line_sizes: list[int] = dataclasses.field(default_factory=list)
     line_corners: list[int] = dataclasses.field(default_factory=list)
     line_lines: list[int] = dataclasses.field(default_factory=list)
@@ -125,13 +127,140 @@ def _is_float(token: str) -> bool:
         return False
 
 
+_KINDS = ("vertex", "texture coordinate", "normal")
+
+
+def _index(token: str, count: int, line: int, kind: str) -> int:
+    """One 1-based (or negative, relative) OBJ index to 0-based, checked."""
+    try:
+        i = int(token)
+    except ValueError:
+        raise FormatError(f"bad {kind} index {token!r}", code="HW-E-OBJ-INDEX",
+                          where=at_line(line, 1)) from None
+    if i < 0:
+        i += count  # relative: -1 is the last one defined so far
+        if i < 0:
+            raise FormatError(f"relative {kind} index {token} points before the first {kind}",
+                              code="HW-E-OBJ-INDEX", where=at_line(line, 1))
+        return i
+    if i == 0:
+        raise FormatError(f"{kind} index 0 (OBJ indices start at 1)", code="HW-E-OBJ-INDEX",
+                          where=at_line(line, 1))
+    return i - 1
+
+
+def _corner(token: str, counts, line: int) -> tuple[int, int, int]:
+    """`v`, `v/t`, `v//n` or `v/t/n` to 0-based (v, t, n), -1 where absent."""
+    parts = token.split("/")
+    if len(parts) > 3 or not parts[0]:
+        raise FormatError(f"bad face corner {token!r}", code="HW-E-OBJ-INDEX", where=at_line(line, 1))
+    v = _index(parts[0], counts[0], line, _KINDS[0])
+    t = _index(parts[1], counts[1], line, _KINDS[1]) if len(parts) > 1 and parts[1] else -1
+    n = _index(parts[2], counts[2], line, _KINDS[2]) if len(parts) > 2 and parts[2] else -1
+    return v, t, n
+
+
+def _resolve_faces(b: _Bucket) -> np.ndarray:
+    """The bucket's face corners as (C, 3) 0-based indices.
+
+    Faces are kept as text while parsing and converted here: when every corner
+    has the same form (the usual case) numpy converts them all at once, which is
+    what makes large files fast; anything irregular goes corner by corner, so
+    its error names the exact line.
+    """
+    tokens = b.face_tokens
+    n = len(tokens)
+    if n == 0:
+        return np.zeros((0, 3), dtype=np.int64)
+    sizes = np.asarray(b.face_sizes, dtype=np.int64)
+    counts = np.repeat(np.asarray(b.face_counts, dtype=np.int64).reshape(-1, 3), sizes, axis=0)
+    fast = _fast_corners(tokens)
+    if fast is None:
+        out = np.empty((n, 3), dtype=np.int64)
+        face = np.repeat(np.arange(len(sizes)), sizes)
+        for k, token in enumerate(tokens):
+            out[k] = _corner(token, counts[k], b.face_lines[face[k]])
+        return out
+    raw, present = fast
+    out = np.full((n, 3), -1, dtype=np.int64)
+    for axis in range(3):
+        if not present[axis]:
+            continue
+        i = raw[:, axis]
+        bad = np.nonzero((i == 0) | (i + counts[:, axis] < 0))[0]
+        if len(bad):  # let the exact path phrase the error for that corner
+            k = int(bad[0])
+            line = b.face_lines[int(np.searchsorted(np.cumsum(sizes), k, side="right"))]
+            _corner(tokens[k], counts[k], line)
+        out[:, axis] = np.where(i < 0, i + counts[:, axis], i - 1)
+    return out
+
+
+def _fast_corners(tokens: list[str]):
+    """(raw ints (C, 3), which of v/t/n are present) when all corners share one form, else None."""
+    slashes = np.fromiter(map(str.count, tokens, ["/"] * len(tokens)), dtype=np.int64, count=len(tokens))
+    k = int(slashes[0])
+    if k > 2 or np.any(slashes != k):
+        return None
+    joined = " ".join(tokens)
+    doubles = joined.count("//")
+    if k == 2 and doubles == len(tokens):
+        form, text = (True, False, True), joined.replace("//", " ")
+    elif doubles == 0:
+        form, text = ((True, False, False), (True, True, False), (True, True, True))[k], joined
+        text = text.replace("/", " ")
+    else:
+        return None
+    try:
+        values = np.array(text.split(), dtype=np.int64)
+    except (ValueError, OverflowError):
+        return None
+    width = sum(form)
+    if values.size != width * len(tokens):
+        return None
+    values = values.reshape(-1, width)
+    raw = np.zeros((len(tokens), 3), dtype=np.int64)
+    raw[:, [a for a in range(3) if form[a]]] = values
+    return raw, form
+
+
+def _numeric_rows(rows: list[list[str]], lines: list[int], what: str, least: int,
+                  most: int) -> np.ndarray:
+    """(N, most) floats of `v`/`vt`/`vn` statements (missing trailing values 0).
+
+    Rows are grouped by length and converted by numpy in one go; a statement with
+    too few numbers, or a token that is not a number, is a FormatError at its line.
+    """
+    out = np.zeros((len(rows), most), dtype=np.float64)
+    if not rows:
+        return out
+    widths = np.fromiter(map(len, rows), dtype=np.int64, count=len(rows))
+    short = np.nonzero(widths < least)[0]
+    if len(short):
+        k = int(short[0])
+        raise FormatError(f"'{what}' needs {least} value(s), has {widths[k]}",
+                          code="HW-E-OBJ-VERTEX", where=at_line(lines[k], 1))
+    for width in np.unique(widths):
+        idx = np.nonzero(widths == width)[0]
+        take = min(int(width), most)
+        try:
+            block = np.array([rows[i][:take] for i in idx], dtype=np.float64)
+        except ValueError:
+            for i in idx:  # find the first bad one for the message
+                _floats(rows[i], lines[i], what)
+            raise
+        out[idx, :take] = block
+    return out
+
+
 def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
     """Parse OBJ statements (spec-free: the de-facto Wavefront format) into `ObjData`."""
-    pos: list[list[float]] = []
-    col: list[list[float] | None] = []
-    any_color = False
-    tex: list[list[float]] = []
-    nrm: list[list[float]] = []
+    pos: list[list[str]] = []  # numbers stay text until the end: numpy converts them at once
+    tex: list[list[str]] = []
+    nrm: list[list[str]] = []
+    pos_lines: list[int] = []
+    tex_lines: list[int] = []
+    nrm_lines: list[int] = []
     buckets: dict[tuple[str, str, str], _Bucket] = {}
     mtllibs: list[tuple[str, int]] = []
     objects: list[str] = []
@@ -150,78 +279,38 @@ def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
                     objects.append(obj_name)
         return bucket
 
-    def index(token: str, count: int, line: int, kind: str) -> int:
-        try:
-            i = int(token)
-        except ValueError:
-            raise FormatError(f"bad {kind} index {token!r}", code="HW-E-OBJ-INDEX",
-                              where=at_line(line, 1)) from None
-        if i < 0:
-            i += count  # relative: -1 is the last one defined so far
-            if i < 0:
-                raise FormatError(f"relative {kind} index {token} points before the first {kind}",
-                                  code="HW-E-OBJ-INDEX", where=at_line(line, 1))
-            return i
-        if i == 0:
-            raise FormatError(f"{kind} index 0 (OBJ indices start at 1)", code="HW-E-OBJ-INDEX",
-                              where=at_line(line, 1))
-        return i - 1
-
-    def corner(token: str, line: int) -> tuple[int, int, int]:
-        parts = token.split("/")
-        if len(parts) > 3 or not parts[0]:
-            raise FormatError(f"bad face corner {token!r}", code="HW-E-OBJ-INDEX",
-                              where=at_line(line, 1))
-        v = index(parts[0], len(pos), line, "vertex")
-        t = index(parts[1], len(tex), line, "texture coordinate") if len(parts) > 1 and parts[1] else -1
-        n = index(parts[2], len(nrm), line, "normal") if len(parts) > 2 and parts[2] else -1
-        return v, t, n
-
     for line, content in _logical_lines(text):
         tokens = content.split()
         key = tokens[0]
         args = tokens[1:]
         if key == "v":
-            values = _floats(args, line, "v")
-            if len(values) < 3:
-                raise FormatError(f"'v' needs 3 coordinates, has {len(values)}",
-                                  code="HW-E-OBJ-VERTEX", where=at_line(line, 1))
-            pos.append(values[:3])
-            if len(values) >= 6:
-                col.append(values[3:6] if len(values) < 7 else values[4:7])
-                any_color = True
-            else:
-                col.append(None)
+            pos.append(args)
+            pos_lines.append(line)
             if len(pos) > max_vertices:
                 raise LimitError(f"more than {max_vertices} vertices", where=at_line(line, 1))
         elif key == "vt":
-            values = _floats(args, line, "vt")
-            if not values:
-                raise FormatError("'vt' without coordinates", code="HW-E-OBJ-VERTEX",
-                                  where=at_line(line, 1))
-            tex.append((values + [0.0])[:2])
+            tex.append(args)
+            tex_lines.append(line)
         elif key == "vn":
-            values = _floats(args, line, "vn")
-            if len(values) < 3:
-                raise FormatError(f"'vn' needs 3 components, has {len(values)}",
-                                  code="HW-E-OBJ-VERTEX", where=at_line(line, 1))
-            nrm.append(values[:3])
+            nrm.append(args)
+            nrm_lines.append(line)
         elif key == "f" or key == "fo":
             b = current()
-            for token in args:
-                b.corners.extend(corner(token, line))
+            b.face_tokens.extend(args)
             b.face_sizes.append(len(args))
             b.face_lines.append(line)
+            b.face_counts.extend((len(pos), len(tex), len(nrm)))
         elif key == "l":
             b = current()
+            counts = (len(pos), len(tex), len(nrm))
             for token in args:
-                b.line_corners.append(corner(token, line)[0])
+                b.line_corners.append(_corner(token, counts, line)[0])
             b.line_sizes.append(len(args))
             b.line_lines.append(line)
         elif key == "p":
             b = current()
             for token in args:
-                b.points.append(index(token.split("/")[0], len(pos), line, "vertex"))
+                b.points.append(_index(token.split("/")[0], len(pos), line, _KINDS[0]))
                 b.point_lines.append(line)
         elif key == "o":
             obj_name = " ".join(args)
@@ -235,23 +324,31 @@ def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
         else:
             ignored[key] = ignored.get(key, 0) + 1
 
-    positions = np.asarray(pos, dtype=np.float64).reshape(-1, 3)
+    v = _numeric_rows(pos, pos_lines, "v", 3, 7)
+    positions = v[:, :3].copy()
     if not np.all(np.isfinite(positions)):
         bad = int(np.argwhere(~np.isfinite(positions))[0][0])
-        raise FormatError(f"vertex {bad + 1} has a non-finite coordinate", code="HW-E-OBJ-VERTEX")
+        raise FormatError(f"vertex {bad + 1} has a non-finite coordinate", code="HW-E-OBJ-VERTEX",
+                          where=at_line(pos_lines[bad], 1))
     colors = None
-    if any_color:
-        colors = np.asarray([c if c is not None else [1.0, 1.0, 1.0] for c in col], dtype=np.float64)
+    widths = np.fromiter(map(len, pos), dtype=np.int64, count=len(pos))
+    if np.any(widths >= 6):
+        # x y z r g b, or x y z w r g b; vertices without a colour are white
+        colors = np.where((widths == 7)[:, None], v[:, 4:7], v[:, 3:6])
+        colors[widths < 6] = 1.0
         if colors.max(initial=0.0) > 1.0:
             colors = colors / 255.0
             diag.warn("HW-W-OBJ-COLOR-RANGE", "vertex colours above 1 read as 0..255 and divided by 255")
         colors = np.clip(np.nan_to_num(colors, nan=1.0), 0.0, 1.0)
-    texcoords = np.asarray(tex, np.float64).reshape(-1, 2)
-    normals = np.asarray(nrm, np.float64).reshape(-1, 3)
+    texcoords = _numeric_rows(tex, tex_lines, "vt", 1, 3)[:, :2].copy()
+    normals = _numeric_rows(nrm, nrm_lines, "vn", 3, 3)
     for name, arr in (("texture coordinates", texcoords), ("normals", normals)):
         if not np.all(np.isfinite(arr)):
             diag.warn("HW-W-OBJ-NONFINITE", f"non-finite {name} replaced by 0")
             arr[~np.isfinite(arr)] = 0.0
+    for b in buckets.values():
+        b.corners = _resolve_faces(b)
+        b.face_tokens, b.face_counts = [], []
     data = ObjData(positions, colors, texcoords, normals, list(buckets.values()), mtllibs,
                    objects, ignored)
     _check_forward_indices(data, diag)
@@ -266,11 +363,11 @@ def _check_forward_indices(data: ObjData, diag: Diagnostics) -> None:
     attribute for the whole file with a warning: the faces themselves are still right.
     """
     counts = (len(data.positions), len(data.texcoords), len(data.normals))
-    kinds = ("vertex", "texture coordinate", "normal")
+    kinds = _KINDS
     dropped: set[int] = set()
     for b in data.buckets:
-        if b.corners:
-            c = np.asarray(b.corners, dtype=np.int64).reshape(-1, 3)
+        if len(b.corners):
+            c = b.corners
             for axis in range(3):
                 bad = np.nonzero(c[:, axis] >= counts[axis])[0]
                 if not len(bad):
@@ -299,7 +396,7 @@ def _check_forward_indices(data: ObjData, diag: Diagnostics) -> None:
                                   where=at_line(lines[k], 1))
     for axis in dropped:
         for b in data.buckets:
-            b.corners[axis::3] = [-1] * (len(b.corners) // 3)
+            b.corners[:, axis] = -1
 
 
 # ---------------------------------------------------------------------------------------------
@@ -431,7 +528,7 @@ def resolve_reference(name: str, relative_to: Path, root: Path, allow_external: 
 
 
 def _corner_arrays(bucket: _Bucket):
-    c = np.asarray(bucket.corners, dtype=np.int64).reshape(-1, 3)
+    c = bucket.corners
     return c[:, 0], c[:, 1], c[:, 2]
 
 

@@ -265,7 +265,7 @@ def test_hard_edges_split_vertices():
     ("v 0 0\n", "1:1"),
     ("v 0 0 0\nf 1/1/1/1 1 1\n", "2:1"),
     ("v 0 0 0\nl 1 5\n", "2:1"),
-    ("v nan 0 0\nv 0 0 0\nv 1 1 1\nf 1 2 3\n", None),
+    ("v nan 0 0\nv 0 0 0\nv 1 1 1\nf 1 2 3\n", "1:1"),
 ])
 def test_malformed_obj_is_one_formaterror_with_a_location(tmp_path, text, where):
     with pytest.raises(FormatError) as info:
