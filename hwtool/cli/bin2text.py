@@ -26,6 +26,8 @@ def command(source, target):
     \b
       hwtool bin2text world.hwb -o world.hwt
       hwtool bin2text world.hwb -o - | less
+
+    Exit code: 0 ok, 1 malformed input, 2 usage, 3 missing or unwritable file.
     """
     from ..binary.reader import read_file
     from ..text.writer import write_file

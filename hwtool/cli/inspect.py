@@ -8,8 +8,9 @@ point counts and the world-space bounds.  `--check` prints ``OK FILE`` or
 ``ERR FILE: error`` per file after reading it and decoding all of its
 geometry, the CI smoke test of usdcat's ``--loadOnly``.
 
-JSON keys (stable; one document per file, or ``{"schema_version", "tool",
-"files": [...]}`` for several files): the report keys of `hwtool.report`
+JSON keys (stable; one document for one file, or ``{"schema_version", "tool",
+"files": [...]}`` for several files or a failed one, where a failed file is
+``{"input", "error": {"code", "message", "where"}}``): the report keys of `hwtool.report`
 plus ``format``, ``bytes``, ``nodes`` (count per kind; unknown records as
 ``unknown:<id>``), ``node_count``, ``roots`` (HRoot positions, exact text),
 ``triangles``, ``lines``, ``points`` (summed over the file's Geom nodes, not
@@ -209,6 +210,10 @@ def command(files, as_json, check, stats, tree_limit):
       hwtool inspect world.hwb
       hwtool inspect world.hwb --json
       hwtool inspect --check *.hwb
+
+    Bounds are in cm in the first HRoot's frame at time 0.  Exit code: 0 when
+    every file was read, else the highest of the failures (1 rejected input,
+    3 missing or unreadable file).
     """
     from ..errors import HwError
     from ..report import Report
@@ -223,6 +228,9 @@ def command(files, as_json, check, stats, tree_limit):
                 info = _inspect_one(path, with_stats=check or stats or as_json)
         except HwError as exc:
             worst = max(worst, int(exc.exit_code))
+            if as_json and not check:
+                documents.append({"input": str(path), "error": {"code": exc.code, "message": exc.message,
+                                                                "where": exc.where}})
             if check:
                 where = f" at {exc.where}" if exc.where else ""
                 click.echo(f"ERR {path}: {exc.message} [{exc.code}]{where}")
@@ -239,7 +247,7 @@ def command(files, as_json, check, stats, tree_limit):
             _print_text(path, info, scene, tree_limit)
     if as_json and not check:
         import json
-        if len(files) == 1 and documents:
+        if len(files) == 1 and "error" not in documents[0]:
             doc = documents[0]
         else:
             from .. import __version__

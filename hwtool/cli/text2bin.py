@@ -26,6 +26,8 @@ def command(source, target):
     \b
       hwtool text2bin world.hwt -o world.hwb
       hwtool text2bin world.hwt -o - | sha256sum
+
+    Exit code: 0 ok, 1 malformed input, 2 usage, 3 missing or unwritable file.
     """
     from ..binary.writer import write_file
     from ..text.parser import read_file

@@ -152,3 +152,19 @@ def test_commands_have_help(runner):
     for command in ("text2bin", "bin2text", "inspect"):
         r = runner.invoke(main, [command, "--help"])
         assert r.exit_code == 0 and "Usage:" in r.output
+
+
+def test_inspect_json_lists_failed_files(runner, scenes, tmp_path):
+    r = runner.invoke(main, ["inspect", "--json", str(scenes / "every_kind.hwb"), str(tmp_path / "no.hwb")])
+    assert r.exit_code == ExitCode.IO
+    doc = json.loads(r.stdout)
+    assert doc["files"][1]["error"]["code"] == "HW-E-IO-MISSING"
+    assert doc["files"][0]["nodes"]["Geom"] == 6
+
+
+def test_registry_converts_between_the_two_forms(scenes, tmp_path):
+    from hwtool.api import convert, read_scene
+    convert(scenes / "every_kind.hwt", tmp_path / "a.hwb")
+    assert (tmp_path / "a.hwb").read_bytes() == (scenes / "every_kind.hwb").read_bytes()
+    convert(tmp_path / "a.hwb", tmp_path / "a.hwt")
+    assert read_scene(tmp_path / "a.hwt").roots[0].name == "world"
