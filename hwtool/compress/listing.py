@@ -78,6 +78,8 @@ class _Disassembler:
         self.r = BitReader(data)
         self.st = _State()
         self.pos = [0, 0, 0]
+        self.buffer = [[0, 0, 0] for _ in range(16)]   # pushed positions, for the comments
+        self.top = 15
         self.lines: list[str] = []
 
     def run(self) -> list[str]:
@@ -178,6 +180,9 @@ class _Disassembler:
                     rm = got_rm
                 texts.append(text)
                 h, h_at = nxt, nxt_at
+            if rm & 1:
+                self.top = (self.top + 1) & 15
+                self.buffer[self.top] = list(self.pos)
             comment = f"  ; {REP_NAMES[rm >> 1]} -> ({self.pos[0]},{self.pos[1]},{self.pos[2]})"
             self.lines.append(" + ".join(texts) + comment)
             return h, h_at
@@ -190,7 +195,9 @@ class _Disassembler:
         elif header >> 5 == 1:
             index = (header >> 1) & 15
             rep = ((header & 1) << 1) | r.read(1, "reference rep")
-            self.lines.append(f"ref {index} rep={rep}  ; {REP_NAMES[rep]}")
+            self.pos = list(self.buffer[(self.top - index) & 15])
+            self.lines.append(f"ref {index} rep={rep}  ; {REP_NAMES[rep]} -> "
+                              f"({self.pos[0]},{self.pos[1]},{self.pos[2]})")
         elif header >> 3 == 3:
             b = r.read(3, "SET_STATE body")
             self.st.bnv, self.st.bcv, self.st.cap = header & 1, (b >> 2) & 1, (b >> 1) & 1

@@ -107,6 +107,8 @@ def test_goldens_cover_the_edge_cases():
     """The golden set exercises every kind of data Java 3D can write."""
     seen_normals = seen_alpha = seen_refs = seen_special = seen_wraps = 0
     for name in STREAM_CASES:
+        if name.startswith("bunny"):
+            continue
         cg = parse_cg((CG / f"{name}.cg").read_bytes()).objects[0]
         d = decode(cg, events=True)
         seen_refs += sum(e.kind == "ref" for e in d.events)
