@@ -76,7 +76,7 @@ class _UsdReader:
         self.rest_time = Usd.TimeCode(self.meta["start"]) if self.meta["start"] is not None \
             else Usd.TimeCode.EarliestTime()
         self.materials = MaterialTable(path.parent, options, diag, self.rest_time)
-        self.geometry = MeshReader(diag, self.materials.material_of)
+        self.geometry = MeshReader(diag, self.materials.material_of, options.limits.max_vertices)
         self.mesh_cache: dict[str, object] = {}
         self.variant_key = ""  # set while reading inside a non-selected variant
         self.tracks: list = []  # every track, times in time codes until `_retime`

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..diagnostics import Diagnostics
+from ..errors import LimitError
 
 GPRIM_SECTIONS = 32  # segments around cylinders, cones, capsules and spheres
 
@@ -87,9 +88,10 @@ def _texcoord_primvar(prim, time):
 class MeshReader:
     """Reads the geometry prims of one stage; `material_of(prim)` gives material indices."""
 
-    def __init__(self, diag: Diagnostics, material_of):
+    def __init__(self, diag: Diagnostics, material_of, max_vertices: int):
         self.diag = diag
         self.material_of = material_of
+        self.max_vertices = max_vertices
         self.subdiv_seen = False
         self.tracks: list = []  # colour/opacity tracks made, times in time codes
 
@@ -128,6 +130,9 @@ class MeshReader:
         points = _array(mesh.GetPointsAttr().Get(time), 3)
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(time) or [], dtype=np.int64)
         indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(time) or [], dtype=np.int64)
+        if max(len(indices), 0 if points is None else len(points)) > self.max_vertices:
+            raise LimitError(f"mesh has more than {self.max_vertices} points or corners",
+                             code="HW-E-LIMIT-VERTICES", where=where)
         if points is None or len(counts) == 0:
             if mesh.GetPointsAttr().HasAuthoredValue() and len(counts):
                 self.diag.warn("HW-W-USD-TOPOLOGY", "mesh points are not an array of 3-vectors; "

@@ -454,3 +454,11 @@ def Mesh "m" {
     assert tracks["color"].times.tolist() == [0.0, 1.0]  # time 0 = the first sample
     assert tracks["color"].values.tolist() == [[1, 0, 0], [0, 0, 1]]
     assert tracks["opacity"].values[:, 0].tolist() == [1.0, 0.5]
+
+
+def test_vertex_limit_is_enforced():
+    from hwtool.errors import LimitError
+    from hwtool.options import Limits
+
+    with pytest.raises(LimitError):
+        load(USD / "tinyusdz/models/translated-cube.usda", limits=Limits(max_vertices=5))
