@@ -226,36 +226,47 @@ class Animator:
         return False
 
     def _world_at(self, t: float | None) -> dict[int, np.ndarray]:
-        """World matrices of all nodes at time t (None: the rest pose)."""
-        from .gltf import node_matrix
-        from .scenebuild import matrix_to_trs, trs_matrices
-        local = {}
-        for i, raw in enumerate(self.reader.nodes_raw):
-            m = node_matrix(raw, f"/nodes/{i}")
-            if t is not None and i in self.node_tracks:
-                tr, q, s = matrix_to_trs(m)
-                if raw.get("matrix") is None:
-                    tr = np.asarray(raw.get("translation", [0, 0, 0]), dtype=np.float64)
-                    q = np.asarray(raw.get("rotation", [0, 0, 0, 1]), dtype=np.float64)
-                    s = np.asarray(raw.get("scale", [1, 1, 1]), dtype=np.float64)
-                parts = {"translation": tr, "rotation": q, "scale": s}
+        """World matrices of all nodes at time t (None: the rest pose), parents before children."""
+        from .scenebuild import trs_matrices
+        if not hasattr(self, "_rest"):
+            self._prepare_pose()
+        local = dict(self._rest)
+        if t is not None:
+            for i, parts in self._rest_trs.items():
+                parts = dict(parts)
                 for track in self.node_tracks[i]:
                     parts[track.path] = evaluate(track, np.array([t]))[0]
-                m = trs_matrices(parts["translation"][None], parts["rotation"][None], parts["scale"][None])[0]
-            local[i] = m
+                local[i] = trs_matrices(parts["translation"][None], parts["rotation"][None],
+                                        parts["scale"][None])[0]
         world: dict[int, np.ndarray] = {}
-        for i in range(len(self.reader.nodes_raw)):
-            chain, n = [], i
-            while n not in world:
-                chain.append(n)
-                if n not in self.reader.parents:
-                    break
-                n = self.reader.parents[n]
-            base = world.get(n, np.eye(4)) if n not in chain else np.eye(4)
-            for c in reversed(chain):
-                base = base @ local[c]
-                world[c] = base
+        for i in self._order:
+            parent = self.reader.parents.get(i)
+            world[i] = local[i] if parent is None else world[parent] @ local[i]
         return world
+
+    def _prepare_pose(self) -> None:
+        from .gltf import node_matrix
+        from .scenebuild import matrix_to_trs
+        nodes = self.reader.nodes_raw
+        self._rest = {i: node_matrix(raw, f"/nodes/{i}") for i, raw in enumerate(nodes)}
+        self._rest_trs = {}
+        for i in self.node_tracks:
+            raw = nodes[i]
+            if raw.get("matrix") is not None:
+                tr, q, sc = matrix_to_trs(self._rest[i])
+            else:
+                tr = np.asarray(raw.get("translation", [0, 0, 0]), dtype=np.float64)
+                q = np.asarray(raw.get("rotation", [0, 0, 0, 1]), dtype=np.float64)
+                sc = np.asarray(raw.get("scale", [1, 1, 1]), dtype=np.float64)
+            self._rest_trs[i] = {"translation": tr, "rotation": q, "scale": sc}
+        depth = {}
+        for i in range(len(nodes)):
+            d, n = 0, i
+            while n in self.reader.parents:
+                n = self.reader.parents[n]
+                d += 1
+            depth[i] = d
+        self._order = sorted(range(len(nodes)), key=lambda i: depth[i])
 
 
 def _shape(values: np.ndarray, keys: int, width: int, interp: str, where: str) -> np.ndarray:

@@ -3,7 +3,8 @@
 - Modes (glTF 2.0 section 3.7.2.1): POINTS, LINES, LINE_LOOP, LINE_STRIP,
   TRIANGLES, TRIANGLE_STRIP (odd triangles re-wound so all stay
   counter-clockwise), TRIANGLE_FAN; indexed or not.  Degenerate triangles
-  (a repeated index) are dropped.
+  of strips and fans (a repeated index, used to stitch strips) are dropped
+  here; the encoder drops any others.
 - Attributes: POSITION, NORMAL, TEXCOORD_0 (v flipped to the OpenGL origin
   at the image's lower left, as HoloWeb textures use), COLOR_0 (RGB or
   RGBA, float or normalized integers); any integer or normalized type
@@ -130,10 +131,10 @@ def _set_topology(out: SourcePrimitive, mode: str, idx: np.ndarray) -> None:
     elif mode == "LINE_LOOP":
         out.lines = (np.stack([idx, np.roll(idx, -1)], axis=1) if len(idx) >= 2
                      else np.zeros((0, 2), np.int64))
+    elif mode == "TRIANGLES":
+        out.triangles = idx[:len(idx) // 3 * 3].reshape(-1, 3)  # the encoder drops degenerate ones
     else:
-        if mode == "TRIANGLES":
-            tris = idx[:len(idx) // 3 * 3].reshape(-1, 3)
-        elif mode == "TRIANGLE_STRIP":
+        if mode == "TRIANGLE_STRIP":
             i = np.arange(max(len(idx) - 2, 0))
             odd = i % 2 == 1
             tris = np.stack([idx[i], idx[i + 1 + odd], idx[i + 2 - odd]], axis=1)

@@ -109,20 +109,8 @@ def split_matrix(matrix: np.ndarray) -> SplitTransform:
     leaves a residual with det -1.
     """
     m = np.asarray(matrix, dtype=np.float64)
-    a = m[:3, :3]
-    u, sv, vt = np.linalg.svd(a)
-    r = u @ vt
-    if np.linalg.det(r) < 0:
-        u = u.copy()
-        u[:, -1] = -u[:, -1]
-        sv = sv.copy()
-        sv[-1] = -sv[-1]
-        r = u @ vt
-    p = vt.T @ np.diag(sv) @ vt
-    det = abs(float(np.prod(sv)))
-    s = det ** (1.0 / 3.0) if det > 0 else 0.0
-    residual = p / s if s > 0 else np.eye(3)
-    return SplitTransform(m[:3, 3].copy(), r, s, residual)
+    r, s, residual = split_linear_parts(m[None, :3, :3])
+    return SplitTransform(m[:3, 3].copy(), r[0], float(s[0]), residual[0])
 
 
 def bake_linear(prim: SourcePrimitive, linear: np.ndarray) -> SourcePrimitive:
@@ -177,8 +165,40 @@ def matrix_to_trs(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 def rotation_to_quat(r: np.ndarray) -> np.ndarray:
     """xyzw quaternion of a proper rotation matrix (Shepperd's method)."""
-    from ..model import quat
-    return np.asarray(quat.from_matrix3(np.asarray(r, dtype=np.float64).tolist()), dtype=np.float64)
+    return rotations_to_quats(np.asarray(r, dtype=np.float64)[None])[0]
+
+
+def rotations_to_quats(r: np.ndarray) -> np.ndarray:
+    """(K, 4) xyzw quaternions of (K, 3, 3) proper rotations (Shepperd's method, vectorized)."""
+    m = np.asarray(r, dtype=np.float64)
+    m00, m11, m22 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    candidates = np.stack([
+        np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1],
+                  1 + m00 + m11 + m22], 1),
+        np.stack([1 + m00 - m11 - m22, m[:, 0, 1] + m[:, 1, 0], m[:, 0, 2] + m[:, 2, 0],
+                  m[:, 2, 1] - m[:, 1, 2]], 1),
+        np.stack([m[:, 0, 1] + m[:, 1, 0], 1 + m11 - m00 - m22, m[:, 1, 2] + m[:, 2, 1],
+                  m[:, 0, 2] - m[:, 2, 0]], 1),
+        np.stack([m[:, 0, 2] + m[:, 2, 0], m[:, 1, 2] + m[:, 2, 1], 1 + m22 - m00 - m11,
+                  m[:, 1, 0] - m[:, 0, 1]], 1)], 1)  # (K, 4 cases, 4)
+    best = np.argmax(np.stack([m00 + m11 + m22, m00, m11, m22], 1), axis=1)
+    q = candidates[np.arange(len(m)), best]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    return np.where((q[:, 3] < 0)[:, None], -q, q)
+
+
+def split_linear_parts(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Polar split of (K, 3, 3) linear parts: (rotations, uniform scales, residuals), as `split_matrix`."""
+    u, sv, vt = np.linalg.svd(np.asarray(a, dtype=np.float64))
+    flip = np.linalg.det(u @ vt) < 0
+    u[flip, :, -1] *= -1
+    sv[flip, -1] *= -1
+    r = u @ vt
+    p = np.transpose(vt, (0, 2, 1)) @ (sv[:, :, None] * vt)
+    det = np.abs(np.prod(sv, axis=1))
+    s = np.where(det > 0, np.cbrt(det), 0.0)
+    residual = np.where((s > 0)[:, None, None], p / np.where(s > 0, s, 1.0)[:, None, None], np.eye(3))
+    return r, s, residual
 
 
 # --------------------------------------------------------------------------- the build
@@ -230,6 +250,7 @@ class _Builder:
         self.mat_index: list[int] = []
         self.tex_index: list[int] = []
         self.dropped_extras = 0
+        self.colors_dropped: set[str] = set()
 
     # -- entry
     def build(self):
@@ -366,22 +387,15 @@ class _Builder:
             @ self.conv_inv[None]
         mats[:, :3, :] = frame.residual[None] @ mats[:, :3, :]
         residual = rest.residual if rest.has_residual else np.eye(3)
-        inv_res = np.linalg.inv(residual)
         trans = mats[:, :3, 3].copy()
-        rots = np.empty((k, 3, 3))
-        scales = np.empty(k)
-        worst = 0.0
-        for i in range(k):
-            s = split_matrix(np.block([[mats[i, :3, :3] @ inv_res, np.zeros((3, 1))],
-                                       [np.zeros((1, 3)), np.ones((1, 1))]]))
-            rots[i], scales[i] = s.rotation, s.scale
-            worst = max(worst, float(np.abs(s.residual - np.eye(3)).max()))
+        rots, scales, residuals = split_linear_parts(mats[:, :3, :3] @ np.linalg.inv(residual)[None])
+        worst = float(np.abs(residuals - np.eye(3)[None]).max())
         label = node.name or frame.where
         if worst > 1e-4:
             self.diag.warn("HW-W-ANIMATED-NONUNIFORM-SCALE",
                            f"animated non-uniform scale of node '{label}' approximated by a uniform "
                            f"scale (largest residual {worst:.3g})", frame.where)
-        quats = align_quaternions(np.array([rotation_to_quat(r) for r in rots]))
+        quats = align_quaternions(rotations_to_quats(rots))
         moving_t = np.ptp(trans, axis=0).max() > 1e-9 * self.diagonal
         moving_r = np.degrees(2 * np.arccos(np.clip(np.abs(quats @ quats[0]), 0, 1))).max() > 1e-6
         moving_s = np.ptp(scales) > 1e-9 * np.abs(scales).max()
@@ -394,7 +408,7 @@ class _Builder:
         if moving_t or moving_r:
             r0_inv = rots[0].T
             offsets = (trans - trans[0]) @ r0_inv.T / scales[0]          # in the group's frame
-            rel_q = align_quaternions(np.array([rotation_to_quat(r0_inv @ r) for r in rots]))
+            rel_q = align_quaternions(rotations_to_quats(r0_inv[None] @ rots))
             tol = POSITION_TOLERANCE * self.diagonal / max(frame.world_scale * scales[0], 1e-300)
             kind = "prpath" if moving_t and moving_r else "ppath" if moving_t else "rpath"
             keep = {0, k - 1}
@@ -482,8 +496,14 @@ class _Builder:
             mat_index = self.mat_index[mat] if mat is not None else 0
             tex = self.src.materials[mat].texture if mat is not None else None
             tex_index = self.tex_index[tex] if tex is not None and tex < len(self.tex_index) else 0
+            if tex_index and prim.texcoords is not None and prim.colors is not None \
+                    and mesh.name not in self.colors_dropped:
+                self.colors_dropped.add(mesh.name)
+                self.diag.warn("HW-W-VERTEX-COLORS-DROPPED",
+                               f"vertex colors of mesh '{mesh.name}' dropped: a HoloWeb stream carries "
+                               f"colors or texture coordinates, and it is textured", where)
             node = hw.geom(bake_linear(prim, linear), name, self.src.materials, self.options,
-                           mat_index, tex_index, self.diag)
+                           mat_index, tex_index)
             for g in reversed(self._attribute_groups(prim, name)):
                 g.children.append(node)
                 node = g

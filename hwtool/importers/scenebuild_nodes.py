@@ -97,7 +97,7 @@ def lod(name: str, distances: list[float]) -> LOD:
 
 
 def geom(prim: SourcePrimitive, name: str, materials: list[SourceMaterial], options: ConvertOptions,
-         material_index: int, texture_index: int, diag: Diagnostics) -> Geom:
+         material_index: int, texture_index: int) -> Geom:
     """Encode one primitive through the codec (spec 12) into a Geom with its base color."""
     from ..compress.geom import make_geom
     color, opacity = (1.0, 1.0, 1.0), 1.0
@@ -114,10 +114,8 @@ def geom(prim: SourcePrimitive, name: str, materials: list[SourceMaterial], opti
         factor = np.asarray(mat.base_color[:colors.shape[1]], dtype=np.float64)
         colors = np.asarray(colors, dtype=np.float64) * factor
     texcoords = prim.texcoords if texture_index else None
-    if texcoords is not None and colors is not None:
-        diag.warn("HW-W-VERTEX-COLORS-DROPPED", f"vertex colors of '{name}' dropped: a HoloWeb stream "
-                  f"carries colors or texture coordinates, and this primitive is textured")
-        colors = None
+    if texcoords is not None:
+        colors = None  # a stream carries colors or texture coordinates (scenebuild warns)
     return make_geom(prim.positions, prim.triangles, normals=prim.normals, colors=colors,
                      texcoords=texcoords, lines=prim.lines, points=prim.points, name=name,
                      color=color, opacity=opacity, material_index=material_index,

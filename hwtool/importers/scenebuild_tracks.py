@@ -143,7 +143,11 @@ def align_quaternions(q: np.ndarray) -> np.ndarray:
 
 def linearize(times: np.ndarray, values: np.ndarray, tolerance: float, *,
               rotation: bool = False, relative: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """The fewest samples whose linear interpolation stays within `tolerance` of every sample.
+    """Few samples whose linear interpolation stays within `tolerance` of every sample.
+
+    Greedy: from each kept sample, the farthest next one whose chord fits all
+    samples between (found by galloping and bisection, so long flat stretches
+    cost O(log n) checks).
 
     `rotation`: values are quaternions, the error is the angle in degrees
     between a sample and the normalized lerp of the kept neighbours.
@@ -160,12 +164,20 @@ def linearize(times: np.ndarray, values: np.ndarray, tolerance: float, *,
     keep = [0]
     i = 0
     while i < n - 1:
-        j = i + 1
-        # grow the segment while the chord i..j+1 still fits all samples between
-        while j + 1 < n and _chord_error(times, values, i, j + 1, rotation, relative) <= tolerance:
-            j += 1
-        keep.append(j)
-        i = j
+        # gallop then bisect for the farthest j whose chord i..j fits every sample between
+        good, step = i + 1, 1
+        while good + step < n and _chord_error(times, values, i, good + step, rotation, relative) <= tolerance:
+            good += step
+            step *= 2
+        bad = min(good + step, n)
+        while bad - good > 1:
+            mid = (good + bad) // 2
+            if _chord_error(times, values, i, mid, rotation, relative) <= tolerance:
+                good = mid
+            else:
+                bad = mid
+        keep.append(good)
+        i = good
     idx = np.asarray(keep)
     return times[idx], values[idx]
 
