@@ -21,11 +21,27 @@ naming the kind and component.  Assigning an attribute later is not coerced;
 
 from __future__ import annotations
 
+import struct
 from typing import Any, Callable
 
 from ..errors import ValidationError
 from .f32 import f32
 from .fields import Component, CType, fields_of
+from .flags import Flags
+from .geometry import CompressedGeometry
+from .transform import IDENTITY, GenOri
+from .ucoord import UniverseCoord
+
+_node_class = None
+
+
+def _node():
+    """The Node base class (imported late: node.py imports this module)."""
+    global _node_class
+    if _node_class is None:
+        from .node import Node
+        _node_class = Node
+    return _node_class
 
 _INT_RANGES = {CType.U8: (0, 0xFF), CType.U16: (0, 0xFFFF), CType.U32: (0, 0xFFFFFFFF),
                CType.I32: (-(1 << 31), (1 << 31) - 1)}
@@ -58,8 +74,14 @@ def _int_converter(ctype: CType) -> Callable[[Any, str], int]:
 def _tuple_converter(ctype: CType):
     n = _TUPLE_SIZES[ctype]
     single = ctype is not CType.VEC3D
+    packer = struct.Struct(f">{n}{'f' if single else 'd'}")
 
     def convert(v, where):
+        if type(v) is tuple and len(v) == n:
+            try:
+                return packer.unpack(packer.pack(*v))
+            except (struct.error, OverflowError, TypeError):
+                pass  # the general path below says what is wrong (or rounds to inf)
         try:
             values = tuple(v)
         except TypeError:
@@ -74,10 +96,16 @@ def _tuple_converter(ctype: CType):
 def _records_converter(layout: str):
     width = len(layout)
     single = tuple(c == "f" for c in layout)
+    row_packer = struct.Struct(">" + layout)
 
     def convert(v, where):
         if hasattr(v, "tolist"):
             v = v.tolist()
+        try:  # every row in C: 'd' columns become floats, 'f' columns are rounded to float32
+            pack, unpack = row_packer.pack, row_packer.unpack
+            return tuple(unpack(pack(*row)) for row in v)
+        except (struct.error, OverflowError, TypeError):
+            pass  # the general path below says which row is wrong (or rounds to inf)
         rows = []
         for i, row in enumerate(v):
             row = tuple(row)
@@ -107,12 +135,14 @@ def _enum_converter(enum):
 
 
 def _node_list(v, where):
-    from .node import Node
+    Node = _node()
     if not isinstance(v, list):
         try:
             v = list(v)
         except TypeError:
             _fail(where, f"expected a list of nodes, got {type(v).__name__}")
+    if all(isinstance(item, Node) for item in v):
+        return v
     for i, item in enumerate(v):
         if not isinstance(item, Node):
             _fail(f"{where}[{i}]", f"expected a node, got {type(item).__name__}")
@@ -120,7 +150,7 @@ def _node_list(v, where):
 
 
 def _ref(v, where):
-    from .node import Node
+    Node = _node()
     if v is not None and not isinstance(v, Node):
         _fail(where, f"expected a node or None, got {type(v).__name__}")
     return v
@@ -159,7 +189,6 @@ def _bool(v, where):
 
 
 def _flags(v, where):
-    from .flags import Flags
     if type(v) is Flags:
         return v
     if isinstance(v, bool) or not hasattr(v, "__index__") or not 0 <= int(v) <= 0xFFFFFFFF:
@@ -168,16 +197,16 @@ def _flags(v, where):
 
 
 def _gen_ori(v, where):
-    from .transform import GenOri
+    if type(v) is GenOri:
+        return v
     if v is None:
-        return GenOri()
+        return IDENTITY
     if not isinstance(v, GenOri):
         _fail(where, f"expected a GenOri, got {type(v).__name__}")
     return v
 
 
 def _ucoord(v, where):
-    from .ucoord import UniverseCoord
     if isinstance(v, UniverseCoord):
         return v
     if isinstance(v, str):
@@ -186,7 +215,6 @@ def _ucoord(v, where):
 
 
 def _geometry(v, where):
-    from .geometry import CompressedGeometry
     if not isinstance(v, CompressedGeometry):
         _fail(where, f"expected CompressedGeometry, got {type(v).__name__}")
     return v
@@ -230,9 +258,10 @@ def _plan(cls) -> tuple:
 
 def coerce_node(node) -> None:
     """Convert every component of `node` in place to its stored form (see module doc)."""
+    values = node.__dict__
     for name, where, convert in _plan(type(node)):
-        value = getattr(node, name)
+        value = values[name]
         new = convert(value, where)
         if new is not value:
-            object.__setattr__(node, name, new)
+            values[name] = new
 

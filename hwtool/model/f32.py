@@ -30,8 +30,17 @@ def f32(x: float) -> float:
         return math.copysign(math.inf, x)
 
 
+_F32_TUPLES = {n: struct.Struct(f">{n}f") for n in (3, 4)}
+
+
 def f32_tuple(values, n: int) -> tuple[float, ...]:
     """`n` values rounded to float32, as a tuple (used for colors, quaternions, ...)."""
+    packer = _F32_TUPLES.get(n)
+    if packer is not None and type(values) is tuple and len(values) == n:
+        try:
+            return packer.unpack(packer.pack(*values))
+        except (struct.error, OverflowError):
+            pass  # non-numbers or beyond float32: the general path says which
     out = tuple(f32(v) for v in values)
     if len(out) != n:
         raise ValueError(f"expected {n} values, got {len(out)}")

@@ -17,7 +17,7 @@ from typing import ClassVar
 from .coerce import coerce_node
 from .fields import CType, component
 from .flags import Flags
-from .transform import GenOri
+from .transform import IDENTITY, GenOri
 
 KINDS_BY_NAME: dict[str, type["Node"]] = {}
 KINDS_BY_ID: dict[int, type["Node"]] = {}
@@ -74,7 +74,7 @@ class Located(Node):
     (which list Flags, Transform, (Name)).
     """
 
-    transform: GenOri = component(CType.GEN_ORI, factory=GenOri, spec="Transform")
+    transform: GenOri = component(CType.GEN_ORI, IDENTITY, spec="Transform")
 
 
 def _short(value) -> str:

@@ -40,7 +40,10 @@ class GenOri:
     scale: float = 1.0
 
     def __post_init__(self):
-        t = tuple(float(v) for v in self.translation)
+        t = self.translation
+        if not (type(t) is tuple and len(t) == 3 and type(t[0]) is float and type(t[1]) is float
+                and type(t[2]) is float):
+            t = tuple(float(v) for v in t)
         if len(t) != 3:
             raise ValidationError(f"translation needs 3 values, got {len(t)}", code="HW-E-GENORI-ARITY")
         try:
@@ -50,7 +53,8 @@ class GenOri:
                                   code="HW-E-GENORI-ARITY") from None
         object.__setattr__(self, "translation", t)
         object.__setattr__(self, "rotation", r)
-        object.__setattr__(self, "scale", float(self.scale))
+        if type(self.scale) is not float:
+            object.__setattr__(self, "scale", float(self.scale))
 
     # --- construction helpers -------------------------------------------------
     @classmethod
@@ -155,3 +159,6 @@ class GenOri:
         r = a / lengths
         q = quat.from_matrix3(r)
         return cls(tuple(float(v) for v in m[:3, 3]), q, scale)
+
+
+IDENTITY = GenOri()

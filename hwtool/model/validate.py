@@ -112,10 +112,12 @@ def _name(node) -> str:
 
 
 def _components_ok(check: Checker, node: Node) -> bool:
-    """Every component converts to its stored form and every float is finite."""
+    """Every component has its stored type (or converts to it) and every float is finite."""
     ok = True
-    for name, where, convert in _plan(type(node)):
+    for name, where, convert, stored in _checks(type(node)):
         value = getattr(node, name, None)
+        if stored(value):
+            continue
         try:
             convert(value, where)
         except HwError as exc:
@@ -133,6 +135,42 @@ def _components_ok(check: Checker, node: Node) -> bool:
     return ok
 
 
+_CHECKS: dict[type, tuple] = {}
+
+
+def _checks(kind: type) -> tuple:
+    """Per kind: (name, where, converter, cheap test that the value already has its stored form)."""
+    plan = _CHECKS.get(kind)
+    if plan is None:
+        comps = dict(fields_of(kind))
+        plan = _CHECKS[kind] = tuple((name, where, convert, _stored_test(comps[name]))
+                                     for name, where, convert in _plan(kind))
+    return plan
+
+
+def _stored_test(comp):
+    from .geometry import CompressedGeometry
+    from .transform import GenOri
+    from .ucoord import UniverseCoord
+    t = comp.ctype
+    exact = {CType.F32: float, CType.F64: float, CType.STR: str, CType.BYTES: bytes, CType.BOOL: bool,
+             CType.FLAGS: Flags, CType.GEN_ORI: GenOri, CType.UCOORD: UniverseCoord, CType.ENUM: comp.enum,
+             CType.CHILDREN: list, CType.REFS: list}
+    if t in exact:
+        cls = exact[t]
+        return lambda v: type(v) is cls
+    if t in (CType.U8, CType.U16, CType.U32, CType.I32):
+        return lambda v: False  # cheap enough to convert: range check
+    if t is CType.GEOMETRY:
+        return lambda v: isinstance(v, CompressedGeometry)
+    if t is CType.REF:
+        return lambda v: v is None or isinstance(v, Node)
+    if t in (CType.VEC3D, CType.VEC3F, CType.COLOR3F, CType.QUAT4F):
+        n = 4 if t is CType.QUAT4F else 3
+        return lambda v: type(v) is tuple and len(v) == n and all(type(x) is float for x in v)
+    return lambda v: False  # arrays: convert (checks every row)
+
+
 _FLOAT_TYPES = frozenset({CType.F32, CType.F64, CType.VEC3D, CType.VEC3F, CType.COLOR3F, CType.QUAT4F,
                           CType.F64_LIST, CType.RECORDS, CType.GEN_ORI})
 _NUMERIC: dict[type, tuple] = {}
@@ -147,6 +185,8 @@ def _first_nonfinite(ctype: CType, value):
         numbers = (x for row in value for x in row)
     elif ctype is CType.GEN_ORI:
         numbers = (*value.translation, *value.rotation, value.scale)
+        if math.isfinite(sum(numbers)):
+            return None
     else:
         return None
     numbers = tuple(numbers)
@@ -248,16 +288,20 @@ def _check_references(check: Checker, tree: Tree) -> None:
             read_disabled[key] = verdict
         return verdict
 
+    ref_fields: dict[type, tuple] = {}
     for node in tree.nodes:
         if not isinstance(node, Node):
             continue
-        for name, comp in fields_of(node):
-            if comp.ctype is CType.REF:
+        kind = type(node)
+        fields = ref_fields.get(kind)
+        if fields is None:
+            fields = ref_fields[kind] = tuple((n, c.ctype) for n, c in fields_of(kind)
+                                              if c.ctype in (CType.REF, CType.REFS))
+        for name, ctype in fields:
+            if ctype is CType.REF:
                 targets = [] if getattr(node, name) is None else [getattr(node, name)]
-            elif comp.ctype is CType.REFS:
-                targets = getattr(node, name)
             else:
-                continue
+                targets = getattr(node, name)
             for target in targets:
                 if not isinstance(target, Node):
                     check.report("HW-E-NOT-A-NODE", f"{node.KIND}.{name} holds a {type(target).__name__}", node)
