@@ -649,28 +649,34 @@ def _load_materials(data: ObjData, path: Path, options, diag: Diagnostics):
 
     root = path.parent
     found: dict[str, MtlMaterial] = {}
+
+    def load(name: str) -> str | None:
+        """Read one .mtl into `found` (first definition of a name wins); why not, or None."""
+        mtl_path, why = resolve_reference(name, root, root, options.allow_external)
+        if mtl_path is None:
+            return why
+        try:
+            text = decode_text(mtl_path.read_bytes())
+            materials = parse_mtl(text, diag, mtl_path.name)
+        except FormatError as exc:
+            return exc.message + (f" at {exc.where}" if exc.where else "")
+        except OSError as exc:
+            return exc.strerror or str(exc)
+        for key, value in materials.items():
+            found.setdefault(key, value)
+        return None
+
     for name, line in data.mtllibs:
-        candidates = [name] + ([n for n in name.split()] if " " in name else [])
-        loaded = False
-        reasons = []
-        for cand in candidates:
-            mtl_path, why = resolve_reference(cand, root, root, options.allow_external)
-            if mtl_path is None:
-                reasons.append(f"'{cand}': {why}")
-                continue
-            try:
-                text = decode_text(mtl_path.read_bytes())
-                found.update({k: v for k, v in parse_mtl(text, diag, mtl_path.name).items()
-                              if k not in found})
-                loaded = True
-            except FormatError as exc:
-                reasons.append(f"'{cand}': {exc.message}" + (f" at {exc.where}" if exc.where else ""))
-            except OSError as exc:
-                reasons.append(f"'{cand}': {exc.strerror or exc}")
-            if loaded and cand == name:
-                break
-        if not loaded:
-            diag.warn("HW-W-OBJ-MTL", f"material library not loaded ({'; '.join(reasons)}); "
+        why = load(name)
+        # `mtllib a.mtl b.mtl` names several files; a single name may contain spaces
+        parts = name.split() if why is not None and len(name.split()) > 1 else []
+        failures = [(name, why)] if why is not None and not parts else []
+        for part in parts:
+            part_why = load(part)
+            if part_why is not None:
+                failures.append((part, part_why))
+        for lib, reason in failures:
+            diag.warn("HW-W-OBJ-MTL", f"material library '{lib}' not loaded ({reason}); "
                       "its materials become default grey", where=at_line(line, 1))
     textures: list = []
     texture_by_file: dict[Path, int] = {}

@@ -7,9 +7,10 @@ is wrong for concave polygons: it makes triangles outside the outline.  So:
 - triangles pass through;
 - quads are split along the diagonal that stays inside (the one through the
   reflex corner when there is one), vectorized over all quads;
-- larger polygons are ear-clipped in the plane of their Newell normal, one at a
-  time (they are rare in real assets); degenerate ones (zero area) fall back
-  to a fan so no face is silently lost.
+- larger convex polygons are fanned, vectorized per polygon size;
+- larger concave polygons are ear-clipped in the plane of their Newell normal,
+  one at a time; degenerate ones (zero area) fall back to a fan so no face is
+  silently lost.
 
 Every triangle keeps the winding of its polygon (counter-clockwise front
 faces stay counter-clockwise).
@@ -44,10 +45,20 @@ def triangulate(face_sizes: np.ndarray, corner_positions: np.ndarray) -> np.ndar
         q = _split_quads(starts[quad], pos)
         parts.append(q)
         order.append(np.repeat(starts[quad], 2))
-    for start, size in zip(starts[sizes > 4], sizes[sizes > 4]):
-        local = ear_clip(pos[start:start + size])
-        parts.append(local + start)
-        order.append(np.full(len(local), start))
+    for size in np.unique(sizes[sizes > 4]):
+        group = starts[sizes == size]
+        convex = _convex(group, int(size), pos)
+        if convex.any():  # convex n-gons: a fan is right, vectorized
+            s = group[convex]
+            j = np.arange(1, size - 1)
+            fan = np.stack([np.repeat(s, size - 2), (s[:, None] + j).ravel(),
+                            (s[:, None] + j + 1).ravel()], axis=1)
+            parts.append(fan)
+            order.append(np.repeat(s, size - 2))
+        for start in group[~convex]:  # concave ones: ear clipping, one at a time
+            local = ear_clip(pos[start:start + size])
+            parts.append(local + start)
+            order.append(np.full(len(local), start))
     if not parts:
         return np.zeros((0, 3), dtype=np.int64)
     tris = np.concatenate(parts)
@@ -68,6 +79,16 @@ def _split_quads(starts: np.ndarray, pos: np.ndarray) -> np.ndarray:
     t1 = np.where(use_bd[:, None], np.stack([a, b, d], 1), np.stack([a, b, c], 1))
     t2 = np.where(use_bd[:, None], np.stack([b, c, d], 1), np.stack([a, c, d], 1))
     return np.stack([t1, t2], axis=1).reshape(-1, 3)
+
+
+def _convex(starts: np.ndarray, size: int, pos: np.ndarray) -> np.ndarray:
+    """Which polygons of `size` corners turn the same way at every corner (about their normal)."""
+    p = pos[starts[:, None] + np.arange(size)]
+    normal = _newell(p)
+    turn = np.einsum("qij,qj->qi", np.cross(p - np.roll(p, 1, axis=1), np.roll(p, -1, axis=1) - p),
+                     normal)
+    scale = np.einsum("qj,qj->q", normal, normal)[:, None]
+    return np.all(turn > -1e-12 * np.maximum(scale, 1e-300), axis=1) & (scale[:, 0] > 0)
 
 
 def _newell(p: np.ndarray) -> np.ndarray:

@@ -301,3 +301,27 @@ def test_normals_are_unit_length_and_zero_ones_dropped(tmp_path):
     assert np.allclose(primitives(src)[0].normals, [0, 0, 1])
     src, diag = load_text(tmp_path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n")
     assert primitives(src)[0].normals is None and "HW-W-OBJ-NORMALS" in codes(diag)
+
+
+def test_mtllib_with_several_files(tmp_path):
+    (tmp_path / "a.mtl").write_text("newmtl a\nKd 1 0 0\n")
+    (tmp_path / "b.mtl").write_text("newmtl b\nKd 0 1 0\n")
+    body = "v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl a\nf 1 2 3\nusemtl b\nf 1 3 2\n"
+    src, diag = load_text(tmp_path, "mtllib a.mtl b.mtl\n" + body)
+    assert {m.name: m.base_color[:3] for m in src.materials} == {"a": (1, 0, 0), "b": (0, 1, 0)}
+    assert not diag.warnings
+    src, diag = load_text(tmp_path, "mtllib a.mtl missing.mtl\n" + body)
+    warned = [i.message for i in diag.warnings if i.code == "HW-W-OBJ-MTL"]
+    assert len(warned) == 1 and "missing.mtl" in warned[0]
+
+
+def test_convex_and_concave_ngons_in_one_file(tmp_path):
+    hexagon = [(np.cos(a), np.sin(a)) for a in np.linspace(0, 2 * np.pi, 7)[:-1]]
+    ell = [(0, 0), (2, 0), (2, 1), (1, 1), (1, 2), (0, 2)]
+    lines = [f"v {x} {y} 0" for x, y in hexagon + ell]
+    lines += ["f 1 2 3 4 5 6", "f 10 11 12 7 8 9"]  # the L starts at its reflex neighbour
+    src, _ = load_text(tmp_path, "\n".join(lines))
+    p = primitives(src)[0]
+    z = _areas(p)[:, 2] / 2
+    assert len(z) == 8 and np.all(z > 0)
+    assert z[:4].sum() == pytest.approx(3 * np.sqrt(3) / 2) and z[4:].sum() == pytest.approx(3.0)
