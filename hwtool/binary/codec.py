@@ -27,7 +27,7 @@ from ..errors import FormatError, InternalError, LimitError, at_byte
 from ..model.fields import CType, fields_of
 from . import layout
 
-# CType -> (struct codes, number of values) for the scalar and fixed-vector kinds.
+# CType -> struct codes of the fixed-size kinds (one code per stored value).
 _FIXED = {
     CType.U8: "B", CType.U16: "H", CType.U32: "I", CType.I32: "i",
     CType.F32: "f", CType.F64: "d", CType.BOOL: "B",
@@ -35,7 +35,7 @@ _FIXED = {
     CType.GEN_ORI: "dddffffd", CType.ENUM: "B", CType.FLAGS: "I", CType.REF: "I",
 }
 _TUPLES = {CType.VEC3D, CType.VEC3F, CType.COLOR3F, CType.QUAT4F}
-_RECORD_CODES = set("bBhHiIqQfd")
+_RECORD_CODES = set("df")  # RECORDS columns: f64 or f32 (model.coerce makes floats of both)
 
 
 @dataclasses.dataclass
@@ -115,7 +115,7 @@ def _dec_bytes(buf: bytes, pos: int, end: int, ctx: DecodeContext, what: str) ->
         raise LimitError(f"{what} of {n} bytes exceeds the cap of {ctx.max_string_bytes}",
                          code="HW-E-LIMIT-STRING", where=at_byte(pos))
     pos += 4
-    return bytes(buf[pos:pos + n]), pos + n
+    return buf[pos:pos + n], pos + n
 
 
 def _enc_ref(target: Any, index: dict) -> int:
@@ -267,7 +267,7 @@ def _genori(cls: type, translation: tuple, rotation: tuple, scale: float) -> Any
 
 
 def _enum_maps(enum_cls: type) -> tuple[dict, dict]:
-    """value->member and member->value (plus int->value for int enums) lookups."""
+    """value->member and member->value lookups (an IntEnum's plain ints work as keys too)."""
     if enum_cls is None or not issubclass(enum_cls, Enum):
         raise InternalError("ENUM component without an Enum class")
     decode = {}

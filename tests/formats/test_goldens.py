@@ -10,7 +10,7 @@ from hwtool.model import ALL_KINDS, Flags, HRoot
 from hwtool.text.parser import from_text
 from hwtool.text.writer import to_text
 
-NAMES = ["every_kind", "large_universe"]
+NAMES = ["every_kind", "large_universe", "unknown_record"]
 
 
 def _walk(scene):
@@ -80,3 +80,20 @@ def test_format_doc_lists_every_kind_as_the_model_declares_it(fixtures_dir):
             comps.append(f"{name}:{t}")
         group = "yes" if any(c.ctype is CType.CHILDREN for _, c in fields_of(cls)) else "no"
         assert f"| {cls.KIND_ID} | {cls.KIND} | {group} | {' '.join(comps)} |" in doc, cls.KIND
+
+
+def test_every_enum_value_of_lights_and_waveforms_is_in_the_fixture(fixtures_dir):
+    from hwtool.model import Light, LightType, Waveform
+    nodes = list(_walk(from_bytes((fixtures_dir / "scenes" / "every_kind.hwb").read_bytes())))
+    assert {n.light_type for n in nodes if isinstance(n, Light)} == set(LightType)
+    assert {n.waveform for n in nodes if hasattr(n, "waveform")} == set(Waveform)
+
+
+def test_unknown_record_fixture_keeps_the_record_and_its_children(fixtures_dir):
+    from hwtool.binary.structure import UnknownNode
+    scene = from_bytes((fixtures_dir / "scenes" / "unknown_record.hwb").read_bytes())
+    unknown, after = scene.roots[0].children
+    assert isinstance(unknown, UnknownNode) and unknown.kind_id == 32512
+    assert unknown.payload == bytes.fromhex("0000000148656c6c6f00ff")
+    assert unknown.children[0].children[0].name == "still known"
+    assert after.name == "after it"

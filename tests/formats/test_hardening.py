@@ -15,7 +15,7 @@ from hwtool.model import Geom, Group, HRoot, Instance, Prototype, Scene
 from hwtool.options import Limits
 from hwtool.text.parser import from_text
 
-GOLDENS = ["every_kind", "large_universe"]
+GOLDENS = ["every_kind", "large_universe", "unknown_record"]
 
 
 def _golden(fixtures_dir, name) -> bytes:
