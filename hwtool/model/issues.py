@@ -20,6 +20,7 @@ ISSUES: dict[str, tuple[Severity, str]] = {
     "HW-E-NODE-CYCLE": (E, "a node is its own ancestor"),
     "HW-E-NODE-SHARED": (E, "a node has more than one parent (the file form is a tree)"),
     "HW-E-NOT-A-NODE": (E, "a child or reference is not a node"),
+    "HW-I-UNKNOWN-KIND": (I, "a record of a kind this hwtool does not know, kept unchanged and not checked"),
     "HW-W-DEPTH": (W, "the tree is deeper than the configured depth limit"),
     "HW-E-COMPONENT": (E, "a component has the wrong type or is out of its type's range"),
     "HW-E-NONFINITE": (E, "a number is NaN or infinite"),
@@ -35,6 +36,7 @@ ISSUES: dict[str, tuple[Severity, str]] = {
     "HW-E-CONSTANT-TRANSFORM-ANIMATED": (E, "CONSTANT_TRANSFORM on a group whose transform an operator animates"),
     "HW-W-INSTANCE-FLAG": (W, "an Instance without the INSTANCE annotation"),
     "HW-I-DB-ORG-CULL-SEP": (I, "DB_ORG without CULL_SEP (spec 6.4: almost always both)"),
+    "HW-I-DB-ORG-DEPTH": (I, "a DB_ORG group below a group that is not DB_ORG (6.4: upper levels only)"),
     # placement of special children (spec 3.1, 7.3, 8.3, 8.8)
     "HW-W-OPERATOR-NOT-FIRST": (W, "an elemental operator that is not the first child of a group has no effect"),
     "HW-W-OPERATOR-HROOT": (W, "a transform operator under an HRoot, which has no transform to animate"),
@@ -80,6 +82,7 @@ ISSUES: dict[str, tuple[Severity, str]] = {
     "HW-E-TEXTURE-SOURCE": (E, "a Texture needs exactly one of uri and image"),
     "HW-W-TEXTURE-IMAGE": (W, "an embedded texture image that is no PNG/JPEG file"),
     "HW-W-SHININESS": (W, "a shininess outside 0..128"),
+    "HW-W-TEXCOORDS-MISSING": (W, "a Geom with a texture index whose geometry has no texture coordinates"),
     # spheres, links, Java (spec 8.8-8.10, 10.1)
     "HW-E-RADIUS": (E, "a radius that is not positive"),
     "HW-E-LINK-URI": (E, "a Link without a URI"),

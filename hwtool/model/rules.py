@@ -13,7 +13,9 @@ from . import quat
 from .appearance import Material, Texture
 from .aspects import ASPECT_KINDS, LIGHT_COUNT
 from .enums import LightType, Waveform
-from .groups import Instance, Prototype
+from .flags import Flags
+from .geometry import DataPresent
+from .groups import HRoot, Instance, Prototype
 from .node import Located, Node, children_of
 from .operators import LOD, ElementalOperator, SPLINE_OPERATORS, TLoop
 from .spheres import EnvironmentProximitySphere
@@ -37,6 +39,10 @@ def check_node(check, node: Node, parent: Node | None) -> None:
     if isinstance(node, ASPECT_KINDS) and not _scoped(check.tree, node):
         check.report("HW-W-ASPECT-UNSCOPED", f"this {node.KIND} is not inside any group headed by an "
                      "EnvironmentProximitySphere, so it is never active (spec 8.8)", node)
+    if node.flags & Flags.DB_ORG and parent is not None and not isinstance(parent, HRoot) \
+            and not parent.flags & Flags.DB_ORG:
+        check.report("HW-I-DB-ORG-DEPTH", "DB_ORG marks upper levels of the data base, but the parent "
+                     "group is not DB_ORG", node)
     rule = _RULES.get(node.KIND)
     if rule is not None:
         rule(check, node, parent)
@@ -205,6 +211,9 @@ def _geom(check, g, parent) -> None:
     _check_color(check, g, g.color, "color")
     _check_opacity(check, g, g.opacity)
     _check_indices(check, g, g.material_index, g.texture_index)
+    if g.texture_index and g.geometry.data and not g.geometry.data_present & DataPresent.TEXCOORDS:
+        check.report("HW-W-TEXCOORDS-MISSING", f"texture index {g.texture_index}, but the geometry has no "
+                     "texture coordinates to map it with", g)
 
 
 def _text(check, t, parent) -> None:

@@ -94,6 +94,10 @@ def validate(scene, *, max_depth: int | None = None) -> list[Issue]:
         parent = tree.parent.get(id(node))
         if isinstance(node, HRoot) and parent is not None:
             check.report("HW-E-HROOT-PARENT", f"an HRoot is a child of {_name(parent)}", node)
+        if not type(node).KIND:
+            check.report("HW-I-UNKNOWN-KIND", f"record kind {getattr(node, 'kind_id', '?')} is not known to "
+                         "this hwtool; kept unchanged, not checked", node)
+            continue
         if not _components_ok(check, node):
             continue
         _check_flags(check, node)

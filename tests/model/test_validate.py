@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 
@@ -82,6 +83,10 @@ CASES = {
     "HW-W-INSTANCE-FLAG": lambda: world_with("P", lambda p, s: s.roots[0].children.append(
         M.Instance(prototype=p, children=[M.Geom()]))),
     "HW-I-DB-ORG-CULL-SEP": lambda: one_root(M.Group(flags=Flags.DB_ORG)),
+    "HW-I-DB-ORG-DEPTH": lambda: one_root(M.Group(children=[M.Group(flags=Flags.DB_ORG | Flags.CULL_SEP)])),
+    "HW-I-UNKNOWN-KIND": lambda: one_root(_Future()),
+    "HW-W-TEXCOORDS-MISSING": lambda: world_with("arm", lambda g, s: setattr(
+        g, "geometry", M.CompressedGeometry(data=b"\x01\x02", data_present=M.DataPresent.NORMALS))),
     "HW-W-OPERATOR-NOT-FIRST": lambda: one_root(M.Group(children=[M.Geom(), spin()])),
     "HW-W-OPERATOR-HROOT": lambda: one_root(spin(), flags=ANI_X),
     "HW-W-EPS-NOT-FIRST": lambda: one_root(M.Group(children=[M.Geom(), M.EnvironmentProximitySphere()])),
@@ -138,6 +143,13 @@ CASES = {
     "HW-E-INSTANCE-RECURSIVE": _proto_cycle,
     "HW-E-PROTOTYPE-PARAMETER": lambda: world_with("P", lambda p, s: p.parameters.append(find(s, "arm"))),
 }
+
+
+@dataclasses.dataclass(eq=False)
+class _Future(M.Node):
+    """A record kind from a later hwtool (no KIND here), as a reader keeps it."""
+
+    kind_id: int = 999
 
 
 def _chain(depth: int):
