@@ -31,8 +31,8 @@ def clip_planes(near: float, far: float, guard_x: float, guard_y: float) -> np.n
 
 
 def distances(clip: np.ndarray, planes: np.ndarray) -> np.ndarray:
-    """(M, P) signed distances of the vertices to the planes."""
-    return clip @ planes[:, :3].T + planes[:, 3]
+    """(M, P) signed distances of the vertices to the planes (no BLAS: see vertex.py)."""
+    return np.stack([clip[:, 0] * a + clip[:, 1] * b + clip[:, 2] * c + e for a, b, c, e in planes], axis=1)
 
 
 @njit(cache=True)
@@ -95,17 +95,19 @@ def clip_triangles(clip: np.ndarray, attr: np.ndarray, tris: np.ndarray, planes:
     Triangles wholly inside are kept as they are (same vertices), wholly outside one
     plane are dropped, the rest are cut; `source[i]` is the input triangle of output i.
     """
+    from .vertex import classify, outcodes
+
     tris = np.asarray(tris, dtype=np.int32).reshape(-1, 3)
     if tris.shape[0] == 0:
         return clip, attr, tris, np.zeros(0, dtype=np.int64)
-    inside = distances(clip, planes) >= 0  # (M, P)
-    corner = inside[tris]  # (T, 3, P)
-    all_in = corner.all(axis=(1, 2))
-    dropped = (~corner.any(axis=1)).any(axis=1)
-    keep = np.flatnonzero(all_in)
-    cut = np.flatnonzero(~all_in & ~dropped).astype(np.int64)
+    kind = classify(tris, outcodes(clip, planes))
+    cut = np.flatnonzero(kind == 1)
     if cut.size == 0:
+        if not (kind == 2).any():
+            return clip, attr, tris, np.arange(tris.shape[0])
+        keep = np.flatnonzero(kind == 0)
         return clip, attr, tris[keep], keep
+    keep = np.flatnonzero(kind == 0)
     cap_v = cut.size * (3 + planes.shape[0])
     cap_t = cut.size * (1 + planes.shape[0])
     out_clip = np.empty((cap_v, 3))
@@ -152,5 +154,7 @@ def clip_lines(clip: np.ndarray, attr: np.ndarray, lines: np.ndarray, planes: np
 
 def clip_points(clip: np.ndarray, points: np.ndarray, planes: np.ndarray) -> np.ndarray:
     """The points (vertex indices) inside every plane."""
+    from .vertex import outcodes
+
     points = np.asarray(points, dtype=np.int64).reshape(-1)
-    return points[(distances(clip[points], planes) >= 0).all(axis=1)].astype(np.int32)
+    return points[outcodes(clip[points], planes) == 0].astype(np.int32)

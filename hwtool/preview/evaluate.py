@@ -51,6 +51,7 @@ from .camera import Camera, DEFAULT_FOV, eye_of_platform
 from .flat import image_mesh, text_mesh
 from .frame import Frame, Mesh, Surface
 from .resources import Resources, decode_image
+from .vertex import affine
 
 
 @dataclasses.dataclass
@@ -285,9 +286,9 @@ class Evaluator:
 
     def _place(self, mesh: Mesh, m, offset) -> Mesh:
         r = m[:3, :3]
-        mesh.positions = np.asarray(mesh.positions, dtype=np.float64) @ r.T + (m[:3, 3] + offset)
+        mesh.positions = affine(mesh.positions, r, m[:3, 3] + offset)
         if mesh.normals is not None:
-            mesh.normals = np.asarray(mesh.normals, dtype=np.float64) @ r.T
+            mesh.normals = affine(mesh.normals, r)
         return mesh
 
     def _appearance(self, node, ctx):

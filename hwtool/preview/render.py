@@ -23,6 +23,7 @@ from .background import background as background_image
 from .camera import Camera
 from .frame import Frame, Mesh
 from .shading import fog_factors, light_vertices, vertex_normals
+from .vertex import eye_and_clip, to_screen
 
 MAX_SAMPLE_PIXELS = 16384  # per axis, keeps the rasterizer's fixed point in range
 
@@ -63,12 +64,12 @@ class _Batch:
 
 
 def _vertex_colors(mesh: Mesh, n: int) -> tuple[np.ndarray, np.ndarray]:
-    """(rgb (N,3), alpha (N,)) before lighting: vertex colours else the Geom colour."""
+    """(rgb (N, 3) or (3,) for all, alpha (N,)) before lighting: vertex colours else the Geom colour."""
     if mesh.colors is not None and len(mesh.colors) == n:
         c = np.asarray(mesh.colors, dtype=np.float64)
         alpha = c[:, 3] if c.shape[1] > 3 else np.ones(n)
         return c[:, :3], alpha * mesh.opacity
-    return np.broadcast_to(np.asarray(mesh.color, dtype=np.float64), (n, 3)), np.full(n, float(mesh.opacity))
+    return np.asarray(mesh.color, dtype=np.float64), np.full(n, float(mesh.opacity))
 
 
 def render(frame: Frame, camera: Camera, width: int, height: int, samples: int = 1) -> RenderResult:
@@ -109,10 +110,8 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
         n = len(mesh.positions)
         if n == 0:
             continue
-        rel = np.asarray(mesh.positions, dtype=np.float64) - eye
-        e = rel @ basis  # eye coordinates
-        w = -e[:, 2]
-        clip = np.stack([fx * e[:, 0], fy * e[:, 1], w], axis=1)
+        rel, clip = eye_and_clip(mesh.positions, eye, basis, fx, fy)
+        w = clip[:, 2]
         rgb, alpha = _vertex_colors(mesh, n)
         attr = np.zeros((n, raster.NATTR), dtype=np.float32)
         attr[:, raster.ATTR_A] = alpha
@@ -124,13 +123,13 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
             tex = -1
         tris = np.asarray(mesh.triangles, dtype=np.int32).reshape(-1, 3)
         if len(tris):
-            tri_rgb = rgb
+            tri_attr = attr.copy()
             if mesh.lit:
                 normals = mesh.normals if mesh.normals is not None and len(mesh.normals) == n \
                     else vertex_normals(np.asarray(mesh.positions, dtype=np.float64), tris)
-                tri_rgb = light_vertices(rel, normals, rgb, mesh.surface, lights, env.ambient)
-            tri_attr = attr.copy()
-            tri_attr[:, :3] = tri_rgb
+                light_vertices(rel, normals, rgb, mesh.surface, lights, env.ambient, out=tri_attr)
+            else:
+                tri_attr[:, :3] = rgb
             transparent = mesh.opacity < 1.0 or bool((alpha < 1.0).any()) or (tex >= 0 and texture_alpha[tex])
             (blended if transparent else opaque).add(clip, tri_attr, tris, tex)
         unlit = attr.copy()
@@ -149,13 +148,8 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
     fog_color = background.astype(np.float64)
     stats = {"triangles_in": 0, "triangles_drawn": 0, "lines": 0, "points": 0}
 
-    def to_screen(c):
-        # vertices behind the near plane are no longer referenced after clipping
-        iw = 1.0 / np.where(c[:, 2] > 0, c[:, 2], 1.0)
-        x = (c[:, 0] * iw * 0.5 + 0.5) * sw
-        y = (0.5 - c[:, 1] * iw * 0.5) * sh
-        z = far / (far - near) * (1.0 - near * iw)
-        return x, y, z, iw
+    def screen(c):
+        return to_screen(c, sw, sh, near, far)
 
     for batch, blend in ((opaque, False), (blended, True)):
         arrays = batch.arrays(3)
@@ -169,7 +163,7 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
             order = np.argsort(-c[tris, 2].sum(axis=1), kind="stable")
             tris, tex = tris[order], tex[order]
         stats["triangles_drawn"] += len(tris)
-        x, y, z, iw = to_screen(c)
+        x, y, z, iw = screen(c)
         raster.draw_triangles(x, y, z, iw, a, tris, color, depth, tri_tex=tex, textures=textures,
                               fog_color=fog_color, blend=blend)
     arrays = lines.arrays(2)
@@ -177,14 +171,14 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
         c, a, segs, _ = arrays
         c, a, segs = clipping.clip_lines(c, a, segs, planes)
         stats["lines"] = len(segs)
-        x, y, z, iw = to_screen(c)
+        x, y, z, iw = screen(c)
         raster.draw_lines(x, y, z, iw, a, segs, color, depth, width_px=k, fog_color=fog_color)
     arrays = points.arrays(1)
     if arrays is not None:
         c, a, pts, _ = arrays
         pts = clipping.clip_points(c, pts, planes)
         stats["points"] = len(pts)
-        x, y, z, iw = to_screen(c)
+        x, y, z, iw = screen(c)
         raster.draw_points(x, y, z, a, pts, color, depth, size_px=k, fog_color=fog_color)
 
     if env.fade is not None:  # spec 8.3 fade: (1 - level) * scene + level * colour

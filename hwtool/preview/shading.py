@@ -5,8 +5,7 @@ GL's eight numbered lights, so the lighting equation is GL's (Gouraud: lit per
 vertex, colours interpolated), with a local viewer:
 
     colour = emissive + global_ambient * Ka
-           + sum_i att_i * spot_i * (ambient_i * Ka + max(N.L, 0) * C_i * Kd
-                                     + [N.L > 0] * max(N.H, 0)^shininess * C_i * Ks)
+           + sum_i att_i * spot_i * C_i * (max(N.L, 0) * Kd + [N.L > 0] * max(N.H, 0)^shininess * Ks)
 
 Ka and Kd are the geometry's colour (vertex colours, else the Geom colour)
 times the material's factors (GL_COLOR_MATERIAL); an ``ambient`` light adds
@@ -19,6 +18,7 @@ gets only the ambient and emissive terms.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit, prange
 
 from .frame import DepthCue, LightSource, Surface
 
@@ -40,47 +40,90 @@ def vertex_normals(positions: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return _unit(out)
 
 
-def light_vertices(positions: np.ndarray, normals: np.ndarray, color: np.ndarray,
-                   surface: Surface, lights: list[LightSource],
-                   global_ambient) -> np.ndarray:
-    """(N, 3) lit colours.  positions are relative to the eye (world axes), lights too."""
-    n = _unit(np.asarray(normals, dtype=np.float64))
-    ka = color * np.asarray(surface.ambient, dtype=np.float64)
-    kd = color * np.asarray(surface.diffuse, dtype=np.float64)
-    ks = np.asarray(surface.specular, dtype=np.float64)
-    out = np.asarray(surface.emissive, dtype=np.float64) + ka * np.asarray(global_ambient, dtype=np.float64)
-    view = _unit(-positions)
-    for light in lights:
-        c = np.asarray(light.color, dtype=np.float64)
-        if light.kind == "ambient":
-            out = out + ka * c
-            continue
-        if light.kind == "directional":
-            to_light = np.broadcast_to(_unit(-np.asarray(light.direction, dtype=np.float64)), positions.shape)
+_KINDS = {"ambient": 0, "directional": 1, "local": 2, "spot": 3}
+
+
+def pack_lights(lights: list[LightSource]) -> np.ndarray:
+    """(L, 15): kind, colour, position, unit direction, cos(cutoff), exponent, attenuation."""
+    out = np.zeros((len(lights), 15))
+    for i, light in enumerate(lights):
+        d = np.asarray(light.direction, dtype=np.float64)
+        d = d / max(float(np.linalg.norm(d)), 1e-300)
+        out[i] = (_KINDS[light.kind], *light.color, *light.position, *d, np.cos(light.spot_cutoff),
+                  light.spot_exponent, *light.attenuation)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _light(rel, normals, colors, ka_f, kd_f, ks, ke, shininess, ambient, lights, out):
+    stride = 1 if colors.shape[0] == rel.shape[0] else 0  # per-vertex colours or one for all
+    for i in prange(rel.shape[0]):
+        nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        nn = np.sqrt(nx * nx + ny * ny + nz * nz)
+        if nn > 0:
+            nx, ny, nz = nx / nn, ny / nn, nz / nn
+        px, py, pz = rel[i, 0], rel[i, 1], rel[i, 2]
+        pn = np.sqrt(px * px + py * py + pz * pz)
+        vx, vy, vz = (-px / pn, -py / pn, -pz / pn) if pn > 0 else (0.0, 0.0, 1.0)
+        c = i * stride
+        ar, ag, ab = colors[c, 0] * ka_f[0], colors[c, 1] * ka_f[1], colors[c, 2] * ka_f[2]
+        dr, dg, db = colors[c, 0] * kd_f[0], colors[c, 1] * kd_f[1], colors[c, 2] * kd_f[2]
+        r = ke[0] + ar * ambient[0]
+        g = ke[1] + ag * ambient[1]
+        b = ke[2] + ab * ambient[2]
+        for k in range(lights.shape[0]):
+            kind = int(lights[k, 0])
+            if kind == 0:
+                r += ar * lights[k, 1]
+                g += ag * lights[k, 2]
+                b += ab * lights[k, 3]
+                continue
             factor = 1.0
-        else:
-            delta = np.asarray(light.position, dtype=np.float64) - positions
-            d = np.linalg.norm(delta, axis=1)
-            to_light = delta / np.where(d > 0, d, 1.0)[:, None]
-            k0, k1, k2 = light.attenuation
-            factor = 1.0 / np.maximum(k0 + k1 * d + k2 * d * d, 1e-12)
-            if light.kind == "spot":
-                axis = _unit(np.asarray(light.direction, dtype=np.float64))
-                cos_angle = -(to_light @ axis)
-                inside = cos_angle >= np.cos(light.spot_cutoff)
-                factor = factor * np.where(inside, np.maximum(cos_angle, 0.0) ** light.spot_exponent, 0.0)
-        ndotl = np.einsum("ij,ij->i", n, to_light)
-        lambert = np.maximum(ndotl, 0.0)
-        half = _unit(to_light + view)
-        ndoth = np.maximum(np.einsum("ij,ij->i", n, half), 0.0)
-        if surface.shininess > 0:
-            spec = np.where(ndotl > 0, ndoth ** surface.shininess, 0.0)
-        else:
-            spec = (ndotl > 0).astype(np.float64)
-        spec_term = spec[:, None] * ks * c if ks.any() else 0.0
-        f = np.broadcast_to(np.asarray(factor, dtype=np.float64), lambert.shape)[:, None]
-        out = out + f * (lambert[:, None] * kd * c + spec_term)
-    return np.clip(out, 0.0, 1.0)
+            if kind == 1:
+                lx, ly, lz = -lights[k, 7], -lights[k, 8], -lights[k, 9]
+            else:
+                lx, ly, lz = lights[k, 4] - px, lights[k, 5] - py, lights[k, 6] - pz
+                d = np.sqrt(lx * lx + ly * ly + lz * lz)
+                if d > 0:
+                    lx, ly, lz = lx / d, ly / d, lz / d
+                factor = 1.0 / max(lights[k, 12] + lights[k, 13] * d + lights[k, 14] * d * d, 1e-12)
+                if kind == 3:
+                    cos_angle = -(lx * lights[k, 7] + ly * lights[k, 8] + lz * lights[k, 9])
+                    if cos_angle < lights[k, 10]:
+                        factor = 0.0
+                    elif lights[k, 11] != 0.0:
+                        factor *= max(cos_angle, 0.0) ** lights[k, 11]
+            if factor == 0.0:
+                continue
+            ndotl = nx * lx + ny * ly + nz * lz
+            if ndotl <= 0:
+                continue
+            hx, hy, hz = lx + vx, ly + vy, lz + vz
+            hn = np.sqrt(hx * hx + hy * hy + hz * hz)
+            ndoth = max((nx * hx + ny * hy + nz * hz) / hn, 0.0) if hn > 0 else 0.0
+            spec = ndoth ** shininess if shininess > 0 else 1.0
+            r += factor * lights[k, 1] * (ndotl * dr + spec * ks[0])
+            g += factor * lights[k, 2] * (ndotl * dg + spec * ks[1])
+            b += factor * lights[k, 3] * (ndotl * db + spec * ks[2])
+        out[i, 0] = min(max(r, 0.0), 1.0)
+        out[i, 1] = min(max(g, 0.0), 1.0)
+        out[i, 2] = min(max(b, 0.0), 1.0)
+
+
+def light_vertices(positions: np.ndarray, normals: np.ndarray, color: np.ndarray,
+                   surface: Surface, lights: list[LightSource], global_ambient,
+                   out: np.ndarray | None = None) -> np.ndarray:
+    """(N, 3) lit colours (into `out[:, :3]` when given).  positions are relative to the eye
+    (world axes), lights too; `color` is (N, 3) per vertex or (3,) for all."""
+    n = positions.shape[0]
+    colors = np.ascontiguousarray(np.asarray(color, dtype=np.float64).reshape(-1, 3))
+    if out is None:
+        out = np.empty((n, 3), dtype=np.float32)
+    f = lambda v: np.asarray(v, dtype=np.float64)  # noqa: E731
+    _light(np.ascontiguousarray(positions, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
+           colors, f(surface.ambient), f(surface.diffuse), f(surface.specular), f(surface.emissive),
+           float(surface.shininess), f(global_ambient), pack_lights(lights), out)
+    return out
 
 
 def fog_factors(depth: np.ndarray, fog: DepthCue | None) -> np.ndarray:

@@ -71,11 +71,13 @@ class GLPeer:
     def release(self):
         self.ctx.release()
 
-    def render(self, positions, triangles, camera, width, height, *, normals=None, colors=None,
-               light_dir=(0.0, 0.0, -1.0), light_color=(1.0, 1.0, 1.0), ambient=(0.0, 0.0, 0.0),
-               specular=(0.0, 0.0, 0.0), shininess=0.0, lit=False, background=(0.0, 0.0, 0.0),
-               finish=True):
-        """(colour (H, W, 3) float, depth (H, W) float) of the triangles, top row first."""
+    def prepared(self, positions, triangles, camera, width, height, *, normals=None, colors=None,
+                 light_dir=(0.0, 0.0, -1.0), light_color=(1.0, 1.0, 1.0), ambient=(0.0, 0.0, 0.0),
+                 specular=(0.0, 0.0, 0.0), shininess=0.0, lit=False, background=(0.0, 0.0, 0.0)):
+        """Upload the triangles and uniforms; returns draw() -> (colour, depth), top row first.
+
+        Calling draw() clears, draws, waits for the GPU (llvmpipe threads) and reads back.
+        """
         import moderngl
         ctx = self.ctx
         n = len(positions)
@@ -85,28 +87,39 @@ class GLPeer:
         col = np.asarray(colors if colors is not None else np.ones((n, 3)), dtype="f4")[:, :3]
         view = np.eye(4)
         view[:3, :3] = camera.basis().T
-        self.program["view"].write(view.T.astype("f4").tobytes())
-        self.program["proj"].write(camera.gl_projection(width, height).T.astype("f4").tobytes())
+        program = self.program
+        program["view"].write(view.T.astype("f4").tobytes())
+        program["proj"].write(camera.gl_projection(width, height).T.astype("f4").tobytes())
         for name, value in (("light_dir", camera.basis().T @ np.asarray(light_dir, float)),
                             ("light_color", light_color), ("ambient", ambient), ("specular", specular)):
-            self.program[name].value = tuple(float(v) for v in value)
-        self.program["shininess"].value = float(shininess)
-        self.program["lit"].value = int(bool(lit))
+            program[name].value = tuple(float(v) for v in value)
+        program["shininess"].value = float(shininess)
+        program["lit"].value = int(bool(lit))
         vbo = ctx.buffer(np.concatenate([rel, nrm, col], axis=1).astype("f4").tobytes())
         ibo = ctx.buffer(np.ascontiguousarray(triangles, dtype="i4").tobytes())
-        vao = ctx.vertex_array(self.program, [(vbo, "3f 3f 3f", "in_pos", "in_normal", "in_color")],
+        vao = ctx.vertex_array(program, [(vbo, "3f 3f 3f", "in_pos", "in_normal", "in_color")],
                                index_buffer=ibo, index_element_size=4)
         fbo = ctx.framebuffer(color_attachments=[ctx.texture((width, height), 4, dtype="f4")],
                               depth_attachment=ctx.depth_texture((width, height)))
-        fbo.use()
-        ctx.enable(moderngl.DEPTH_TEST)
-        ctx.depth_func = "<"
-        fbo.clear(*background, 1.0, depth=1.0)
-        vao.render(moderngl.TRIANGLES)
-        if finish:
+        self._objects = [vao, ibo, vbo, fbo]
+
+        def draw():
+            fbo.use()
+            ctx.enable(moderngl.DEPTH_TEST)
+            ctx.depth_func = "<"
+            fbo.clear(*background, 1.0, depth=1.0)
+            vao.render(moderngl.TRIANGLES)
             ctx.finish()
-        color = np.frombuffer(fbo.read(components=3, dtype="f4"), dtype="f4").reshape(height, width, 3)[::-1]
-        depth = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), dtype="f4").reshape(height, width)[::-1]
-        for obj in (vao, ibo, vbo, fbo):
-            obj.release()
-        return color.copy(), depth.copy()
+            color = np.frombuffer(fbo.read(components=3, dtype="f4"), dtype="f4").reshape(height, width, 3)
+            depth = np.frombuffer(fbo.read(components=1, attachment=-1, dtype="f4"), dtype="f4")
+            return color[::-1].copy(), depth.reshape(height, width)[::-1].copy()
+        return draw
+
+    def render(self, positions, triangles, camera, width, height, **kwargs):
+        """(colour (H, W, 3) float, depth (H, W) float) of the triangles, top row first."""
+        draw = self.prepared(positions, triangles, camera, width, height, **kwargs)
+        try:
+            return draw()
+        finally:
+            for obj in self._objects:
+                obj.release()
