@@ -374,3 +374,42 @@ def test_cli_exit_code_and_one_line(tmp_path):
     lines = [ln for ln in result.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and "[HW-E-GLB" in lines[0]
     assert not (tmp_path / "out.hwb").exists()
+
+
+@pytest.mark.parametrize("source", ["khronos/BoxAnimated/glTF/BoxAnimated.gltf",
+                                    "khronos/SimpleSkin/glTF/SimpleSkin.gltf",
+                                    "khronos/SimpleSparseAccessor/glTF/SimpleSparseAccessor.gltf"])
+def test_mutated_json_reads_or_fails_as_hwerror(tmp_path, source):
+    """Seeded mutations of JSON values (wrong types, out-of-range numbers): never another exception."""
+    import copy
+    import random
+    import shutil
+
+    from hwtool.errors import HwError
+    src = GLTF / source
+    for f in src.parent.iterdir():
+        if f.suffix != ".gltf":
+            shutil.copy(f, tmp_path / f.name)
+    doc = json.loads(src.read_text())
+
+    def paths(o, p=()):
+        yield p
+        items = o.items() if isinstance(o, dict) else enumerate(o) if isinstance(o, list) else ()
+        for k, v in items:
+            yield from paths(v, p + (k,))
+
+    candidates = [p for p in paths(doc) if p]
+    values = [None, -1, 0, 10 ** 9, "x", [], {}, 1.5, True, [-1], {"a": 1}, 2 ** 40]
+    rng = random.Random(source)
+    for _ in range(40):
+        mutated = copy.deepcopy(doc)
+        path = rng.choice(candidates)
+        target = mutated
+        for key in path[:-1]:
+            target = target[key]
+        target[path[-1]] = rng.choice(values)
+        (tmp_path / "t.gltf").write_text(json.dumps(mutated))
+        try:
+            read(tmp_path / "t.gltf", bake_fps=5)
+        except HwError as exc:
+            assert "\n" not in exc.one_line()
