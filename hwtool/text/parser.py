@@ -377,7 +377,7 @@ class Parser:
         if head.kind != "ident" or head.text != "hwt":
             raise self.error(head, "the header 'hwt 1.0'")
         version = self.lx.next()
-        if version.kind != "number" or not version.text.replace(".", "", 1).isdigit():
+        if version.kind != "number" or not re.fullmatch(r"\d+(\.\d+)?", version.text):
             raise self.error(version, "a version number like 1.0 after 'hwt'")
         if int(version.text.split(".")[0]) != SUPPORTED_MAJOR:
             raise syntax_error(f".hwt version {version.text}; this hwtool reads {SUPPORTED_MAJOR}.x",
