@@ -156,7 +156,7 @@ class Parser:
         return _Ref(tok.text[1:], tok.line, tok.col)
 
     def ucoord(self):
-        from ..model.ucoord import UniverseCoord, parse_length
+        from ..model.ucoord import UNIT_ALIASES, UNITS, UniverseCoord, parse_length
         raws = []
         for axis in range(3):
             if axis:
@@ -164,7 +164,9 @@ class Parser:
             tok = self.lx.next()
             if tok.kind != "number" or tok.text.lstrip("+-")[:2].lower() == "0x" or "inf" in tok.text:
                 raise self.error(tok, "a length (a decimal number and a unit, e.g. 1.5 ly)")
-            unit = self.accept("ident")
+            nxt = self.lx.peek()  # a unit, or (cm by default) already the next component
+            unit = self.lx.next() if nxt.kind == "ident" and (nxt.text in UNITS or
+                                                               nxt.text in UNIT_ALIASES) else None
             text = f"{tok.text} {unit.text}" if unit else tok.text
             try:
                 raws.append(parse_length(text))

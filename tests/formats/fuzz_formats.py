@@ -54,8 +54,13 @@ def main() -> None:
     with atheris.instrument_imports():
         import hwtool.binary.codec  # noqa: F401
         import hwtool.binary.reader  # noqa: F401
+        import hwtool.binary.structure  # noqa: F401
+        import hwtool.binary.writer  # noqa: F401
+        import hwtool.model.ucoord  # noqa: F401
         import hwtool.text.lexer  # noqa: F401
         import hwtool.text.parser  # noqa: F401
+        import hwtool.text.values  # noqa: F401
+        import hwtool.text.writer  # noqa: F401
     atheris.Setup(sys.argv, check_one)
     atheris.Fuzz()
 

@@ -120,3 +120,9 @@ def test_bad_command_listing_reports_the_file_line(fixtures_dir):
     with pytest.raises(FormatError) as info:
         from_text("\n".join(lines) + "\n")
     assert info.value.where.startswith(f"{at + 1}:")
+
+
+def test_a_unitless_last_coordinate_is_followed_by_the_next_component():
+    scene = from_text("hwt 1.0\nHRoot {\n  position 0, 0, 5\n  Group {}\n}\n")
+    assert scene.roots[0].position.z == 5 << 128
+    assert len(scene.roots[0].children) == 1
