@@ -82,10 +82,7 @@ def _tuple_converter(ctype: CType):
                 return packer.unpack(packer.pack(*v))
             except (struct.error, OverflowError, TypeError):
                 pass  # the general path below says what is wrong (or rounds to inf)
-        try:
-            values = tuple(v)
-        except TypeError:
-            _fail(where, f"expected {n} numbers, got {type(v).__name__}")
+        values = tuple(_iterable(v, where, "numbers"))
         if len(values) != n:
             _fail(where, f"expected {n} numbers, got {len(values)}")
         out = tuple(_to_float(x, where) for x in values)
@@ -107,8 +104,8 @@ def _records_converter(layout: str):
         except (struct.error, OverflowError, TypeError):
             pass  # the general path below says which row is wrong (or rounds to inf)
         rows = []
-        for i, row in enumerate(v):
-            row = tuple(row)
+        for i, row in enumerate(_iterable(v, where, "control points")):
+            row = tuple(_iterable(row, f"{where}[{i}]", "numbers"))
             if len(row) != width:
                 _fail(f"{where}[{i}]", f"a control point has {width} values ({layout}), got {len(row)}")
             rows.append(tuple(f32(_to_float(x, where)) if s else _to_float(x, where)
@@ -137,10 +134,7 @@ def _enum_converter(enum):
 def _node_list(v, where):
     Node = _node()
     if not isinstance(v, list):
-        try:
-            v = list(v)
-        except TypeError:
-            _fail(where, f"expected a list of nodes, got {type(v).__name__}")
+        v = list(_iterable(v, where, "nodes"))
     if all(isinstance(item, Node) for item in v):
         return v
     for i, item in enumerate(v):
@@ -170,14 +164,20 @@ def _bytes(v, where):
     _fail(where, f"expected bytes, got {type(v).__name__}")
 
 
+def _iterable(v, where, what: str):
+    if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
+        _fail(where, f"expected a sequence of {what}, got {type(v).__name__}")
+    return v
+
+
 def _bytes_list(v, where):
-    return tuple(_bytes(x, f"{where}[{i}]") for i, x in enumerate(v))
+    return tuple(_bytes(x, f"{where}[{i}]") for i, x in enumerate(_iterable(v, where, "byte strings")))
 
 
 def _f64_list(v, where):
     if hasattr(v, "tolist"):
         v = v.tolist()
-    return tuple(_to_float(x, where) for x in v)
+    return tuple(_to_float(x, where) for x in _iterable(v, where, "numbers"))
 
 
 def _bool(v, where):

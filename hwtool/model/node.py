@@ -86,5 +86,10 @@ def _short(value) -> str:
 
 
 def children_of(node: Node) -> list[Node]:
-    """Child nodes of a group kind (a CHILDREN component), [] for leaf kinds."""
-    return getattr(node, "children", None) or []
+    """Child nodes of a group kind (a CHILDREN component), [] for leaf kinds.
+
+    Anything but a list or tuple (a script's mistake, reported by validation)
+    counts as no children, so walks never trip over it.
+    """
+    kids = getattr(node, "children", None)
+    return kids if isinstance(kids, (list, tuple)) else []

@@ -25,6 +25,12 @@ IMAGE_MAGIC = (b"\x89PNG\r\n\x1a\n", b"\xff\xd8\xff", b"GIF87a", b"GIF89a")
 AUDIO_MAGIC = (b"RIFF", b".snd", b"FORM")
 
 
+def flag_bits(node) -> int:
+    """A node's annotation bits as an int; 0 when a script left something else there."""
+    flags = getattr(node, "flags", 0)
+    return int(flags) if isinstance(flags, int) else 0
+
+
 def check_node(check, node: Node, parent: Node | None) -> None:
     if isinstance(node, Located):
         _check_gen_ori(check, node)
@@ -40,7 +46,7 @@ def check_node(check, node: Node, parent: Node | None) -> None:
         check.report("HW-W-ASPECT-UNSCOPED", f"this {node.KIND} is not inside any group headed by an "
                      "EnvironmentProximitySphere, so it is never active (spec 8.8)", node)
     if node.flags & Flags.DB_ORG and parent is not None and not isinstance(parent, HRoot) \
-            and not parent.flags & Flags.DB_ORG:
+            and not flag_bits(parent) & Flags.DB_ORG:
         check.report("HW-I-DB-ORG-DEPTH", "DB_ORG marks upper levels of the data base, but the parent "
                      "group is not DB_ORG", node)
     rule = _RULES.get(node.KIND)
@@ -362,8 +368,8 @@ _RULES = {
 
 
 def check_prototypes(check, tree) -> None:
-    prototypes = [n for n in tree.nodes if isinstance(n, Prototype)]
-    instances = [n for n in tree.nodes if isinstance(n, Instance)]
+    prototypes = [n for n in tree.nodes if isinstance(n, Prototype) and id(n) not in check.broken]
+    instances = [n for n in tree.nodes if isinstance(n, Instance) and id(n) not in check.broken]
     for proto in prototypes:
         for i, param in enumerate(proto.parameters):
             if isinstance(param, Node) and param in tree and not any(a is proto for a in tree.ancestors(param)):
@@ -379,6 +385,8 @@ def check_prototypes(check, tree) -> None:
             got = "none" if proto is None else f"a {getattr(proto, 'KIND', type(proto).__name__)}"
             check.report("HW-E-INSTANCE-PROTOTYPE", f"an Instance needs a Prototype, got {got}", inst)
             continue
+        if id(proto) in check.broken:
+            continue  # its parameters are reported as HW-E-COMPONENT
         args, params = children_of(inst), proto.parameters
         if len(args) != len(params):
             check.report("HW-E-INSTANCE-ARGUMENTS", f"{len(args)} arguments for {len(params)} parameters", inst)

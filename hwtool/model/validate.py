@@ -55,6 +55,7 @@ class Checker:
     def __init__(self, tree: Tree):
         self.tree = tree
         self.issues: list[Issue] = []
+        self.broken: set[int] = set()  # nodes whose components are not in stored form: rules skip them
 
     def report(self, code: str, message: str, node: Node | None = None) -> None:
         severity = ISSUES[code][0]
@@ -99,6 +100,7 @@ def validate(scene, *, max_depth: int | None = None) -> list[Issue]:
                          "this hwtool; kept unchanged, not checked", node)
             continue
         if not _components_ok(check, node):
+            check.broken.add(id(node))
             continue
         _check_flags(check, node)
         if isinstance(node, GROUP_KINDS):
@@ -123,9 +125,14 @@ def _components_ok(check: Checker, node: Node) -> bool:
         if stored(value):
             continue
         try:
-            convert(value, where)
+            new = convert(value, where)
         except HwError as exc:
             check.report("HW-E-COMPONENT", f"{where}: {exc.message}", node)
+            ok = False
+            continue
+        if not _same_shape(value, new):
+            check.report("HW-E-COMPONENT", f"{where} holds a {type(value).__name__}, not its stored form "
+                         f"{type(new).__name__} (node.coerce() converts it)", node)
             ok = False
     if ok:
         numeric = _NUMERIC.get(type(node))
@@ -137,6 +144,16 @@ def _components_ok(check: Checker, node: Node) -> bool:
             if bad is not None:
                 check.report("HW-E-NONFINITE", f"{node.KIND}.{name} holds {bad!r}", node)
     return ok
+
+
+def _same_shape(value, stored) -> bool:
+    """Whether rules can read `value` as they read its stored form: numbers for numbers
+    (int for float), a list for a tuple, an int for flags."""
+    if type(value) is type(stored):
+        return True
+    if isinstance(stored, float) or isinstance(stored, Flags):
+        return isinstance(value, int) and not isinstance(value, bool)
+    return isinstance(value, (list, tuple)) and isinstance(stored, (list, tuple))
 
 
 _CHECKS: dict[type, tuple] = {}
@@ -284,7 +301,7 @@ def _check_references(check: Checker, tree: Tree) -> None:
                 verdict = read_disabled[key]
                 break
             chain.append(key)
-            if isinstance(current, Node) and current.flags & Flags.READ_DISABLED:
+            if isinstance(current, Node) and rules.flag_bits(current) & Flags.READ_DISABLED:
                 verdict = True
                 break
             current = tree.parent.get(key)
@@ -294,7 +311,7 @@ def _check_references(check: Checker, tree: Tree) -> None:
 
     ref_fields: dict[type, tuple] = {}
     for node in tree.nodes:
-        if not isinstance(node, Node):
+        if not isinstance(node, Node) or id(node) in check.broken:
             continue
         kind = type(node)
         fields = ref_fields.get(kind)
@@ -306,6 +323,8 @@ def _check_references(check: Checker, tree: Tree) -> None:
                 targets = [] if getattr(node, name) is None else [getattr(node, name)]
             else:
                 targets = getattr(node, name)
+                if not isinstance(targets, (list, tuple)):
+                    continue  # reported as HW-E-COMPONENT
             for target in targets:
                 if not isinstance(target, Node):
                     check.report("HW-E-NOT-A-NODE", f"{node.KIND}.{name} holds a {type(target).__name__}", node)

@@ -134,4 +134,5 @@ class Tree:
 def _label(node) -> str:
     if not isinstance(node, Node):
         return type(node).__name__
-    return node.name or node.KIND or type(node).__name__
+    name = node.name if isinstance(node.name, str) else ""
+    return name or node.KIND or type(node).__name__

@@ -137,6 +137,11 @@ def test_numpy_arrays_and_enum_names_are_accepted():
     (lambda: M.Light(enabled=2), "HW-E-COMPONENT"),
     (lambda: M.Group(name=5), "HW-E-COMPONENT"),
     (lambda: M.HRoot(position="1 parsnip, 0, 0"), "HW-E-UCOORD-UNIT"),
+    (lambda: M.PPath(points=None), "HW-E-COMPONENT"),
+    (lambda: M.PPath(points=[5]), "HW-E-COMPONENT"),
+    (lambda: M.LOD(distances=5.0), "HW-E-COMPONENT"),
+    (lambda: M.Movie(frames="abc"), "HW-E-COMPONENT"),
+    (lambda: M.Java(arguments=None), "HW-E-COMPONENT"),
 ])
 def test_bad_values_raise_hwerror_naming_the_component(make, code):
     with pytest.raises(ValidationError) as info:
