@@ -33,7 +33,7 @@ SUPPORTED_REQUIRED = {"KHR_draco_mesh_compression", "KHR_mesh_quantization", "KH
                       "KHR_texture_transform", "EXT_mesh_gpu_instancing", "KHR_lights_punctual",
                       "MSFT_lod", "KHR_materials_emissive_strength", "KHR_animation_pointer",
                       "KHR_texture_basisu", "EXT_texture_webp"}
-HANDLED = SUPPORTED_REQUIRED - {"KHR_texture_transform", "KHR_texture_basisu", "EXT_texture_webp"}
+HANDLED = SUPPORTED_REQUIRED - {"KHR_texture_basisu", "EXT_texture_webp"}
 
 
 def read(path: Path, options: ConvertOptions, diag: Diagnostics):
@@ -72,6 +72,7 @@ class _Reader:
         self.reported: set = set()
         self.textures: list[SourceTexture] = []
         self.image_texture: dict[int, int] = {}
+        self.uv_transforms: list[np.ndarray | None] = []
         self.materials = [self._material(i, m) for i, m in enumerate(self.raw.get("materials") or [])]
         self.parents = self._check_graph()
 
@@ -208,7 +209,7 @@ class _Reader:
         raw = ref(self.raw.get("meshes"), index, "mesh", f"/meshes/{index}")
         prims, deforms = [], []
         for j in range(len(raw.get("primitives") or [])):
-            prim, deform = read_primitive(self.asset, index, j, len(self.materials), self.diag, self.reported)
+            prim, deform = read_primitive(self.asset, index, j, self.uv_transforms, self.diag, self.reported)
             prims.append(prim)
             deforms.append(deform)
         mesh = SourceMesh(name=_name(raw.get("name")) or f"mesh{index}", primitives=prims,
@@ -231,15 +232,17 @@ class _Reader:
             double_sided=bool(raw.get("doubleSided", False)), unlit="KHR_materials_unlit" in ext,
             extras=raw.get("extras") or {})
         tex = pbr.get("baseColorTexture")
+        self.uv_transforms.append(None)
         if isinstance(tex, dict) and tex.get("index") is not None:
             mat.texture = self._texture(tex["index"], f"/materials/{index}/pbrMetallicRoughness/baseColorTexture")
-            if tex.get("texCoord", 0) != 0:
+            transform = (tex.get("extensions") or {}).get("KHR_texture_transform")
+            texcoord = tex.get("texCoord", 0)
+            if isinstance(transform, dict):
+                self.uv_transforms[-1] = uv_transform(transform)
+                texcoord = transform.get("texCoord", texcoord)
+            if texcoord != 0:
                 self.diag.warn("HW-W-GLTF-TEXCOORD", f"material '{mat.name or index}' samples TEXCOORD_"
-                               f"{tex['texCoord']}; HoloWeb has one texture coordinate set, TEXCOORD_0 is used",
-                               f"/materials/{index}")
-            if "KHR_texture_transform" in (tex.get("extensions") or {}):
-                self.diag.warn("HW-W-GLTF-TEXTURE-TRANSFORM",
-                               f"KHR_texture_transform of material '{mat.name or index}' is not applied",
+                               f"{texcoord}; HoloWeb has one texture coordinate set, TEXCOORD_0 is used",
                                f"/materials/{index}")
         return mat
 
@@ -320,6 +323,16 @@ def node_matrix(raw: dict, where: str) -> np.ndarray:
             np.all(np.isfinite(t)) and np.all(np.isfinite(r)) and np.all(np.isfinite(s))):
         raise FormatError("node translation/rotation/scale malformed", code="HW-E-GLTF-SCHEMA", where=where)
     return trs_matrices(t[None], r[None], s[None])[0]
+
+
+def uv_transform(ext: dict) -> np.ndarray:
+    """KHR_texture_transform as a 3x3 matrix on (u, v, 1): translation * rotation * scale."""
+    ox, oy = (float(v) for v in (ext.get("offset") or [0.0, 0.0])[:2])
+    sx, sy = (float(v) for v in (ext.get("scale") or [1.0, 1.0])[:2])
+    r = float(ext.get("rotation", 0.0))
+    c, s = math.cos(r), math.sin(r)
+    return (np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1.0]]) @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]])
+            @ np.diag([sx, sy, 1.0]))
 
 
 def _name(value) -> str:

@@ -5,8 +5,9 @@
   counter-clockwise), TRIANGLE_FAN; indexed or not.  Degenerate triangles
   of strips and fans (a repeated index, used to stitch strips) are dropped
   here; the encoder drops any others.
-- Attributes: POSITION, NORMAL, TEXCOORD_0 (v flipped to the OpenGL origin
-  at the image's lower left, as HoloWeb textures use), COLOR_0 (RGB or
+- Attributes: POSITION, NORMAL, TEXCOORD_0 (the material's
+  KHR_texture_transform applied, then v flipped to the OpenGL origin at the
+  image's lower left, as HoloWeb textures use), COLOR_0 (RGB or
   RGBA, float or normalized integers); any integer or normalized type
   (KHR_mesh_quantization).  Other attributes are reported once and dropped.
 - KHR_draco_mesh_compression: the bufferView is decoded with DracoPy and its
@@ -45,9 +46,13 @@ class Deform:
         return bool(self.target_positions)
 
 
-def read_primitive(asset, mesh_index: int, prim_index: int, material_count: int,
+def read_primitive(asset, mesh_index: int, prim_index: int, uv_transforms: list,
                    diag: Diagnostics, reported: set) -> tuple[SourcePrimitive | None, Deform]:
-    """The primitive `prim_index` of mesh `mesh_index` and its deformation data."""
+    """The primitive `prim_index` of mesh `mesh_index` and its deformation data.
+
+    `uv_transforms[m]` is material m's KHR_texture_transform as a 3x3 matrix
+    on (u, v, 1) in glTF's UV space, or None.
+    """
     where = f"/meshes/{mesh_index}/primitives/{prim_index}"
     prim = asset.raw["meshes"][mesh_index]["primitives"][prim_index]
     if not isinstance(prim, dict) or not isinstance(prim.get("attributes"), dict):
@@ -91,16 +96,20 @@ def read_primitive(asset, mesh_index: int, prim_index: int, material_count: int,
         nrm = np.asarray(data["NORMAL"], dtype=np.float64)
         length = np.linalg.norm(nrm, axis=1, keepdims=True)
         out.normals = nrm / np.where(length > 0, length, 1.0)
+    material = prim.get("material")
+    if material is not None:
+        ref(uv_transforms, material, "material", where + "/material")
+        out.material = material
     if "TEXCOORD_0" in data and data["TEXCOORD_0"].shape[1] == 2:
-        uv = np.asarray(data["TEXCOORD_0"], dtype=np.float64).copy()
+        uv = np.asarray(data["TEXCOORD_0"], dtype=np.float64)
+        transform = uv_transforms[material] if material is not None else None
+        if transform is not None:
+            uv = uv @ transform[:2, :2].T + transform[:2, 2]
+        uv = uv.copy()
         uv[:, 1] = 1.0 - uv[:, 1]
         out.texcoords = uv
     if "COLOR_0" in data and data["COLOR_0"].shape[1] in (3, 4):
         out.colors = np.clip(np.asarray(data["COLOR_0"], dtype=np.float64), 0.0, 1.0)
-    material = prim.get("material")
-    if material is not None:
-        ref(range(material_count), material, "material", where + "/material")
-        out.material = material
     _set_topology(out, MODES[mode], indices)
     deform = Deform()
     for k, target in enumerate(prim.get("targets") or []):

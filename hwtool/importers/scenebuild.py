@@ -251,6 +251,7 @@ class _Builder:
         self.tex_index: list[int] = []
         self.dropped_extras = 0
         self.colors_dropped: set[str] = set()
+        self.uv_clamped: set[str] = set()
 
     # -- entry
     def build(self):
@@ -502,6 +503,8 @@ class _Builder:
                 self.diag.warn("HW-W-VERTEX-COLORS-DROPPED",
                                f"vertex colors of mesh '{mesh.name}' dropped: a HoloWeb stream carries "
                                f"colors or texture coordinates, and it is textured", where)
+            if tex_index and prim.texcoords is not None:
+                prim = self._fit_texcoords(prim, mesh.name, where)
             node = hw.geom(bake_linear(prim, linear), name, self.src.materials, self.options,
                            mat_index, tex_index)
             for g in reversed(self._attribute_groups(prim, name)):
@@ -509,6 +512,24 @@ class _Builder:
                 node = g
             nodes.append(node)
         return nodes
+
+    def _fit_texcoords(self, prim: SourcePrimitive, mesh_name: str, where: str) -> SourcePrimitive:
+        """Texture coordinates moved by whole repeats into the stream's [-1, 1) range (spec 12.13.5).
+
+        A repeating texture looks the same after an integer shift of u or v;
+        what still spans more than two repeats is clamped, with a warning.
+        """
+        uv = np.asarray(prim.texcoords, dtype=np.float64)
+        if not len(uv) or (uv.min() >= -1.0 and uv.max() < 1.0):
+            return prim
+        lo, hi = uv.min(axis=0), uv.max(axis=0)
+        shift = np.where((lo >= -1.0) & (hi < 1.0), 0.0, np.floor(lo) + 1.0)  # lo - shift in [-1, 0)
+        uv = uv - shift
+        if (uv.min() < -1.0 or uv.max() >= 1.0) and mesh_name not in self.uv_clamped:
+            self.uv_clamped.add(mesh_name)
+            self.diag.warn("HW-W-TEXCOORD-RANGE", f"texture coordinates of mesh '{mesh_name}' span more "
+                           f"than two repeats; clamped to the stream's [-1, 1) range", where)
+        return dataclasses.replace(prim, texcoords=uv)
 
     def _baked(self, node: SourceNode, out: list, residual: np.ndarray, where: str) -> None:
         """A TLoop group with one child group per baked frame (spec 7.10)."""

@@ -413,3 +413,36 @@ def test_mutated_json_reads_or_fails_as_hwerror(tmp_path, source):
             read(tmp_path / "t.gltf", bake_fps=5)
         except HwError as exc:
             assert "\n" not in exc.one_line()
+
+
+def test_texture_transform_and_v_flip(tmp_path):
+    import io
+
+    from PIL import Image
+    png = io.BytesIO()
+    Image.new("RGB", (2, 2), (255, 0, 0)).save(png, format="PNG")
+    png = png.getvalue()
+    doc, blob = _tri_doc(TRI, material=0)
+    uv = np.array([[0, 0], [0.5, 0], [0, 0.25]], "<f4").tobytes()
+    doc["bufferViews"] += [{"buffer": 0, "byteOffset": len(blob), "byteLength": len(uv)},
+                           {"buffer": 0, "byteOffset": len(blob) + len(uv), "byteLength": len(png)}]
+    doc["accessors"].append({"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"})
+    doc["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = 1
+    blob += uv + png
+    doc["buffers"][0]["byteLength"] = len(blob)
+    doc["images"] = [{"bufferView": 2, "mimeType": "image/png"}]
+    doc["textures"] = [{"source": 0}]
+    doc["extensionsUsed"] = ["KHR_texture_transform"]
+    doc["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0, "extensions": {
+        "KHR_texture_transform": {"offset": [0.25, 0.0], "scale": [2.0, 2.0]}}}}}]
+    scene, _ = read(_write(tmp_path, doc, blob))
+    texture = next(n for n in scene.roots[0].children if n.KIND == "Texture")
+    assert texture.image == png
+    geom = next(n for n in iter_nodes(scene.roots) if n.KIND == "Geom")
+    assert geom.texture_index == texture.index
+    got = geom.geometry.decode().texcoords
+    want = np.array([[0.25, 1.0], [1.25, 1.0], [0.25, 0.5]])  # u' = 2u + 0.25, v' = 1 - 2v
+    assert np.ptp(got, 0) == pytest.approx(np.ptp(want, 0), abs=1e-3)  # moved by whole repeats only
+    for row in got:  # each decoded coordinate is a wanted one, up to whole repeats
+        offset = (row - want + 0.5) % 1.0 - 0.5
+        assert np.abs(offset).max(axis=1).min() < 1e-3
