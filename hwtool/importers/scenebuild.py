@@ -37,6 +37,18 @@ live here once (documented in docs/import-mapping.md):
 
 The HoloWeb node construction is in `scenebuild_nodes`; the track resampling
 in `scenebuild_tracks`.
+
+API (what importers use):
+
+- `build_scene(source: SourceScene, options, diag) -> Scene` -- the whole mapping.
+- The `Source*` dataclasses, `BakedFrames` and `Track` (re-exported here).
+- Building blocks: `conversion_matrix(meters_per_unit, up_axis)`,
+  `split_matrix(m4) -> SplitTransform` (and `split_linear_parts` for (K, 3, 3)
+  stacks), `bake_linear(prim, m3)`, `trs_matrices(t, q, s)`,
+  `matrix_to_trs(m4)`, `rotation_to_quat(r3)` / `rotations_to_quats(rK33)`;
+  from `scenebuild_tracks`: `evaluate(track, times)`, `dense_times(tracks, t0, t1)`,
+  `linearize(times, values, tolerance, rotation=, relative=)`, `slerp`,
+  `align_quaternions`.
 """
 
 from __future__ import annotations
