@@ -14,7 +14,7 @@ from the six timing values of 7.1.3.  With ``tau = t - (time_zero + phase)``:
 - a zero forward/backward time is an instantaneous jump; negative times count
   as 0 (validation reports them).
 
-alpha -> value (`value_at`): the first-order non-uniform spline of 7.1.1.
+alpha -> value (`value_at`, vectorized `value_array`): the first-order non-uniform spline of 7.1.1.
 alpha at or below the first control alpha gives the first value, at or above
 the last gives the last; between, linear interpolation of the bracketing pair,
 right-continuous where two control points share an alpha (a jump).
@@ -190,6 +190,71 @@ def value_at(op: Any, a: float):
     if kind == "Scaler" or kind == "Opacator":
         return interpolate_records(op.points, a)[0]
     raise TypeError(f"{kind} has no control-value spline")
+
+
+def value_array(op: Any, alphas):
+    """`value_at` for a numpy array of alphas: an (N, k) float64 array (N for Scaler/Opacator).
+
+    Columns as `value_at` returns them (PRPath: x, y, z, qx, qy, qz, qw);
+    quaternions slerped along the shorter arc and normalized, like `quat.interpolate`.
+    """
+    import numpy as np
+    kind = op.KIND
+    if kind not in ("PPath", "RPath", "PRPath", "Scaler", "Colorer", "Opacator"):
+        raise TypeError(f"{kind} has no control-value spline")
+    if not op.points:
+        raise ValidationError("an elemental operator without control points has no value",
+                              code="HW-E-ALPHA-EMPTY")
+    a = np.asarray(alphas, dtype=np.float64)
+    pts = np.asarray(op.points, dtype=np.float64)
+    knots, values = pts[:, 0], pts[:, 1:]
+    q = _QUATERNION_COLUMNS.get(kind)
+    n = len(knots)
+    if n == 1:
+        out = np.broadcast_to(values[0], a.shape + values.shape[1:]).copy()
+    else:
+        i = np.clip(np.searchsorted(knots, a, side="right") - 1, 0, n - 2)
+        span = knots[i + 1] - knots[i]
+        with np.errstate(over="ignore", invalid="ignore"):  # rows outside the knots are masked next
+            w = np.where(span > 0.0, (a - knots[i]) / np.where(span > 0.0, span, 1.0), 0.0)
+        first = a <= knots[0]
+        i = np.where(first, 0, i)
+        w = np.where(first, 0.0, w)
+        last = a >= knots[-1]
+        i = np.where(last, n - 1, i)
+        w = np.where(last, 0.0, w)
+        v0, v1 = values[i], values[np.minimum(i + 1, n - 1)]
+        out = v0 * (1.0 - w)[..., None] + v1 * w[..., None]
+        if q is not None:
+            out[..., q] = _slerp_array(v0[..., q], v1[..., q], w)
+    if q is not None:
+        out[..., q] = _unit_rows(out[..., q])
+    return out[..., 0] if kind in ("Scaler", "Opacator") else out
+
+
+_QUATERNION_COLUMNS = {"RPath": slice(0, 4), "PRPath": slice(3, 7)}
+
+
+def _unit_rows(q):
+    """Rows normalized; zero rows become the identity (as `quat.normalize`)."""
+    import numpy as np
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(n > 0.0, q / np.where(n > 0.0, n, 1.0), np.array(quat.IDENTITY))
+
+
+def _slerp_array(a, b, t):
+    """Row-wise `quat.interpolate` (inputs normalized first)."""
+    import numpy as np
+    a, b = _unit_rows(a), _unit_rows(b)
+    dot = np.sum(a * b, axis=-1)
+    b = np.where((dot < 0.0)[..., None], -b, b)
+    dot = np.abs(dot)
+    near = dot > 0.9995
+    theta = np.arccos(np.minimum(dot, 1.0))
+    sin_theta = np.where(near, 1.0, np.sin(theta))
+    u = np.where(near, 1.0 - t, np.sin((1.0 - t) * theta) / sin_theta)
+    v = np.where(near, t, np.sin(t * theta) / sin_theta)
+    return a * u[..., None] + b * v[..., None]
 
 
 def operator_transform(op: Any, a: float) -> GenOri:

@@ -195,3 +195,24 @@ def test_continuous_change_keeps_direction_and_speed_scales():
     assert alpha(TLoop(waveform="one_shot_forward", forward_time=9, time_zero=tz), 5) == 1
     with pytest.raises(TypeError):
         continuous_time_zero(op, 0, speed=2)
+
+
+spline_ops = st.sampled_from(["PPath", "RPath", "PRPath", "Scaler", "Colorer", "Opacator"])
+
+
+@settings(max_examples=200)
+@given(spline_ops, st.lists(st.floats(0, 1), min_size=0, max_size=6), st.data())
+def test_vectorized_values_equal_scalar(kind, inner, data):
+    from hwtool.model import KINDS_BY_NAME, fields_of
+    from hwtool.model.animation import value_array
+    cls = KINDS_BY_NAME[kind]
+    width = len(dict(fields_of(cls))["points"].layout) - 1
+    knots = [0.0] + sorted(inner) + [1.0]
+    rows = [(k, *data.draw(st.lists(st.floats(-2, 2), min_size=width, max_size=width))) for k in knots]
+    op = cls(points=rows)
+    alphas = data.draw(st.lists(st.floats(-0.5, 1.5), min_size=1, max_size=10))
+    got = value_array(op, np.array(alphas))
+    for a, row in zip(alphas, got):
+        v = value_at(op, a)
+        expected = np.concatenate([np.ravel(x) for x in v]) if kind == "PRPath" else np.ravel(v)
+        assert np.allclose(np.ravel(row), expected, atol=1e-9), (a, row, expected)
