@@ -164,9 +164,12 @@ class Parser:
             tok = self.lx.next()
             if tok.kind != "number" or tok.text.lstrip("+-")[:2].lower() == "0x" or "inf" in tok.text:
                 raise self.error(tok, "a length (a decimal number and a unit, e.g. 1.5 ly)")
-            nxt = self.lx.peek()  # a unit, or (cm by default) already the next component
-            unit = self.lx.next() if nxt.kind == "ident" and (nxt.text in UNITS or
-                                                               nxt.text in UNIT_ALIASES) else None
+            nxt = self.lx.peek()  # a unit; after the last number it may be the next component
+            known = nxt.kind == "ident" and (nxt.text in UNITS or nxt.text in UNIT_ALIASES)
+            if nxt.kind == "ident" and not known and axis < 2:
+                raise syntax_error(f"unknown length unit '{nxt.text}' (known: {', '.join(UNITS)})",
+                                   nxt.line, nxt.col)
+            unit = self.lx.next() if known else None
             text = f"{tok.text} {unit.text}" if unit else tok.text
             try:
                 raws.append(parse_length(text))

@@ -237,7 +237,8 @@ GARBAGE = [
     ("hwt 1.0\nLight { light_type laser }\n", "2:20", "one of ambient"),
     ("hwt 1.0\nGroup { flags CULL_SEP | BOGUS }\n", "2:26", "names"),
     ("hwt 1.0\nGeom { material_index 256 }\n", "2:23", "out of range"),
-    ("hwt 1.0\nHRoot { position 1 ly, 2 parsecs, 0 }\n", "2:24", "bad length"),
+    ("hwt 1.0\nHRoot { position 1 ly, 2 parsecs, 0 }\n", "2:26", "unknown length unit"),
+    ("hwt 1.0\nHRoot { position 1e99 ly, 0, 0 }\n", "2:18", "bad length"),
     ("hwt 1.0\n\x01\n", "2:1", "unexpected character"),
     ("hwt 1.0\nGroup { name \"x\" }\n", "2:9", "component"),
 ]
