@@ -51,13 +51,17 @@ def _pi_fixed(bits: int) -> int:
     return (16 * arctan_inv(5) - 4 * arctan_inv(239)) >> 16
 
 
-def _round_half_even(value: Fraction) -> int:
-    n, d = value.numerator, value.denominator
+def _rdiv(n: int, d: int) -> int:
+    """n / d (d > 0) rounded to the nearest integer, ties to even: exact integer arithmetic."""
     q, r = divmod(n, d)
     twice = 2 * r
     if twice > d or (twice == d and q % 2 == 1):
         q += 1
     return q
+
+
+def _round_half_even(value: Fraction) -> int:
+    return _rdiv(value.numerator, value.denominator)
 
 
 AU_CM = 14959787070000                       # 149597870700 m
@@ -125,8 +129,12 @@ def parse_length(text: str, default_unit: str = "cm") -> int:
         raise UniverseCoordError(f"{text.strip()!r} is out of the 256-bit range", code="HW-E-UCOORD-RANGE")
     if magnitude < -80:
         return 0  # far below 2**-128 cm even in Mpc: rounds to zero
-    value = Fraction(mantissa) * (Fraction(10) ** exponent) * unit_value * ONE_CM
-    raw = _round_half_even(value)
+    num, den = mantissa * unit_value.numerator * ONE_CM, unit_value.denominator
+    if exponent >= 0:
+        num *= 10 ** exponent
+    else:
+        den *= 10 ** -exponent
+    raw = _rdiv(num, den)
     return check_raw(-raw if sign == "-" else raw, f"{text.strip()!r}")
 
 
@@ -150,16 +158,16 @@ def format_length(raw: int, unit: str = "cm") -> str:
     u = unit_cm(unit)
     if raw == 0:
         return f"0 {unit}"
-    value = Fraction(raw, ONE_CM) / u
-    scale = u * ONE_CM
+    # value in the unit = raw / (2**128 * u) = raw * q / (p * 2**128), u = p / q
+    p, q = u.numerator, u.denominator
 
     def candidate(digits: int) -> int:
-        return _round_half_even(value * 10 ** digits)
+        return _rdiv(raw * q * 10 ** digits, p * ONE_CM)
 
     def works(digits: int) -> bool:
-        return _round_half_even(Fraction(candidate(digits), 10 ** digits) * scale) == raw
+        return _rdiv(candidate(digits) * p * ONE_CM, q * 10 ** digits) == raw
 
-    hi = max(1, len(str(scale.numerator // scale.denominator + 1))) + 2
+    hi = max(1, len(str(p * ONE_CM // q + 1))) + 2
     while not works(hi):  # always ends: 10**-hi below the resolution
         hi *= 2
     lo = 0
