@@ -290,12 +290,15 @@ class _Builder:
             meshes = [node.mesh] if node.mesh is not None else []
             if node.baked is not None and node.baked.frames:
                 meshes.append(node.baked.frames[0])
+            placements = [world @ np.asarray(m, dtype=np.float64) for m in node.instances] or [world]
             for mesh in meshes:
                 for prim in mesh.primitives:
                     p = np.asarray(prim.positions, dtype=np.float64)
-                    if len(p):
-                        corners = np.array(np.meshgrid(*np.array([p.min(0), p.max(0)]).T)).reshape(3, -1).T
-                        wp = corners @ world[:3, :3].T + world[:3, 3]
+                    if not len(p):
+                        continue
+                    corners = np.array(np.meshgrid(*np.array([p.min(0), p.max(0)]).T)).reshape(3, -1).T
+                    for place in placements:
+                        wp = corners @ place[:3, :3].T + place[:3, 3]
                         lo, hi = np.minimum(lo, wp.min(0)), np.maximum(hi, wp.max(0))
             if not meshes:
                 lo, hi = np.minimum(lo, world[:3, 3]), np.maximum(hi, world[:3, 3])
@@ -434,13 +437,13 @@ class _Builder:
             if moving_r:
                 values.append(rel_q[idx])
             hw.attach_operator(group, hw.operator(kind, alphas[idx], np.concatenate(values, axis=1),
-                                                  self.clip_length, self.options.loop, name=f"{label} {kind}"),
+                                                  self.clip_length, self.options.loop, name=_op_name(node.name, kind)),
                                xform=True)
         inner = group
         if moving_s:
             kept_a, kept_s = linearize(alphas, (scales / scales[0])[:, None], 1e-4, relative=True)
             scaler = hw.operator("scaler", kept_a, kept_s, self.clip_length, self.options.loop,
-                                 name=f"{label} scale")
+                                 name=_op_name(node.name, "scaler"))
             if moving_t or moving_r:
                 inner = hw.group(f"{node.name}#scale", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
                 group.children.append(inner)
@@ -461,7 +464,7 @@ class _Builder:
             kind = "colorer" if tr.path == "color" else "opacator"
             g = hw.group(f"{label}#{tr.path}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
             hw.attach_operator(g, hw.operator(kind, kept_a, kept_v, self.clip_length, self.options.loop,
-                                              name=f"{label} {tr.path}"), xform=False)
+                                              name=_op_name(label, kind)), xform=False)
             groups.append(g)
         return groups
 
@@ -553,7 +556,7 @@ class _Builder:
             group.children.append(hw.group(f"{node.name}#frame{i}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0),
                                            None, nodes))
         if len(baked.frames) > 1:
-            hw.attach_operator(group, hw.tloop(f"{node.name} frames", length, self.options.loop),
+            hw.attach_operator(group, hw.tloop(_op_name(node.name, "tloop"), length, self.options.loop),
                                xform=False, attribute=False)
         out.append(group)
 
@@ -575,7 +578,7 @@ class _Builder:
         far = list(np.maximum.accumulate(far))  # coarser levels reach at least as far
         distances = [far[-1], *far[-2::-1], 0.0]
         group = hw.group(f"{node.name}#lod", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
-        hw.attach_operator(group, hw.lod(f"{node.name} LOD", distances), xform=False, attribute=False)
+        hw.attach_operator(group, hw.lod(_op_name(node.name, "lod"), distances), xform=False, attribute=False)
         frame.out.append(group)
         # children coarsest first: the stack pops the last pushed first
         for level in levels:
@@ -626,6 +629,11 @@ class _Builder:
         center = 0.5 * (lo + hi)
         radius = max(float(np.linalg.norm(hi - lo)), 100.0)  # the box's circumsphere, doubled
         return [hw.environment(center, radius, aspects, content)]
+
+
+def _op_name(owner: str, kind: str) -> str:
+    """Operators are named after what they animate: ``<node> prpath`` (just the kind when unnamed)."""
+    return f"{owner} {kind}" if owner else kind
 
 
 def _kept(alphas: np.ndarray, kept: np.ndarray) -> set[int]:
