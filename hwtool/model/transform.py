@@ -132,33 +132,46 @@ class GenOri:
         ``-NONFINITE``, ``-PROJECTIVE``, ``-SINGULAR``, ``-MIRROR``,
         ``-NONUNIFORM-SCALE``, ``-SHEAR``.
         """
-        import numpy as np
-        m = np.asarray(matrix, dtype=np.float64)
-        if m.shape != (4, 4):
-            raise GenOriError(f"expected a 4x4 matrix, got shape {m.shape}", code="HW-E-MATRIX-SHAPE")
-        if not np.all(np.isfinite(m)):
+        rows = _rows4(matrix)
+        if not all(math.isfinite(v) for row in rows for v in row):
             raise GenOriError("matrix has non-finite entries", code="HW-E-MATRIX-NONFINITE")
-        a = m[:3, :3]
-        size = max(float(np.abs(m).max()), 1e-300)
-        if np.any(np.abs(m[3, :3]) > tolerance * size) or abs(m[3, 3] - 1.0) > tolerance:
+        size = max(max(abs(v) for row in rows for v in row), 1e-300)
+        if any(abs(v) > tolerance * size for v in rows[3][:3]) or abs(rows[3][3] - 1.0) > tolerance:
             raise GenOriError("matrix has a projective last row (not 0 0 0 1)", code="HW-E-MATRIX-PROJECTIVE")
-        det = float(np.linalg.det(a))
-        if det == 0.0 or abs(det) < 1e-300 or not np.all(np.linalg.norm(a, axis=0) > 0):
+        cols = [[rows[i][j] for i in range(3)] for j in range(3)]  # the axes images
+        lengths = [math.sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) for c in cols]
+        x, y, z = cols
+        det = (x[0] * (y[1] * z[2] - y[2] * z[1]) - y[0] * (x[1] * z[2] - x[2] * z[1])
+               + z[0] * (x[1] * y[2] - x[2] * y[1]))
+        if abs(det) < 1e-300 or min(lengths) == 0.0:
             raise GenOriError("matrix is singular (scale 0)", code="HW-E-MATRIX-SINGULAR")
         if det < 0:
             raise GenOriError("matrix mirrors (negative determinant); a gen_ori scale is positive",
                               code="HW-E-MATRIX-MIRROR")
-        lengths = np.linalg.norm(a, axis=0)
-        gram = (a.T @ a) / np.outer(lengths, lengths)
-        if np.abs(gram - np.eye(3)).max() > tolerance * 10:
-            raise GenOriError("matrix has shear (its axes are not perpendicular)", code="HW-E-MATRIX-SHEAR")
-        if np.ptp(lengths) > tolerance * 10 * lengths.max():
-            raise GenOriError(f"matrix has non-uniform scale {tuple(float(v) for v in lengths)}",
-                              code="HW-E-MATRIX-NONUNIFORM-SCALE")
-        scale = float(lengths.sum() / 3.0)
-        r = a / lengths
-        q = quat.from_matrix3(r)
-        return cls(tuple(float(v) for v in m[:3, 3]), q, scale)
+        for i, j in ((0, 1), (0, 2), (1, 2)):
+            cosine = sum(a * b for a, b in zip(cols[i], cols[j])) / (lengths[i] * lengths[j])
+            if abs(cosine) > tolerance * 10:
+                raise GenOriError("matrix has shear (its axes are not perpendicular)", code="HW-E-MATRIX-SHEAR")
+        if max(lengths) - min(lengths) > tolerance * 10 * max(lengths):
+            raise GenOriError(f"matrix has non-uniform scale {tuple(lengths)}", code="HW-E-MATRIX-NONUNIFORM-SCALE")
+        scale = (lengths[0] + lengths[1] + lengths[2]) / 3.0
+        r = [[rows[i][j] / lengths[j] for j in range(3)] for i in range(3)]
+        return cls((rows[0][3], rows[1][3], rows[2][3]), quat.from_matrix3(r), scale)
 
+
+def _rows4(matrix) -> list[list[float]]:
+    """A 4x4 matrix (numpy array or nested sequences) as four lists of Python floats."""
+    try:
+        rows = matrix.tolist() if hasattr(matrix, "tolist") else [list(r) for r in matrix]
+        ok = len(rows) == 4 and all(len(r) == 4 for r in rows)
+    except TypeError:
+        ok = False
+    if not ok:
+        import numpy as np
+        raise GenOriError(f"expected a 4x4 matrix, got shape {np.shape(matrix)}", code="HW-E-MATRIX-SHAPE")
+    try:
+        return [[float(v) for v in r] for r in rows]
+    except (TypeError, ValueError):
+        raise GenOriError("matrix entries are not numbers", code="HW-E-MATRIX-SHAPE") from None
 
 IDENTITY = GenOri()
