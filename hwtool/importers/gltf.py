@@ -276,9 +276,10 @@ class _Reader:
             self.diag.warn("HW-W-GLTF-IMAGE-MISSING", f"image {source} not imported: {exc.message}", iwhere)
             self.image_texture[source] = None
             return None
-        self.textures.append(SourceTexture(name=_name(image.get("name")) or str(image.get("uri") or f"image{source}"),
-                                           data=data, mime_type=str(image.get("mimeType") or ""),
-                                           uri=str(image.get("uri") or "") if not str(image.get("uri") or "").startswith("data:") else ""))
+        uri = image.get("uri") if isinstance(image.get("uri"), str) else ""
+        uri = "" if uri.startswith("data:") else uri
+        self.textures.append(SourceTexture(name=_name(image.get("name")) or uri or f"image{source}",
+                                           data=data, mime_type=str(image.get("mimeType") or ""), uri=uri))
         self.image_texture[source] = len(self.textures) - 1
         return self.image_texture[source]
 

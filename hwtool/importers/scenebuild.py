@@ -436,9 +436,9 @@ class _Builder:
             values = [offsets[idx]] if moving_t else []
             if moving_r:
                 values.append(rel_q[idx])
-            hw.attach_operator(group, hw.operator(kind, alphas[idx], np.concatenate(values, axis=1),
-                                                  self.clip_length, self.options.loop, name=_op_name(node.name, kind)),
-                               xform=True)
+            path = hw.operator(kind, alphas[idx], np.concatenate(values, axis=1), self.clip_length,
+                               self.options.loop, name=_op_name(node.name, kind))
+            hw.attach_operator(group, path, xform=True)
         inner = group
         if moving_s:
             kept_a, kept_s = linearize(alphas, (scales / scales[0])[:, None], 1e-4, relative=True)
