@@ -319,7 +319,9 @@ class _UsdReader:
 
         if not prim or not prim.IsValid():
             return None
-        predicate = Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)
+        # prototypes are often `over`s (not defined), so: active, loaded, not abstract
+        predicate = Usd.TraverseInstanceProxies(Usd.PrimIsActive & Usd.PrimIsLoaded
+                                                & ~Usd.PrimIsAbstract)
         holder: list = []
         stack = [(prim, holder)]
         while stack:
