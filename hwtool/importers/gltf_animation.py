@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..diagnostics import Diagnostics
-from ..errors import FormatError, LimitError
+from ..errors import FormatError, LimitError, UsageError
 from ..options import ConvertOptions
 from .gltf_accessors import read_accessor, ref
 from .gltf_mesh import pose
@@ -60,9 +60,9 @@ class Animator:
             elif str(wanted).isdigit() and int(wanted) < len(clips):
                 index = int(wanted)
             else:
-                raise FormatError(f"no animation named or numbered {wanted!r}; the file has: "
-                                  + ", ".join(f"{i}:{n or ''}" for i, n in enumerate(names)),
-                                  code="HW-E-GLTF-ANIMATION", where="/animations")
+                raise UsageError(f"--animation {wanted!r} names no clip; the file has: "
+                                 + ", ".join(f"{i}:{n or ''}" for i, n in enumerate(names)),
+                                 code="HW-E-ANIMATION-UNKNOWN", where="/animations")
         if len(clips) > 1:
             others = [f"{i}:{c.get('name') or ''}" for i, c in enumerate(clips) if i != index]
             self.diag.warn("HW-W-GLTF-ANIMATIONS",

@@ -265,6 +265,9 @@ def test_animation_choice_and_skin_baking():
     assert len(holder.children) - 1 == round(length * 10) + 1
     scene, diag = read(path, bake=False)
     assert "HW-W-GLTF-NOT-BAKED" in {i.code for i in diag.warnings}
+    from hwtool.errors import UsageError
+    with pytest.raises(UsageError):
+        read(path, animation="Dance")
     assert not any(n.KIND == "TLoop" for n in iter_nodes(scene.roots))
 
 
