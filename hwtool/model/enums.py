@@ -38,8 +38,6 @@ class Waveform(IntEnum):
         return bool(self & 4)
 
 
-ELE_ANI_FORWARD, ELE_ANI_BACKWARD, ELE_ANI_LOOP = 1, 2, 4
-
 
 class AvatarCenter(IntEnum):
     """Where an AvatarSoul / TeleportTarget transform is centred (spec 5.1.3, 8.1)."""

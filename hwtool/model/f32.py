@@ -14,7 +14,6 @@ import math
 import struct
 
 _F32 = struct.Struct(">f")
-F32_MAX = 3.4028234663852886e38
 
 
 def f32(x: float) -> float:
@@ -45,8 +44,3 @@ def f32_tuple(values, n: int) -> tuple[float, ...]:
     if len(out) != n:
         raise ValueError(f"expected {n} values, got {len(out)}")
     return out
-
-
-def is_f32(x: float) -> bool:
-    """True when `x` survives a float32 round trip unchanged."""
-    return f32(x) == x or math.isnan(x)

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from hwtool.errors import ValidationError
 from hwtool.model import (LOD, Colorer, Opacator, PPath, PRPath, RPath, Scaler, TLoop, Waveform, quat)

@@ -14,7 +14,7 @@ from hwtool.model import Flags, GenOri
 from hwtool.model.issues import ISSUES
 from hwtool.model.validate import validate
 
-from .worlds import ANI_A, ANI_X, PNG, WAV, find, one_root, valid_world
+from .worlds import ANI_X, find, one_root, valid_world
 
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "object-model.md"
 
