@@ -18,7 +18,7 @@ from typing import Any
 from ..errors import FormatError, HwError, HwIOError, LimitError, at_line
 from ..model.fields import CType, fields_of
 from ..options import Limits
-from ..binary.structure import UnknownNode, check_references, has_children, preorder
+from ..binary.structure import UnknownNode, check_references, gc_paused, has_children, preorder
 from .lexer import Lexer, Token, syntax_error
 
 SUPPORTED_MAJOR = 1
@@ -446,7 +446,8 @@ def from_text(text: str, limits: Limits | None = None):
     """Parse `.hwt` text into a Scene (a leading byte-order mark is ignored)."""
     if text.startswith("\ufeff"):
         text = text[1:]
-    return Parser(text, limits).parse()
+    with gc_paused():
+        return Parser(text, limits).parse()
 
 
 def read_file(path: Path, options=None, diag=None):

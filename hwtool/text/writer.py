@@ -15,7 +15,8 @@ from typing import Any, Callable
 
 from ..errors import HwError, InternalError, ValidationError, at_node
 from ..model.fields import CType, fields_of
-from ..binary.structure import UnknownNode, check_references, has_children, preorder
+from ..binary.structure import (UnknownNode, check_references, gc_paused, has_children, iter_refs,
+                                preorder)
 from . import values as V
 
 FORMAT_VERSION = "1.0"
@@ -159,10 +160,10 @@ _PLANS: dict[type, tuple] = {}
 
 
 def _plan(cls: type) -> tuple:
-    """(name, formatter, skip-when-default) per component of a kind, computed once."""
+    """(name, formatter, omitted when empty) per component of a kind, computed once."""
     plan = _PLANS.get(cls)
     if plan is None:
-        plan = tuple((name, _formatter(comp.ctype, comp), name in ("flags", "name"))
+        plan = tuple((name, _formatter(comp.ctype, comp), name == "flags")
                      for name, comp in fields_of(cls)
                      if comp.ctype is not CType.CHILDREN and name != "name")
         _PLANS[cls] = plan
@@ -188,8 +189,12 @@ def assign_labels(order: list, referenced: set[int]) -> dict[int, str]:
 
 def to_text(scene) -> str:
     """The canonical `.hwt` text of a scene."""
-    from .. model.node import KINDS_BY_NAME
-    from ..binary.structure import iter_refs
+    with gc_paused():
+        return _write(scene)
+
+
+def _write(scene) -> str:
+    from ..model.node import KINDS_BY_NAME
     order = preorder(scene)
     check_references(order)
     referenced = {id(t) for node, _ in order for _, t in iter_refs(node) if t is not None}

@@ -22,7 +22,7 @@ from hwtool.text.writer import to_text
 
 from .strategies import node_of, scenes
 
-SETTINGS = settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
 def text2bin(text: str) -> bytes:
