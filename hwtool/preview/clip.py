@@ -57,8 +57,10 @@ def _clip_polygons(clip, attr, tris, which, planes, out_clip, out_attr, out_tris
             m = 0
             for j in range(n):
                 jn = (j + 1) % n
-                dj = planes[p, 0] * poly_c[j, 0] + planes[p, 1] * poly_c[j, 1] + planes[p, 2] * poly_c[j, 2] + planes[p, 3]
-                dn = planes[p, 0] * poly_c[jn, 0] + planes[p, 1] * poly_c[jn, 1] + planes[p, 2] * poly_c[jn, 2] + planes[p, 3]
+                dj = (planes[p, 0] * poly_c[j, 0] + planes[p, 1] * poly_c[j, 1]
+                      + planes[p, 2] * poly_c[j, 2] + planes[p, 3])
+                dn = (planes[p, 0] * poly_c[jn, 0] + planes[p, 1] * poly_c[jn, 1]
+                      + planes[p, 2] * poly_c[jn, 2] + planes[p, 3])
                 if dj >= 0:
                     next_c[m, :] = poly_c[j, :]
                     next_a[m, :] = poly_a[j, :]

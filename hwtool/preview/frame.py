@@ -30,7 +30,7 @@ class Surface:
     diffuse: tuple[float, float, float] = (1.0, 1.0, 1.0)  # diffuse reflectance = diffuse x colour
 
 
-@dataclasses.dataclass
+@dataclasses.dataclass(eq=False)
 class TextureImage:
     """A decoded texture: (h, w, 4) float32 rgba in [0, 1], rows top to bottom, and its modes."""
 

@@ -53,19 +53,21 @@ def _face_normals(tri_xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return cross / np.where(area > 0, area, 1.0)[:, None], area / 2.0
 
 
-def _exact(points, tri_xyz, cand, normals=None, face_normals=None, tolerance=0.0):
+def _exact(points, corners, cand, normals=None, face_normals=None, tolerance=0.0):
     """(distance, face) of the closest candidate: cand is (n, k) face indices per point.
 
-    With `normals` (the points' own face normals), among candidates within
-    `tolerance` of the closest the best-aligned face wins (a point on an edge
-    is as near to both faces; its own side's face is the one to compare with).
+    Exact point-triangle distances (the optimize area's kernel, one candidate
+    column at a time).  With `normals` (the points' own face normals), among
+    candidates within `tolerance` of the closest the best-aligned face wins (a
+    point on an edge, or on back-to-back faces, is as near to both; its own
+    side's face is the one to compare with).
     """
-    import trimesh.triangles as ttri
+    from ..optimize._distance_kernel import min_point_triangle_distances
 
-    k = cand.shape[1]
-    repeated = np.repeat(points, k, axis=0)
-    closest = ttri.closest_point(tri_xyz[cand.reshape(-1)], repeated)
-    dist = np.linalg.norm(closest - repeated, axis=1).reshape(len(points), k)
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    cand = np.ascontiguousarray(cand, dtype=np.int64)
+    dist = np.stack([min_point_triangle_distances(points, corners, np.ascontiguousarray(cand[:, j:j + 1]))
+                     for j in range(cand.shape[1])], axis=1)
     rows = np.arange(len(points))
     if normals is None:
         best = dist.argmin(axis=1)
@@ -81,14 +83,14 @@ def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, norm
 
     First guess: the owners of the `CANDIDATES` nearest of the surface's own
     `samples` (points, owner faces; dense and area-weighted) and the nearest face
-    centroids, measured exactly (`trimesh.triangles.closest_point`).  Then every
+    centroids, measured exactly (`_exact`).  Then every
     face that could still be closer -- its centroid within the guess plus its
     bounding radius; faces are binned by radius so each bin is one ball query --
     is measured too, for the points farther than `tolerance`.  `normals`: see `_exact`.
     """
     from scipy.spatial import cKDTree
 
-    tri_xyz = vertices[triangles]
+    tri_xyz = np.ascontiguousarray(vertices[triangles], dtype=np.float64)
     face_normals, _ = _face_normals(tri_xyz)
     centroids = tri_xyz.mean(axis=1)
     radius = np.linalg.norm(tri_xyz - centroids[:, None, :], axis=2).max(axis=1)

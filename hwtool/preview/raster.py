@@ -34,11 +34,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .kernels import kernel_pair, pick
+
 SUBPIXEL_BITS = 8
 SUBPIXEL = 1 << SUBPIXEL_BITS
 HALF = SUBPIXEL // 2
 GUARD_PIXELS = 1 << 15
 BAND_ROWS = 16
+SERIAL_TRIANGLES = 2_000  # fewer triangles are rasterized on one thread (kernels.py)
 
 ATTR_R, ATTR_G, ATTR_B, ATTR_A, ATTR_FOG, ATTR_U, ATTR_V = range(7)
 NATTR = 7
@@ -71,7 +74,6 @@ def pack_textures(images: list[np.ndarray], modes: list[tuple[int, int, int]] | 
     return data, info
 
 
-@njit(cache=True, parallel=True)
 def _triangle_bounds(fx, fy, tris, width, height, bounds):
     """Per triangle: its pixel box (x0, x1, y0, y1) inside the viewport, y0 > y1 if empty.
 
@@ -96,6 +98,9 @@ def _triangle_bounds(fx, fy, tris, width, height, bounds):
         bounds[t, 1] = x1
         bounds[t, 2] = y0
         bounds[t, 3] = y1
+
+
+_TRIANGLE_BOUNDS = kernel_pair(_triangle_bounds)
 
 
 @njit(cache=True)
@@ -171,7 +176,6 @@ def sample_texture(data, info, tex, u, v, out):
         out[k] = (p00 * (1 - fx) + p01 * fx) * (1 - fy) + (p10 * (1 - fx) + p11 * fx) * fy
 
 
-@njit(cache=True, parallel=True)
 def _raster_bands(fx, fy, z, iw, attr, tris, tri_tex, bounds, band_start, band_ids,
                   band_rows, tex_data, tex_info, fog_color, color, depth, blend, nthreads):
     height, width = depth.shape
@@ -256,6 +260,9 @@ def _raster_bands(fx, fy, z, iw, attr, tris, tri_tex, bounds, band_start, band_i
                         e2 += a2 * SUBPIXEL
 
 
+_RASTER_BANDS = kernel_pair(_raster_bands)
+
+
 def _workers() -> int:
     import numba
     return numba.get_num_threads()
@@ -275,18 +282,19 @@ def draw_triangles(x, y, z, iw, attr, tris, color, depth, *, tri_tex=None, textu
     height, width = depth.shape
     fx, fy = snap(x), snap(y)
     bounds = np.empty((tris.shape[0], 4), dtype=np.int32)
-    _triangle_bounds(fx, fy, tris, width, height, bounds)
+    pick(_TRIANGLE_BOUNDS, tris.shape[0])(fx, fy, tris, width, height, bounds)
     nbands = (height + BAND_ROWS - 1) // BAND_ROWS
     band_start, band_ids = _bin_into_bands(bounds, BAND_ROWS, nbands)
     if tri_tex is None:
         tri_tex = np.full(tris.shape[0], -1, dtype=np.int32)
     tex_data, tex_info = textures if textures is not None else pack_textures([])
-    _raster_bands(fx, fy, np.ascontiguousarray(z, dtype=np.float64),
+    parallel = tris.shape[0] >= SERIAL_TRIANGLES
+    (_RASTER_BANDS[0] if parallel else _RASTER_BANDS[1])(fx, fy, np.ascontiguousarray(z, dtype=np.float64),
                   np.ascontiguousarray(iw, dtype=np.float64),
                   np.ascontiguousarray(attr, dtype=np.float32), tris,
                   np.ascontiguousarray(tri_tex, dtype=np.int32), bounds, band_start, band_ids,
                   BAND_ROWS, tex_data, tex_info, np.asarray(fog_color, dtype=np.float64),
-                  color, depth, bool(blend), _workers())
+                  color, depth, bool(blend), _workers() if parallel else 1)
 
 
 @njit(cache=True, inline="always")

@@ -12,6 +12,7 @@ pixel and box-filters down (`samples` = k*k).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 
@@ -33,6 +34,13 @@ class RenderResult:
     image: np.ndarray  # (H, W, 3) uint8
     depth: np.ndarray  # (H*k, W*k) float32 window depth, 1.0 = background
     stats: dict
+
+
+@functools.lru_cache(maxsize=4)
+def _packed(textures: tuple) -> tuple[np.ndarray, np.ndarray]:
+    """The frame's textures in the rasterizer's packed form, reused while the same images recur
+    (every frame of an animation, every view of a diff)."""
+    return raster.pack_textures([t.pixels for t in textures], [(t.wrap_s, t.wrap_t, t.filter) for t in textures])
 
 
 def samples_per_axis(samples: int) -> int:
@@ -143,8 +151,7 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
     guard_x = raster.GUARD_PIXELS / sw
     guard_y = raster.GUARD_PIXELS / sh
     planes = clipping.clip_planes(near, far, guard_x, guard_y)
-    textures = raster.pack_textures([t.pixels for t in frame.textures],
-                                    [(t.wrap_s, t.wrap_t, t.filter) for t in frame.textures])
+    textures = _packed(tuple(frame.textures))
     fog_color = background.astype(np.float64)
     stats = {"triangles_in": 0, "triangles_drawn": 0, "lines": 0, "points": 0}
 

@@ -18,9 +18,10 @@ gets only the ambient and emissive terms.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
 
 from .frame import DepthCue, LightSource, Surface
+from .kernels import kernel_pair, pick
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -54,7 +55,6 @@ def pack_lights(lights: list[LightSource]) -> np.ndarray:
     return out
 
 
-@njit(cache=True, parallel=True)
 def _light(rel, normals, colors, ka_f, kd_f, ks, ke, shininess, ambient, lights, out):
     stride = 1 if colors.shape[0] == rel.shape[0] else 0  # per-vertex colours or one for all
     for i in prange(rel.shape[0]):
@@ -110,6 +110,9 @@ def _light(rel, normals, colors, ka_f, kd_f, ks, ke, shininess, ambient, lights,
         out[i, 2] = min(max(b, 0.0), 1.0)
 
 
+_LIGHT = kernel_pair(_light)
+
+
 def light_vertices(positions: np.ndarray, normals: np.ndarray, color: np.ndarray,
                    surface: Surface, lights: list[LightSource], global_ambient,
                    out: np.ndarray | None = None) -> np.ndarray:
@@ -120,7 +123,8 @@ def light_vertices(positions: np.ndarray, normals: np.ndarray, color: np.ndarray
     if out is None:
         out = np.empty((n, 3), dtype=np.float32)
     f = lambda v: np.asarray(v, dtype=np.float64)  # noqa: E731
-    _light(np.ascontiguousarray(positions, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
+    kernel = pick(_LIGHT, n)
+    kernel(np.ascontiguousarray(positions, dtype=np.float64), np.ascontiguousarray(normals, dtype=np.float64),
            colors, f(surface.ambient), f(surface.diffuse), f(surface.specular), f(surface.emissive),
            float(surface.shininess), f(global_ambient), pack_lights(lights), out)
     return out

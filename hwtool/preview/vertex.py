@@ -3,16 +3,18 @@
 These are the per-vertex loops of the pipeline.  They are kernels rather than
 numpy expressions because ``(N, 3) @ (3, k)`` goes through BLAS, whose threads
 fight numba's (and anyone else's) on a busy 2-core machine -- measured at
-0.5-0.8 s for 500,000 vertices against a few milliseconds here.
+0.5-0.8 s for 500,000 vertices against a few milliseconds here.  Small inputs
+run the serial compilation (`kernels.py`).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import prange
+
+from .kernels import kernel_pair, pick
 
 
-@njit(cache=True, parallel=True)
 def _affine(points, m, t, out):
     for i in prange(points.shape[0]):
         x, y, z = points[i, 0], points[i, 1], points[i, 2]
@@ -20,16 +22,18 @@ def _affine(points, m, t, out):
             out[i, r] = m[r, 0] * x + m[r, 1] * y + m[r, 2] * z + t[r]
 
 
+_AFFINE = kernel_pair(_affine)
+
+
 def affine(points: np.ndarray, matrix: np.ndarray, translation=None) -> np.ndarray:
     """points @ matrix.T + translation, float64 (N, 3)."""
     points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     t = np.zeros(3) if translation is None else np.asarray(translation, dtype=np.float64)
     out = np.empty_like(points)
-    _affine(points, np.ascontiguousarray(matrix, dtype=np.float64), t, out)
+    pick(_AFFINE, len(points))(points, np.ascontiguousarray(matrix, dtype=np.float64), t, out)
     return out
 
 
-@njit(cache=True, parallel=True)
 def _eye_and_clip(points, eye, basis, fx, fy, rel, clip):
     for i in prange(points.shape[0]):
         x = points[i, 0] - eye[0]
@@ -44,17 +48,20 @@ def _eye_and_clip(points, eye, basis, fx, fy, rel, clip):
         clip[i, 2] = -ez
 
 
+_EYE_AND_CLIP = kernel_pair(_eye_and_clip)
+
+
 def eye_and_clip(points, eye, basis, fx: float, fy: float) -> tuple[np.ndarray, np.ndarray]:
     """(positions relative to the eye in world axes, clip coordinates (x, y, w)) of world points."""
     points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
     rel = np.empty_like(points)
     clip = np.empty_like(points)
-    _eye_and_clip(points, np.asarray(eye, dtype=np.float64), np.ascontiguousarray(basis, dtype=np.float64),
-                  float(fx), float(fy), rel, clip)
+    kernel = pick(_EYE_AND_CLIP, len(points))
+    kernel(points, np.asarray(eye, dtype=np.float64), np.ascontiguousarray(basis, dtype=np.float64),
+           float(fx), float(fy), rel, clip)
     return rel, clip
 
 
-@njit(cache=True, parallel=True)
 def _outcodes(clip, planes, out):
     for i in prange(clip.shape[0]):
         code = 0
@@ -65,14 +72,17 @@ def _outcodes(clip, planes, out):
         out[i] = code
 
 
+_OUTCODES = kernel_pair(_outcodes)
+
+
 def outcodes(clip: np.ndarray, planes: np.ndarray) -> np.ndarray:
     """Bit p set where a vertex is outside plane p (planes as in `clip.clip_planes`)."""
     out = np.empty(clip.shape[0], dtype=np.int32)
-    _outcodes(np.ascontiguousarray(clip, dtype=np.float64), np.ascontiguousarray(planes, dtype=np.float64), out)
+    pick(_OUTCODES, clip.shape[0])(np.ascontiguousarray(clip, dtype=np.float64),
+                                   np.ascontiguousarray(planes, dtype=np.float64), out)
     return out
 
 
-@njit(cache=True, parallel=True)
 def _classify(tris, codes, out):
     for t in prange(tris.shape[0]):
         a, b, c = codes[tris[t, 0]], codes[tris[t, 1]], codes[tris[t, 2]]
@@ -84,14 +94,16 @@ def _classify(tris, codes, out):
             out[t] = 0
 
 
+_CLASSIFY = kernel_pair(_classify)
+
+
 def classify(tris: np.ndarray, codes: np.ndarray) -> np.ndarray:
     """Per triangle: 0 inside, 1 to be cut, 2 dropped."""
     out = np.empty(tris.shape[0], dtype=np.int8)
-    _classify(np.ascontiguousarray(tris, dtype=np.int32), codes, out)
+    pick(_CLASSIFY, tris.shape[0])(np.ascontiguousarray(tris, dtype=np.int32), codes, out)
     return out
 
 
-@njit(cache=True, parallel=True)
 def _to_screen(clip, width, height, near, far, x, y, z, iw):
     for i in prange(clip.shape[0]):
         w = clip[i, 2]
@@ -102,10 +114,14 @@ def _to_screen(clip, width, height, near, far, x, y, z, iw):
         iw[i] = inv
 
 
+_TO_SCREEN = kernel_pair(_to_screen)
+
+
 def to_screen(clip: np.ndarray, width: int, height: int, near: float, far: float):
     """(x, y, window depth, 1/w) in sample pixels of clip-space vertices (GL's depth range 0..1)."""
     n = clip.shape[0]
     x, y, z, iw = (np.empty(n) for _ in range(4))
-    _to_screen(np.ascontiguousarray(clip, dtype=np.float64), float(width), float(height), float(near),
-               float(far), x, y, z, iw)
+    kernel = pick(_TO_SCREEN, n)
+    kernel(np.ascontiguousarray(clip, dtype=np.float64), float(width), float(height), float(near), float(far),
+           x, y, z, iw)
     return x, y, z, iw
