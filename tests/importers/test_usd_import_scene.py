@@ -12,6 +12,7 @@ import pytest
 
 from hwtool import api
 from hwtool.diagnostics import Diagnostics
+from hwtool.model.flags import Flags
 from hwtool.model.node import children_of
 from hwtool.options import ConvertOptions
 
@@ -221,3 +222,14 @@ SHARED = Path(__file__).resolve().parents[3] / "shared" / "fixtures"
 def test_live_sweep_shared_usd_converts(path):
     scene, diag = read(path, allow_external=True)
     assert type(scene.roots[0]).__name__ == "HRoot" and not diag.errors
+
+
+def test_interpolation_test_usdz_has_one_operator_per_animated_node():
+    """The USDZ twin of glTF InterpolationTest: 3 translation, 3 rotation, 3 scale nodes."""
+    scene, _ = read(USD / "usd-wg/test_assets/USDZ/InterpolationTest/InterpolationTest.usdz")
+    ops = [n for n in walk(scene) if type(n).__name__ in ("PPath", "RPath", "PRPath", "Scaler")]
+    assert sorted(type(o).__name__ for o in ops) == ["PPath"] * 3 + ["RPath"] * 3 + ["Scaler"] * 3
+    assert all(o.forward_time == pytest.approx(41 / 24) for o in ops)
+    for op in ops:  # each operator is the first child of its group, flagged so
+        group = next(n for n in walk(scene) if children_of(n) and children_of(n)[0] is op)
+        assert group.flags & Flags.ELE_ANI_XFORM and group.flags & Flags.ELE_ANI_PRESENT
