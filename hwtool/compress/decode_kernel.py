@@ -376,6 +376,8 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                         ca = mb_col[slot, 3]
                 emit = True
             elif kind == K_NORMAL or kind == K_COLOR:
+                # (the same subcommand code as the bundled pieces above, written out: a shared
+                # numba helper returning the state as a tuple measured 25% slower overall)
                 table = 2 if kind == K_NORMAL else 1
                 h6 = header & 63
                 st, tl, n, sh, ab = _entry(tables, table, h6)
