@@ -68,7 +68,7 @@ def main() -> None:
     ours, theirs = value_array(op, alphas[:1000]), peer(alphas[:1000]).as_quat()
     agree = np.abs(np.abs(np.sum(ours * theirs, axis=1)) - 1).max()
     rows.append(("RPath value_array, 33 keys, 1M alphas", t_ours, t_peer,
-                 f"scipy Slerp; max |1-|q.q'|| = {agree:.1e}"))
+                 f"scipy Slerp (agree to 1 - abs(q.q') <= {agree:.1e})"))
 
     mats = [GenOri((1.0, 2.0, 3.0), quat.normalize(tuple(rng.normal(size=4))), 2.5).to_matrix()
             for _ in range(10_000)]
