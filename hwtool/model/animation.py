@@ -14,8 +14,8 @@ from the six timing values of 7.1.3.  With ``tau = t - (time_zero + phase)``:
 - a zero forward/backward time is an instantaneous jump; negative times count
   as 0 (validation reports them).
 
-alpha -> value (`value_at`, vectorized `value_array`): the first-order non-uniform spline of 7.1.1.
-alpha at or below the first control alpha gives the first value, at or above
+alpha -> value (`value_at`, vectorized `value_array`): the first-order
+non-uniform spline of 7.1.1.  alpha at or below the first control alpha gives the first value, at or above
 the last gives the last; between, linear interpolation of the bracketing pair,
 right-continuous where two control points share an alpha (a jump).
 Quaternions are interpolated by shortest-path slerp and normalized.
@@ -74,7 +74,7 @@ def _initial(waveform: Waveform) -> float:
 
 
 def _cycle_position(op: Any, t: float):
-    """Where t falls: ("before" | "after" | index of segment, fraction in it, tau in cycle)."""
+    """Where t falls: ("before" | "after" | segment index, fraction of that segment, the segments)."""
     segments, looping = _segments(op.waveform, *_durations(op))
     tau = t - (op.time_zero + op.phase)
     if tau < 0.0:
