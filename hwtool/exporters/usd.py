@@ -192,6 +192,8 @@ class _UsdWriter:
         scale.Set(Gf.Vec3d(g.scale, g.scale, g.scale))
 
     def lod(self, node: ExportNode, xform, names: set[str]) -> None:
+        from pxr import Vt
+
         prim = xform.GetPrim()
         vset = prim.GetVariantSets().AddVariantSet("LOD")
         levels = [node] + list(node.lod_levels)
@@ -206,7 +208,8 @@ class _UsdWriter:
                 else:
                     self.node(level, prim.GetPath(), level_names)
         vset.SetVariantSelection("LOD0")
-        prim.SetCustomDataByKey("holoweb:lodDistances", [float(d) for d in node.lod_distances])
+        prim.SetCustomDataByKey("holoweb:lodDistances",
+                                Vt.DoubleArray([float(d) for d in node.lod_distances]))
         self.stats["lod_variant_sets"] += 1
 
     # -- meshes
@@ -327,7 +330,7 @@ class _UsdWriter:
             if file_name:
                 reader = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("stReader"))
                 reader.CreateIdAttr("UsdPrimvarReader_float2")
-                reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
+                reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
                 texture = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("Texture"))
                 texture.CreateIdAttr("UsdUVTexture")
                 texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(file_name)

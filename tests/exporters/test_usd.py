@@ -1,0 +1,112 @@
+"""USD exporter: the stage opens in usd-core, passes the compliance checker, and holds the scene."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hwtool.diagnostics import Diagnostics
+from hwtool.exporters import usd
+
+from . import reference, scenes
+
+pxr = pytest.importorskip("pxr")
+
+
+@pytest.fixture(scope="module", params=[".usda", ".usdc"])
+def stage_path(request, tmp_path_factory):
+    path = tmp_path_factory.mktemp("usd") / f"showcase{request.param}"
+    stats = usd.write(scenes.showcase(), path, None, Diagnostics(echo=False))
+    return path, stats
+
+
+def _open(path):
+    from pxr import Usd
+    stage = Usd.Stage.Open(str(path))
+    assert stage is not None
+    return stage
+
+
+def test_stage_metadata_and_counts(stage_path):
+    from pxr import UsdGeom
+    path, stats = stage_path
+    stage = _open(path)
+    assert UsdGeom.GetStageMetersPerUnit(stage) == pytest.approx(0.01)
+    assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
+    assert stage.GetDefaultPrim().GetName() == "showcase"
+    kinds = {}
+    for prim in stage.Traverse():
+        kinds[prim.GetTypeName()] = kinds.get(prim.GetTypeName(), 0) + 1
+    # composed: ball, quad, detail (finest LOD selected), frame0, frame1 (the box is in the
+    # prototype class); written: those, the coarse LOD variant and the box
+    assert kinds["Mesh"] == 5 and stats["meshes"] == 7
+    assert kinds["DistantLight"] == 1 and kinds["SphereLight"] == 1 and kinds["DomeLight"] == 1
+    assert kinds["Camera"] == 1
+    assert stats["lod_variant_sets"] == 1
+
+
+def test_validators_report_no_errors(stage_path):
+    """usd-core's validators (UsdValidation; the ComplianceChecker on older usd-core)."""
+    path, _ = stage_path
+    try:
+        from pxr import UsdValidation
+    except ImportError:
+        from pxr import UsdUtils
+        checker = UsdUtils.ComplianceChecker(rootPackageOnly=False, skipVariants=False)
+        checker.CheckCompliance(str(path))
+        assert checker.GetErrors() == [] and checker.GetFailedChecks() == []
+        return
+    registry = UsdValidation.ValidationRegistry()
+    context = UsdValidation.ValidationContext(registry.GetOrLoadAllValidators())
+    errors = [e for e in context.Validate(_open(path))
+              if e.GetType() == UsdValidation.ValidationErrorType.Error]
+    assert [e.GetMessage() for e in errors] == []
+
+
+def test_animated_xforms_match_the_model(stage_path):
+    """World positions of every drawn Geom at several times, from USD's own xform evaluation."""
+    from pxr import Usd, UsdGeom
+    path, _ = stage_path
+    stage = _open(path)
+    scene = scenes.showcase()
+    cache_times = np.linspace(0.0, 3.0, 13)
+    for t in cache_times:
+        code = t * usd.TIME_CODES_PER_SECOND
+        cache = UsdGeom.XformCache(code)
+        ref = reference.drawn_geoms(scene, t)
+        for prim in stage.Traverse():
+            if prim.GetTypeName() != "Mesh" or prim.GetPath().HasPrefix("/showcase/Prototypes"):
+                continue
+            if UsdGeom.Imageable(prim).ComputeVisibility(code) == UsdGeom.Tokens.invisible:
+                continue
+            points = np.array(UsdGeom.Mesh(prim).GetPointsAttr().Get(code), dtype=np.float64)
+            m = np.array(cache.GetLocalToWorldTransform(prim), dtype=np.float64).T
+            world = points @ m[:3, :3].T + m[:3, 3]
+            name = prim.GetName().replace("_", ".") if prim.GetName().startswith("detail") else prim.GetName()
+            best = min(np.abs(c - world).max() for c in ref[name])
+            assert best < 1e-3, (t, prim.GetPath(), best)
+
+
+def test_instances_reference_one_prototype(stage_path):
+    path, _ = stage_path
+    stage = _open(path)
+    instances = [p for p in stage.Traverse() if p.IsInstance()]
+    assert len(instances) == 2
+    assert len({p.GetPrototype().GetPath() for p in instances}) == 1
+
+
+def test_lod_variants(stage_path):
+    path, _ = stage_path
+    stage = _open(path)
+    detail = stage.GetPrimAtPath("/showcase/detail")
+    vset = detail.GetVariantSets().GetVariantSet("LOD")
+    assert vset.GetVariantNames() == ["LOD0", "LOD1"]
+    assert vset.GetVariantSelection() == "LOD0"
+    assert list(detail.GetCustomDataByKey("holoweb:lodDistances")) == [5000.0, 800.0, 0.0]
+
+
+def test_usda_is_deterministic(tmp_path):
+    a, b = tmp_path / "a.usda", tmp_path / "b.usda"
+    usd.write(scenes.showcase(), a, None, Diagnostics(echo=False))
+    usd.write(scenes.showcase(), b, None, Diagnostics(echo=False))
+    assert a.read_text().replace("a_0.png", "X") == b.read_text().replace("b_0.png", "X")
