@@ -170,6 +170,9 @@ def _tree_lines(scene, limit: int) -> list[str]:
         cg = getattr(node, "geometry", None)
         if cg is not None and hasattr(cg, "data"):
             extra = f" ({cg.buffer_type.name.lower()}, {len(cg.data)} bytes)"
+        proto = getattr(node, "prototype", None)
+        if proto is not None:
+            extra = f" -> {_kind_name(proto)} {getattr(proto, 'name', '')!r}"
         lines.append(f"{'  ' * (depth + 1)}{_kind_name(node)}{name}{_flags_text(node)}{extra}")
     return lines
 

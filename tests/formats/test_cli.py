@@ -168,3 +168,33 @@ def test_registry_converts_between_the_two_forms(scenes, tmp_path):
     assert (tmp_path / "a.hwb").read_bytes() == (scenes / "every_kind.hwb").read_bytes()
     convert(tmp_path / "a.hwb", tmp_path / "a.hwt")
     assert read_scene(tmp_path / "a.hwt").roots[0].name == "world"
+
+
+TETRA = """geometry {
+        type triangle present normals version 1 0 2
+        data hex {
+          19008010 14802019 84504082 38270fdf ffc000c0 00b481ff b301ffac 01cb9a00
+          e7d8c0e7 d680d58d 406bcf00 6bea4066 e62033f6 e033e010 00660000 00620000
+        }
+      }"""
+
+
+def test_inspect_bounds_show_prototypes_only_through_instances(runner, tmp_path):
+    src = tmp_path / "instanced.hwt"
+    src.write_text(f"""hwt 1.0
+HRoot {{
+  Prototype @p {{
+    transform translation 5000.0 0.0 0.0 scale 100000.0
+    Geom {{ transform translation 0.0 10.0 0.0 {TETRA} }}
+  }}
+  Instance {{ prototype @p transform translation 0.0 0.0 -300.0 }}
+}}
+""", encoding="utf-8")
+    r = runner.invoke(main, ["inspect", "--json", str(src)])
+    assert r.exit_code == ExitCode.OK, r.stderr
+    b = json.loads(r.stdout)["bounds"]
+    # the prototype's own place (x = 5000) is a definition; the instance shows it at z = -300
+    assert b["min"] == pytest.approx([-0.99997, 9.00003, -300.99997], abs=1e-4)
+    assert b["max"] == pytest.approx([0.99997, 10.99997, -299.00003], abs=1e-4)
+    r = runner.invoke(main, ["inspect", str(src)])
+    assert "Instance -> Prototype ''" in r.stdout
