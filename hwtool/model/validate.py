@@ -30,9 +30,7 @@ GROUP_FLAGS = (Flags.UNION_CONST | Flags.CULL_SEP | Flags.DB_ORG | Flags.ELE_ANI
                | Flags.ELE_ANI_XFORM | Flags.ELE_ANI_ATTR)
 ELE_ANI = Flags.ELE_ANI_PRESENT | Flags.ELE_ANI_XFORM | Flags.ELE_ANI_ATTR
 TRANSFORM_FLAGS = (Flags.CONSTANT_TRANSFORM, Flags.STATIC_TRANSFORM, Flags.DYNAMIC_TRANSFORM)
-KNOWN_BITS = 0
-for _f in Flags:
-    KNOWN_BITS |= int(_f)
+KNOWN_BITS = sum(int(f) for f in Flags)  # every single-bit member, once
 
 
 def valid_flags(kind: type) -> Flags:
@@ -64,7 +62,8 @@ class Checker:
 
 
 def validate(scene, *, max_depth: int | None = None) -> list[Issue]:
-    """All issues of `scene`, in tree order (errors, warnings and infos mixed).
+    """All issues of `scene`: scene-wide ones first, then node by node in tree order, then
+    references and prototypes (errors, warnings and infos mixed).
 
     `max_depth` (default: `hwtool.options.Limits().max_depth`) only adds a
     warning; deeper trees are still checked.
