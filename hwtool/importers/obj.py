@@ -101,9 +101,10 @@ def _logical_lines(text: str):
             pending += line[:-1] + " "
             continue
         if pending:
-            line = pending + line
+            line = (pending + line).strip()
             pending = ""
-            yield start, line
+            if line:
+                yield start, line
         elif line:
             yield number, line
     if pending.strip():

@@ -287,7 +287,7 @@ class _UsdReader:
 
     # -- PointInstancer ------------------------------------------------------------------------
     def _point_instancer(self, prim, node) -> None:
-        from pxr import Usd, UsdGeom
+        from pxr import UsdGeom
 
         from .scenebuild_source import SourceNode
 

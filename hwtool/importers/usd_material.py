@@ -86,8 +86,6 @@ class MaterialTable:
         return color, opacity
 
     def _preview_surface(self, material, prim):
-        from pxr import UsdShade
-
         from .scenebuild_source import SourceMaterial
 
         name = material.GetPrim().GetName()

@@ -225,7 +225,7 @@ def test_whitespace_oddities(tmp_path):
     text = ("\ufeff# bom, tabs, CRLF, continuation, no trailing newline\r\n"
             "v\t0 0 0 \r\nv  1   0\t0\r\nv 0 1 \\\r\n 0\r\n\r\ng  spaced   name  \r\nf 1 2 3")
     src, diag = load_text(tmp_path, text)
-    assert triangle_count(src) == 1
+    assert triangle_count(src) == 1 and not diag.warnings
     assert src.roots[0].name == "spaced name"
     assert primitives(src)[0].positions[2].tolist() == [0, 1, 0]
 

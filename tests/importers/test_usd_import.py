@@ -408,7 +408,7 @@ def test_truncated_usdc_is_rejected(tmp_path):
                          ids=lambda p: str(p.relative_to(SHARED_USD)))
 def test_live_sweep_of_shared_usd_fixtures(path):
     src, diag = load(path, allow_external=True)
-    assert not diag.errors
+    assert src.roots and not diag.errors
 
 
 def test_deforming_points_are_baked_to_frames(tmp_path):
