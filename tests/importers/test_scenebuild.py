@@ -236,3 +236,27 @@ def test_lod_levels_coarsest_first_with_decreasing_distances():
     assert anim.lod_child(lod.distances, 1.0, len(group.children)) == 2          # near: fine
     assert anim.lod_child(lod.distances, lod.distances[1] * 1.01, len(group.children)) == 1
     assert anim.lod_child(lod.distances, lod.distances[0] * 2, len(group.children)) == 0
+
+
+def test_z_up_source_keeps_where_cameras_and_lights_look():
+    turn = trs_matrices(np.array([[1.0, 2.0, 3.0]]), _quat([1, 1, 0], 0.9)[None], np.ones((1, 3)))[0]
+    cam = SourceNode("cam", matrix=turn, camera=SourceCamera("c"))
+    lamp = SourceNode("lamp", matrix=turn, light=SourceLight("l", kind="spot"))
+    scene = build_scene(SourceScene(roots=[cam, lamp], up_axis="Z", meters_per_unit=0.01))
+    conv = conversion_matrix(0.01, "Z")
+    want_forward = conv[:3, :3] @ (turn[:3, :3] @ [0, 0, -1])
+    want_position = (conv @ turn)[:3, 3]
+    for kind in ("TeleportTarget", "AvatarSoul", "Light"):
+        stack = [(scene.roots[0], np.eye(4))]
+        while stack:
+            node, parent = stack.pop()
+            world = parent @ (node.transform.to_matrix() if hasattr(node, "transform") else np.eye(4))
+            if node.KIND == kind:
+                forward = world[:3, :3] @ [0, 0, -1]
+                assert np.allclose(forward / np.linalg.norm(forward),
+                                   want_forward / np.linalg.norm(want_forward), atol=1e-6)
+                assert np.allclose(world[:3, 3], want_position, atol=1e-6)
+                break
+            stack.extend((c, world) for c in children_of(node))
+        else:
+            pytest.fail(f"no {kind}")
