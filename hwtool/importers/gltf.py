@@ -231,6 +231,9 @@ class _Reader:
             alpha_mode=str(raw.get("alphaMode", "OPAQUE")), alpha_cutoff=float(raw.get("alphaCutoff", 0.5)),
             double_sided=bool(raw.get("doubleSided", False)), unlit="KHR_materials_unlit" in ext,
             extras=raw.get("extras") or {})
+        if mat.alpha_mode == "MASK":
+            self.diag.warn("HW-W-GLTF-ALPHA-MASK", f"alpha cutoff of material '{mat.name or index}' has no "
+                           f"HoloWeb equivalent; drawn opaque", f"/materials/{index}")
         tex = pbr.get("baseColorTexture")
         self.uv_transforms.append(None)
         if isinstance(tex, dict) and tex.get("index") is not None:
