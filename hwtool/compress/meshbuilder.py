@@ -43,7 +43,7 @@ def drop_degenerate(triangles: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | None = None,
-               row_limit: int = 14):
+               row_limit: int = 12):
     """Generalized mesh of `triangles` (T,3) over `n_vertices` vertices.
 
     Returns ``(vertex, code, is_ref, ref_index, push)``, one entry per output
@@ -106,6 +106,15 @@ def triangles_of(vertex: np.ndarray, code: np.ndarray) -> np.ndarray:
 
 
 _NEVER = -(1 << 40)
+# Tuning (measured on the benchmark meshes, BENCHMARKS.md): a row that runs along an
+# earlier one ends after FRESH_RUN consecutive new vertices (it has passed the end of
+# the row it follows); the walk's buffer model pushes a vertex that has more than
+# IN_WINDOW_SLACK undrawn triangles left (fewer are usually drawn while it is still in
+# the strip window); a restart first takes a triangle with at most HOLE_OPEN open
+# neighbours whose vertices are buffered.
+FRESH_RUN = 3
+IN_WINDOW_SLACK = 1
+HOLE_OPEN = 0
 _COST_REF, _COST_NEW, _COST_RESEND = 0, 1, 3
 
 
@@ -157,12 +166,17 @@ def _vertex_cost(x, sent, pushed_at, npush):
 
 @njit(cache=True)
 def _step_weight(cost):
-    """Waste of outputting a vertex: a re-send is what the walk must avoid; a first
-    send is unavoidable and barely worse than a reference."""
+    """How much the walk dislikes outputting a vertex of this cost.
+
+    A new vertex opens territory, so it ranks below everything else; re-sending an
+    expired vertex is wasteful but closes territory the walk left behind (the
+    re-send is unavoidable anyway), so it ranks above a new one.  Measured: this
+    order saves 2-4 % of the stream against "new before re-send".
+    """
     if cost == _COST_RESEND:
         return 100
     if cost == _COST_NEW:
-        return 2
+        return 1000
     return 0
 
 
@@ -208,7 +222,7 @@ def _best_step(tris, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw):
             if not _orientation_ok(tris, t, p, q):
                 continue
             score = _step_weight(_vertex_cost(x, sent, pushed_at, npush))
-            score += 10 * _open_neighbours(tris, t, off, lst, visited)
+            score += 30 * _open_neighbours(tris, t, off, lst, visited)
             if code == 2:
                 score += 1
             if score < best_score:
@@ -255,7 +269,7 @@ def _walk(tris, n, order, row_limit):
                 needs_push = _vertex_cost(x, sent, pushed_at, npush) != _COST_REF and vleft[x] > 1
                 if needs_push and row_pushes >= row_limit:
                     take = False      # the row is as wide as the buffer allows: start the next one
-                if needs_push and row_refs > 0 and fresh_run >= 2:
+                if needs_push and row_refs > 0 and fresh_run >= FRESH_RUN:
                     take = False      # past the end of the row it runs along: start the next one
         if take:
             visited[t] = True
@@ -276,7 +290,7 @@ def _walk(tris, n, order, row_limit):
             else:
                 fresh_run += 1
                 sent[x] = True
-                if vleft[x] > 0:
+                if vleft[x] > IN_WINDOW_SLACK:     # likely still needed once it leaves the window
                     pushed_at[x] = npush
                     ring[npush % BUFFER_SIZE] = x
                     npush += 1
@@ -284,8 +298,29 @@ def _walk(tris, n, order, row_limit):
             stack[nstack] = x
             nstack += 1
             continue
-        # restart: next to the oldest buffered vertex that still has triangles to draw
+        # restart: first a triangle the walk has closed in (no open neighbour) while its
+        # vertices are still buffered -- later it would cost re-sends
+        seed_t = -1
         seed_v = -1
+        for age in range(BUFFER_SIZE - 1, -1, -1):
+            p = npush - 1 - age
+            if p < 0 or seed_t >= 0:
+                continue
+            v = ring[p % BUFFER_SIZE]
+            if v < 0 or pushed_at[v] != p or vleft[v] == 0:
+                continue
+            for j in range(off[v], off[v + 1]):
+                s = lst[j]
+                if visited[s] or _open_neighbours(tris, s, off, lst, visited) > HOLE_OPEN:
+                    continue
+                waste = 0
+                for k in range(3):
+                    waste += _step_weight(_vertex_cost(tris[s, k], sent, pushed_at, npush))
+                if waste < 100:
+                    seed_t = s
+                    seed_v = v
+                    break
+        # else next to the oldest buffered vertex that still has triangles to draw
         for p in range(max(row_start, npush - BUFFER_SIZE), npush):
             v = ring[p % BUFFER_SIZE]
             if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
@@ -305,8 +340,9 @@ def _walk(tris, n, order, row_limit):
             nstack -= 1
             if vleft[stack[nstack]] > 0:
                 seed_v = stack[nstack]
-        seed_t = -1
-        if seed_v >= 0:
+        if seed_t >= 0:
+            pass
+        elif seed_v >= 0:
             best = 1 << 30
             for j in range(off[seed_v], off[seed_v + 1]):
                 s = lst[j]
@@ -358,7 +394,7 @@ def _walk(tris, n, order, row_limit):
             nout += 1
             if _vertex_cost(v, sent, pushed_at, npush) != _COST_REF:
                 sent[v] = True
-                if vleft[v] > 0:
+                if vleft[v] > min(k, IN_WINDOW_SLACK):
                     pushed_at[v] = npush
                     ring[npush % BUFFER_SIZE] = v
                     npush += 1
