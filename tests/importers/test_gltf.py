@@ -449,3 +449,24 @@ def test_texture_transform_and_v_flip(tmp_path):
     for row in got:  # each decoded coordinate is a wanted one, up to whole repeats
         offset = (row - want + 0.5) % 1.0 - 0.5
         assert np.abs(offset).max(axis=1).min() < 1e-3
+
+
+def test_every_truncation_of_a_glb_fails_cleanly(tmp_path):
+    """Each prefix, with the header length patched to match, is rejected as an HwError or read."""
+    from hwtool.errors import HwError
+    data = _box_glb()
+    path = tmp_path / "cut.glb"
+    outcomes = set()
+    json_end = 20 + struct.unpack_from("<I", data, 12)[0]
+    for cut in range(12, len(data), 5):
+        head = data[:8] + struct.pack("<I", cut) + data[12:cut]
+        if 20 < cut < json_end:  # also shorten the JSON chunk to what is left of it
+            head = head[:12] + struct.pack("<I", cut - 20) + head[16:]
+        path.write_bytes(head)
+        try:
+            read(path)
+            outcomes.add("read")
+        except HwError as exc:
+            assert "\n" not in exc.one_line()
+            outcomes.add(exc.code)
+    assert {"HW-E-GLB-CHUNK", "HW-E-GLTF-JSON"} <= outcomes
