@@ -47,6 +47,11 @@ def surface(frame: Frame) -> tuple[np.ndarray, np.ndarray]:
     return np.concatenate(verts), np.concatenate(tris)
 
 
+def _with_area(vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    _, area = _face_normals(vertices[triangles])
+    return triangles[area > 0]
+
+
 def _face_normals(tri_xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     cross = np.cross(tri_xyz[:, 1] - tri_xyz[:, 0], tri_xyz[:, 2] - tri_xyz[:, 0])
     area = np.linalg.norm(cross, axis=1)
@@ -158,6 +163,7 @@ def compare(frame_a: Frame, frame_b: Frame, scene_a: Scene, scene_b: Scene) -> d
     out["names_only_in_a"] = sorted(names_a - names_b)
     out["names_only_in_b"] = sorted(names_b - names_a)
     out["animation_length_s"] = {"a": animation_length(scene_a), "b": animation_length(scene_b)}
+    ta, tb = _with_area(va, ta), _with_area(vb, tb)  # zero-area faces add no surface
     if len(ta) == 0 or len(tb) == 0:
         out["surface"] = None
         return out
