@@ -183,3 +183,22 @@ def test_cli_convert_with_lod_reports_levels(tmp_path, fixtures_dir):
     assert [lv["fraction"] for lv in levels] == [1.0, 0.5, 0.1]
     assert levels[1]["triangles"] < levels[0]["triangles"]
     assert out.exists()
+
+
+def test_lod_chain_exports_as_msft_lod(tmp_path):
+    from exporters.hw_gltf_eval import Gltf
+    from hwtool.exporters import gltf
+
+    scene, ball, _ = _scene()
+    build_lods(scene, ConvertOptions(lod=(1.0, 0.5, 0.2)), Diagnostics(echo=False))
+    path = tmp_path / "lod.glb"
+    gltf.write(scene, path, None, Diagnostics(echo=False))
+    doc = Gltf(path).json
+    node = next(n for n in doc["nodes"] if n.get("name") == "ball")
+    ids = node["extensions"]["MSFT_lod"]["ids"]
+    assert [doc["nodes"][i]["name"] for i in ids] == ["ball.lod1", "ball.lod2"]
+    coverage = node["extras"]["MSFT_screencoverage"]
+    assert len(coverage) == 3 and coverage[0] > coverage[1] > coverage[2] > 0
+    tri = [doc["accessors"][doc["meshes"][doc["nodes"][i]["mesh"]]["primitives"][0]["indices"]]["count"] // 3
+           for i in [doc["nodes"].index(node)] + ids]
+    assert tri == sorted(tri, reverse=True)

@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from exporters.hw_gltf_eval import Gltf, rotation_angle_degrees
+from exporters.test_gltf import validator_dir
 from hwtool.api import convert
 from hwtool.diagnostics import Diagnostics
 from hwtool.options import ConvertOptions
@@ -183,14 +184,32 @@ def _compare_motion(src: Gltf, out: Gltf, animation: int | None) -> tuple[float,
     return worst_pos / diagonal, worst_rot
 
 
+def _check_validator(path: Path) -> None:
+    """No validator errors (only when node and gltf-validator are installed)."""
+    import json
+    import shutil
+    import subprocess
+
+    base = validator_dir()
+    if shutil.which("node") is None or base is None:
+        return
+    script = Path(__file__).resolve().parent.parent / "exporters" / "validate_gltf.mjs"
+    run = subprocess.run(["node", str(script), str(path), str(base)], capture_output=True, text=True,
+                         timeout=120, check=True)
+    issues = json.loads(run.stdout)["issues"]
+    assert issues["numErrors"] == 0, issues["messages"]
+
+
 @pytest.mark.parametrize("case", CASES, ids=lambda c: Path(c).stem)
 def test_round_trip(case, tmp_path):
     source = _fixture(case)
     src = Gltf(source)
     clips = range(len(src.json.get("animations", []))) or [None]
     for animation in clips:
-        out = Gltf(_round_trip(source, tmp_path, animation))
+        out_path = _round_trip(source, tmp_path, animation)
+        out = Gltf(out_path)
         if animation in (None, 0):
+            _check_validator(out_path)
             _compare_static(src, out)
             _compare_positions(src, out)
         pos, rot = _compare_motion(src, out, animation)
