@@ -14,7 +14,7 @@ from hwtool.compress.listing import assemble, disassemble
 from hwtool.errors import FormatError
 
 CG = Path(__file__).resolve().parents[2] / "fixtures" / "cg"
-GOLDEN = sorted(p.stem for p in CG.glob("*.cg") if p.stem != "bunny_p16n6")   # p11 stands for both
+GOLDEN = sorted(p.stem for p in CG.glob("*.cg"))
 
 
 def _strip(lines):
