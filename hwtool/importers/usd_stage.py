@@ -30,8 +30,15 @@ def tf_message(exc: BaseException) -> tuple[str, str | None]:
     """(first meaningful line of a Tf error, line:column if it names one)."""
     texts = []
     for arg in getattr(exc, "args", ()) or ():
-        texts.append(str(getattr(arg, "commentary", arg)))
-    text = next((t for t in texts if t.strip()), str(exc)).strip()
+        try:
+            texts.append(str(getattr(arg, "commentary", arg)))
+        except UnicodeDecodeError:  # pxr quotes the offending bytes, which may not be UTF-8
+            texts.append("the file is not valid text or USD (bytes that are not UTF-8)")
+    try:
+        fallback = str(exc)
+    except UnicodeDecodeError:
+        fallback = "the file could not be read"
+    text = next((t for t in texts if t.strip()), fallback).strip()
     if "' : '" in text:  # "Error in 'func' at line N in file F : 'message'"
         text = text.split("' : '", 1)[1].rstrip("'")
     text = " ".join(text.split())
@@ -78,12 +85,38 @@ def open_stage(path: Path, options, diag: Diagnostics):
     path = Path(path)
     if path.suffix.lower() == ".usdz":
         _check_usdz(path)
-    with pxr_diagnostics(diag):
+    with pxr_diagnostics(diag), _quiet_stderr(diag):
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     if stage is None:
         raise FormatError("USD: the stage could not be opened", code="HW-E-USD")
     _check_layers(stage, path, options)
     return stage
+
+
+@contextlib.contextmanager
+def _quiet_stderr(diag: Diagnostics):
+    """Catch what pxr's C++ prints straight to file descriptor 2 (e.g. the crate reader's
+    `failed call to posix_madvise`) and report it as one warning instead."""
+    import os
+    import sys
+    import tempfile
+
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as sink:
+        saved = os.dup(2)
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield
+        finally:
+            sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines = [ln.strip() for ln in sink.read().decode("utf-8", "replace").splitlines()
+                     if ln.strip()]
+    if lines:
+        more = f" (and {len(lines) - 1} more line(s))" if len(lines) > 1 else ""
+        diag.warn("HW-W-USD", f"usd: {lines[0][:300]}{more}")
 
 
 def _check_usdz(path: Path) -> None:

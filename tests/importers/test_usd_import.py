@@ -462,3 +462,33 @@ def test_vertex_limit_is_enforced():
 
     with pytest.raises(LimitError):
         load(USD / "tinyusdz/models/translated-cube.usda", limits=Limits(max_vertices=5))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_mutated_files_read_or_fail_with_one_line(tmp_path, capfd, seed):
+    """Cut, overwritten and spliced copies of small fixtures (text and crate): HwError or a scene."""
+    import random
+
+    rng = random.Random(seed)
+    names = ["tinyusdz/models/translated-cube.usdc", "tinyusdz/tests/usdc/xform-timesamples-001.usdc",
+             "tinyusdz/models/geomsubset-material-001.usda", "tinyusdz/models/cube.usdz",
+             "usd-wg/test_assets/schemaTests/usdGeom/primitives/all_primitives.usda"]
+    for k in range(25):
+        name = rng.choice(names)
+        data = bytearray((USD / name).read_bytes())
+        op = rng.choice(["cut", "flip", "splice"])
+        if op == "cut":
+            data = data[:rng.randrange(len(data))]
+        elif op == "flip":
+            for _ in range(rng.randint(1, 8)):
+                data[rng.randrange(len(data))] = rng.randrange(256)
+        else:
+            i, j = rng.randrange(len(data)), rng.randrange(len(data))
+            data = data[:i] + data[j:j + 50] + data[i:]
+        path = tmp_path / f"m{k}{Path(name).suffix}"
+        path.write_bytes(bytes(data))
+        try:
+            load(path)
+        except HwError as exc:
+            assert "\n" not in exc.one_line()
+    assert capfd.readouterr().err == ""
