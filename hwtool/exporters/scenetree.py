@@ -159,10 +159,16 @@ class _Builder:
 
     # -- structure
     def children(self, group, ancestors: list) -> list[ExportNode]:
-        """Export nodes for the children of `group` (its Geoms are handled by the caller)."""
+        """Export nodes for the children of an HRoot or a wrapper group (a Geom gets its own node)."""
         out = []
         for child in children_of(group):
-            out.extend(self.node(child, ancestors))
+            if isinstance(child, Geom):
+                node = ExportNode(child.name, source=child)
+                self.add_primitive(node, child, ancestors)
+                node.mesh_name, node.mesh_key = child.name, (id(child),)
+                out.append(node)
+            else:
+                out.extend(self.node(child, ancestors))
         return out
 
     def node(self, child, ancestors: list) -> list[ExportNode]:

@@ -145,3 +145,36 @@ def test_gltf_writes_bin_beside_json(tmp_path):
     doc = json.loads(path.read_text())
     assert doc["buffers"][0]["uri"] == "scene.bin"
     assert (tmp_path / "scene.bin").stat().st_size == doc["buffers"][0]["byteLength"]
+
+
+def test_geoms_directly_under_roots_and_several_roots(tmp_path):
+    from hwtool.model import HRoot, Scene, UniverseCoord
+
+    p, t, n = scenes.box()
+    a = HRoot(name="a", children=[scenes.geom(p, t, normals=n, name="left")])
+    b = HRoot(name="b", position=UniverseCoord.of(250, 0, 0), children=[scenes.geom(p, t, normals=n, name="right")])
+    path = tmp_path / "roots.glb"
+    gltf.write(Scene([a, b]), path, None, Diagnostics(echo=False))
+    g = Gltf(path)
+    names = [g.json["nodes"][i]["name"] for i in g.scene_nodes()]
+    assert names == ["a", "b"]
+    world = {g.json["nodes"][i].get("name"): m for i, m in g.world_matrices(0.0).items()}
+    assert world["right"][:3, 3] - world["left"][:3, 3] == pytest.approx([2.5, 0.0, 0.0])
+    assert validate(path)["issues"]["numErrors"] == 0
+
+
+def test_bytes_do_not_depend_on_the_hash_seed(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys; from exporters import scenes; from hwtool.exporters import gltf; "
+            "from hwtool.diagnostics import Diagnostics; "
+            "gltf.write(scenes.showcase(), sys.argv[1], None, Diagnostics(echo=False))")
+    outputs = []
+    for seed in ("1", "12345"):
+        out = tmp_path / f"s{seed}.glb"
+        env = {**os.environ, "PYTHONHASHSEED": seed, "PYTHONPATH": str(HERE.parent) + os.pathsep + str(ROOT)}
+        subprocess.run([sys.executable, "-c", code, str(out)], check=True, env=env, cwd=tmp_path, timeout=300)
+        outputs.append(out.read_bytes())
+    assert outputs[0] == outputs[1]
