@@ -325,3 +325,37 @@ def test_convex_and_concave_ngons_in_one_file(tmp_path):
     z = _areas(p)[:, 2] / 2
     assert len(z) == 8 and np.all(z > 0)
     assert z[:4].sum() == pytest.approx(3 * np.sqrt(3) / 2) and z[4:].sum() == pytest.approx(3.0)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_mutated_obj_bytes_read_or_fail_with_one_line(tmp_path, seed):
+    """Cut, overwritten and spliced copies of fixtures (and their .mtl): FormatError or a scene."""
+    import random
+    import shutil
+
+    rng = random.Random(seed)
+    names = ["trimesh/box/box.obj", "tinyobjloader/cornell_box/cornell_box.obj",
+             "assimp/testmixed/testmixed.obj", "trimesh/negative_indices/negative_indices.obj"]
+    for k in range(30):
+        name = rng.choice(names)
+        folder = tmp_path / f"case{k}"
+        shutil.copytree((OBJ / name).parent, folder)
+        target = rng.choice(sorted(folder.glob("*.obj")) + sorted(folder.glob("*.mtl")))
+        data = bytearray(target.read_bytes())
+        op = rng.choice(["cut", "flip", "splice"])
+        if op == "cut":
+            data = data[:rng.randrange(len(data))]
+        elif op == "flip":
+            for _ in range(rng.randint(1, 8)):
+                data[rng.randrange(len(data))] = rng.randrange(256)
+        else:
+            i, j = rng.randrange(len(data)), rng.randrange(len(data))
+            data = data[:i] + data[j:j + 40] + data[i:]
+        target.write_bytes(bytes(data))
+        try:
+            src, _ = load(folder / Path(name).name)
+        except FormatError as exc:
+            assert "\n" not in exc.one_line()
+            continue
+        for p in primitives(src):
+            assert p.triangles.max(initial=-1) < len(p.positions)
