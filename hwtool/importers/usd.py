@@ -175,8 +175,15 @@ class _UsdReader:
             reader = self.geometry.gprim
         if reader is None:
             return None
-        key = self.variant_key + (str(prim.GetPrimInPrototype().GetPath()) if prim.IsInstanceProxy()
-                                  else str(prim.GetPath()))
+        if prim.IsInstanceProxy():
+            # shared by every instance, unless a binding outside the prototype gives it another
+            # material (bindings on the instanceable prim are inherited by its proxies)
+            from pxr import UsdShade
+            bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+            key = f"{prim.GetPrimInPrototype().GetPath()}|{bound.GetPath() if bound else ''}"
+        else:
+            key = str(prim.GetPath())
+        key = self.variant_key + key
         if key not in self.mesh_cache:
             prims = reader(prim, self.rest_time)
             self.mesh_cache[key] = SourceMesh(name=prim.GetName(), primitives=prims) if prims else None

@@ -492,3 +492,38 @@ def test_mutated_files_read_or_fail_with_one_line(tmp_path, capfd, seed):
         except HwError as exc:
             assert "\n" not in exc.one_line()
     assert capfd.readouterr().err == ""
+
+
+def test_instances_with_different_bound_materials_do_not_share(tmp_path):
+    path = write(tmp_path, """
+def Xform "proto" {
+    def Mesh "tri" {
+        int[] faceVertexCounts = [3]
+        int[] faceVertexIndices = [0, 1, 2]
+        point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+    }
+}
+def Material "red" {
+    token outputs:surface.connect = </red/s.outputs:surface>
+    def Shader "s" {
+        uniform token info:id = "UsdPreviewSurface"
+        color3f inputs:diffuseColor = (1, 0, 0)
+        token outputs:surface
+    }
+}
+def Xform "a" (instanceable = true
+               references = </proto>
+               prepend apiSchemas = ["MaterialBindingAPI"]) {
+    rel material:binding = </red>
+}
+def Xform "b" (instanceable = true
+               references = </proto>) {
+}
+def Xform "c" (instanceable = true
+               references = </proto>) {
+}
+""")
+    src, _ = load(path)
+    a, b, c = (by_name(src, n).children[0].mesh for n in "abc")
+    assert b is c and a is not b
+    assert src.materials[a.primitives[0].material].base_color[:3] == (1.0, 0.0, 0.0)
