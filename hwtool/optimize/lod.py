@@ -28,7 +28,7 @@ import numpy as np
 from ..diagnostics import Diagnostics
 from ..model import LOD, BufferType, Flags, GenOri, Geom, Group, Instance, Prototype, Scene, children_of
 from ..options import ConvertOptions
-from .lodchain import REFERENCE, Level, chain_by_error, chain_by_fractions, switch_distances
+from .lodchain import REFERENCE, Level, chain_by_error, chain_by_fractions, drop_dominated, switch_distances
 from .simplify import weld
 
 MIN_TRIANGLES = 16  # smaller meshes gain nothing from an LOD chain
@@ -105,6 +105,13 @@ def _lod_group(geom: Geom, path: str, options: ConvertOptions, diag: Diagnostics
         levels = chain_by_fractions(positions, triangles, options.lod)
     else:
         levels = chain_by_error(positions, triangles, options.lod_error * diagonal)
+    levels, dropped = drop_dominated(levels)
+    for level in dropped:
+        diag.info("HW-I-LOD-LEVEL-DROPPED", f"LOD level keeping {level.fraction:g} of the triangles "
+                  f"({level.triangles}) dropped: a coarser level is as accurate", path)
+    if len(levels) < 2:
+        diag.info("HW-I-LOD-SKIPPED", "not simplified: no coarser level is more than the full mesh", path)
+        return None
     distances = switch_distances(levels, diagonal)
     name = geom.name
     level_nodes = []
@@ -129,8 +136,9 @@ def _lod_group(geom: Geom, path: str, options: ConvertOptions, diag: Diagnostics
 
 
 def _report(path: str, levels: list[Level], distances: list[float], diagonal: float) -> dict:
-    # distances are for children coarsest first; level k (finest first) is child len-k
-    switch = distances[1:][::-1]
+    # distances are for children coarsest first; level k (finest first) is child len-k,
+    # shown beyond distances[len-k] (the finest, child len, beyond 0)
+    switch = [0.0] + distances[1:][::-1]
     return {"path": path, "diagonal": diagonal, "cull_distance": distances[0],
             "levels": [{"fraction": lv.fraction, "triangles": lv.triangles, "error": lv.error,
                         "error_fraction_of_diagonal": lv.error / diagonal if diagonal else 0.0,

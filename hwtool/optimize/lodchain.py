@@ -5,14 +5,15 @@ of the first distance *less than* the viewer's distance selects the child of
 the group to display, and index 0 (the operator itself) means "display
 nothing".  So with the levels ordered coarsest first, distances are
 
-    [d_cull, d(e_coarsest), ..., d(e_second_finest), 0.0]
+    [d_cull, d(e_coarsest), ..., d(e_second_finest)]
 
 where ``d(e)`` is the distance at which a geometric error ``e`` projects to at
 most `REFERENCE.pixels` pixel at the reference field of view and image height,
 ``d(e) = e * height / (2 * tan(fov / 2) * pixels)``, and ``d_cull`` is the
 distance at which the whole mesh (its bounding-box diagonal) shrinks to that
-size.  The finest level's threshold is 0, so it is shown however close the
-viewer gets.
+size.  No distance is below a viewer closer than d(e_second_finest), so the
+model's `lod_child` gives len(distances), the last child: the finest level,
+however close the viewer gets (one distance per level, as validation wants).
 """
 
 from __future__ import annotations
@@ -144,13 +145,29 @@ def switch_distances(levels_finest_first: list[Level], diagonal: float, scale: f
     """Spec 7.13 distances for children ordered coarsest first (see module doc).
 
     `scale` converts model units of the mesh to the units the viewer's
-    distance is measured in.  Errors are made monotone (a coarser level never
-    gets a smaller error than a finer one) so the distances decrease.
+    distance is measured in.  Errors must increase from level to level
+    (`drop_dominated`), so the distances strictly decrease.
     """
     errors = [lv.error for lv in levels_finest_first]
-    monotone = list(np.maximum.accumulate(errors))           # finest -> coarsest, non-decreasing
-    coarse_first = monotone[::-1]
+    coarse_first = errors[::-1]
     distances = [reference.distance(max(diagonal, coarse_first[0]) * scale)]
     distances += [reference.distance(e * scale) for e in coarse_first[:-1]]
-    distances.append(0.0)
     return distances
+
+
+def drop_dominated(levels_finest_first: list[Level]) -> tuple[list[Level], list[Level]]:
+    """(kept, dropped): a level is dropped when a coarser one is at least as accurate.
+
+    Such a level would never be the best choice at any distance (the coarser
+    one has fewer triangles and no more error), and keeping it would give two
+    equal switch distances.  The full mesh (first) is always kept.
+    """
+    kept, dropped = [levels_finest_first[0]], []
+    rest = levels_finest_first[1:]
+    for i, level in enumerate(rest):
+        coarser = rest[i + 1:]
+        if level.error <= kept[-1].error or any(c.error <= level.error for c in coarser):
+            dropped.append(level)
+        else:
+            kept.append(level)
+    return kept, dropped

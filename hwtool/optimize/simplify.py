@@ -8,7 +8,12 @@ Per-vertex attributes (normals, colors, texture coordinates) follow the
 vertices that survive the collapses: every output vertex is one input vertex
 moved to its quadric-optimal position, and keeps that input vertex's
 attributes.  Vertices split for hard edges or texture seams stay split
-(simplification runs on the mesh as given), so seams survive as borders.
+(simplification runs on the mesh as given, after `weld`), so seams are
+borders, and borders are preserved: no edge touching one collapses.  Without
+that, quadrics erode borders (the Duck: 2.2 % of its diagonal at half the
+triangles, against 0.19 % with them kept); the price is that a mesh made of
+many small patches cannot get as coarse as asked, and the report says how
+many triangles each level really has.
 """
 
 from __future__ import annotations
@@ -81,7 +86,7 @@ def _fast(positions: np.ndarray, triangles: np.ndarray, target: int) -> Simplifi
         sub = _fast(positions[used], remap[triangles].astype(np.int32), target)
         return SimplifiedMesh(sub.positions, sub.triangles, used[sub.source_vertex])
     points, faces, collapses = fast_simplification.simplify(
-        positions, triangles, target_count=target, return_collapses=True)
+        positions, triangles, target_count=target, return_collapses=True, preserve_border=True)
     # Survivors (never collapsed into another vertex) come out in input order.
     survivors = np.setdiff1d(np.arange(len(positions)), collapses[:, 1] if len(collapses) else [])
     if len(survivors) != len(points):

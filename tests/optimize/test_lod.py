@@ -14,7 +14,8 @@ from hwtool.diagnostics import Diagnostics
 from hwtool.model import LOD, GenOri, Geom, Group, HRoot, Instance, Prototype, Scene
 from hwtool.model import animation as anim
 from hwtool.optimize.lod import build_lods
-from hwtool.optimize.lodchain import REFERENCE, Level, chain_by_error, chain_by_fractions, switch_distances
+from hwtool.optimize.lodchain import (REFERENCE, Level, chain_by_error, chain_by_fractions, drop_dominated,
+                                      switch_distances)
 from hwtool.optimize.meshdistance import hausdorff, point_triangle_distance
 from hwtool.optimize.simplify import simplify, weld
 from hwtool.options import ConvertOptions
@@ -105,11 +106,20 @@ def test_switch_distances_follow_the_pixel_rule():
     levels = [Level(1.0, None, 0.0), Level(0.5, None, 0.1), Level(0.1, None, 0.4)]
     d = switch_distances(levels, diagonal=10.0)
     k = REFERENCE.image_height / (2 * math.tan(math.radians(REFERENCE.fov_degrees) / 2))
-    assert d == pytest.approx([10.0 * k, 0.4 * k, 0.1 * k, 0.0])
+    assert d == pytest.approx([10.0 * k, 0.4 * k, 0.1 * k])
     assert all(a > b for a, b in zip(d, d[1:]))
-    # non-monotone measurements still give decreasing distances
-    d2 = switch_distances([Level(1.0, None, 0.0), Level(0.5, None, 0.3), Level(0.1, None, 0.2)], 10.0)
-    assert all(a >= b for a, b in zip(d2, d2[1:]))
+    # the model's selection with one distance per level: nearest viewers get the last (finest) child
+    assert anim.lod_child(d, 0.01 * k, 4) == 3 and anim.lod_child(d, 0.2 * k, 4) == 2
+    assert anim.lod_child(d, 0.5 * k, 4) == 1 and anim.lod_child(d, 11 * k, 4) == 0
+
+
+def test_dominated_levels_are_dropped():
+    full, a, b, c = (Level(1.0, None, 0.0), Level(0.5, None, 0.3), Level(0.25, None, 0.2),
+                     Level(0.1, None, 0.6))
+    kept, dropped = drop_dominated([full, a, b, c])
+    assert kept == [full, b, c] and dropped == [a]
+    d = switch_distances(kept, 10.0)
+    assert all(x > y for x, y in zip(d, d[1:]))
 
 
 def _scene():
@@ -137,7 +147,7 @@ def test_build_lods_rewrites_geoms_as_spec_7_13_wants():
     counts = [len(decode_geom(g).triangles) for g in levels]
     assert counts == sorted(counts)                 # coarsest first
     d = op.distances
-    assert len(d) == len(levels) + 1 and d[-1] == 0.0
+    assert len(d) == len(levels)
     assert all(a > b for a, b in zip(d, d[1:]))
     # the model's selection: far -> coarse, near -> the original, beyond d[0] -> nothing
     n = len(lod_group.children)
