@@ -161,12 +161,14 @@ def decode_stream(data, nbits, buffer_type, cap_events):
     tables = np.zeros((3, 64, 5), np.int64)
     mb_pos = np.zeros((16, 3), np.int64)
     mb_nrm = np.zeros((16, 4), np.int64)
+    mb_nvalid = np.zeros(16, np.int64)          # slot holds a decoded normal (else Java 3D's zero normal)
     mb_col = np.zeros((16, 4), np.int64)
     mb_vertex = np.full(16, -1, np.int64)
     top = 15
     bnv = bcv = cap = rnt = rct = tex = 0
     cx = cy = cz = 0
     sx = oc = nu = nv = 0
+    nvalid = 0          # a normal was decoded: before that Java 3D's current normal is (0, 0, 0)
     cr = cg = cb = ca = 0
     normal_seen = color_seen = 0
     cap_seen = tex_seen = color_plain_seen = 0
@@ -283,9 +285,10 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                             status, err_bit = E_BAD_NORMAL, piece_bit
                             break
                     pos += body_len
-                    normal_seen = 1
+                    normal_seen = nvalid = 1
                     if mbp:
                         mb_nrm[top, 0], mb_nrm[top, 1], mb_nrm[top, 2], mb_nrm[top, 3] = sx, oc, nu, nv
+                        mb_nvalid[top] = 1
                 else:
                     st, tl, n, sh, ab = _entry(tables, 1, h6)
                     if st != OK:
@@ -370,6 +373,7 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                 cx, cy, cz = mb_pos[slot, 0], mb_pos[slot, 1], mb_pos[slot, 2]
                 if bnv and not normal_override:
                     sx, oc, nu, nv = mb_nrm[slot, 0], mb_nrm[slot, 1], mb_nrm[slot, 2], mb_nrm[slot, 3]
+                    nvalid = mb_nvalid[slot]
                 if bcv and not color_override:
                     cr, cg, cb = mb_col[slot, 0], mb_col[slot, 1], mb_col[slot, 2]
                     if cap:
@@ -408,7 +412,7 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                         if not ok:
                             status, err_bit = E_BAD_NORMAL, header_bit
                             break
-                    normal_seen = 1
+                    normal_seen = nvalid = 1
                     normal_override = 1
                 else:
                     d0 = _signed(_sub(data, h6, length, pos, tl, n), n) << sh
@@ -453,13 +457,18 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                 color_plain_seen = 1
         if cap:
             cap_seen = 1
+        # the vertex's normal code; sextant -1 = no normal decoded yet (Java 3D's zero normal)
+        if nvalid:
+            osx, ooc, onu, onv = sx, oc, nu, nv
+        else:
+            osx, ooc, onu, onv = -1, 0, 0, 0
         vid = -1
         if kind == K_MESHREF:
             cand = mb_vertex[slot]
             if cand >= 0:
                 same = (vpos[cand, 0] == cx and vpos[cand, 1] == cy and vpos[cand, 2] == cz
-                        and vnrm[cand, 0] == sx and vnrm[cand, 1] == oc and vnrm[cand, 2] == nu
-                        and vnrm[cand, 3] == nv and vcol[cand, 0] == cr and vcol[cand, 1] == cg
+                        and vnrm[cand, 0] == osx and vnrm[cand, 1] == ooc and vnrm[cand, 2] == onu
+                        and vnrm[cand, 3] == onv and vcol[cand, 0] == cr and vcol[cand, 1] == cg
                         and vcol[cand, 2] == cb and vcol[cand, 3] == ca and vflag[cand] == flag)
                 if same:
                     vid = cand
@@ -467,7 +476,7 @@ def decode_stream(data, nbits, buffer_type, cap_events):
             vid = n_v
             n_v += 1
             vpos[vid, 0], vpos[vid, 1], vpos[vid, 2] = cx, cy, cz
-            vnrm[vid, 0], vnrm[vid, 1], vnrm[vid, 2], vnrm[vid, 3] = sx, oc, nu, nv
+            vnrm[vid, 0], vnrm[vid, 1], vnrm[vid, 2], vnrm[vid, 3] = osx, ooc, onu, onv
             vcol[vid, 0], vcol[vid, 1], vcol[vid, 2], vcol[vid, 3] = cr, cg, cb, ca
             vflag[vid] = flag
         if kind == K_VERTEX and aux:

@@ -71,7 +71,10 @@ def decode_normals(sextant, octant, u, v) -> np.ndarray:
 def unfold_normal(table, sextant, octant, u, v):
     """(x, y, z) of one encoded normal: table entry, reverse un-swap, signs; or a
     special normal for sextant 6/7 (compressed-geometry.md 8.1-8.2).  Written
-    for numba (the decoder kernel compiles it)."""
+    for numba (the decoder kernel compiles it).  Sextant -1 is the zero vector: the
+    decoder's code for "no normal decoded yet" (Java 3D starts from (0, 0, 0))."""
+    if sextant < 0:
+        return 0.0, 0.0, 0.0
     if sextant >= 6:
         if (octant & 1) == 0:                           # axis: 0 x, 1 y, 2/3 z
             which = ((sextant & 1) << 1) | ((octant >> 2) & 1)

@@ -1,0 +1,144 @@
+"""Differential test against Java 3D's decoder: random valid streams (every command
+kind, bundled and standalone normals/colors, references, wraps) decode identically.
+
+Live: runs the harness once on a multi-object .cg; skips when Java 3D is absent.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+
+from hwtool.compress.cgfile import build_cg
+from hwtool.compress.decoder import decode_bytes
+from hwtool.errors import FormatError
+from hwtool.model import CompressedGeometry, DataPresent
+
+CG = Path(__file__).resolve().parents[2] / "fixtures" / "cg"
+_spec = importlib.util.spec_from_file_location("make_goldens", CG / "make_goldens.py")
+GEN = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(GEN)
+
+TABLES = ["table position tag=0 rel len=5 shift=0", "table position tag=10 rel len=9 shift=2",
+          "table position tag=11 abs len=16 shift=0",
+          "table normal tag=0 rel len=3 shift=0", "table normal tag=1 abs len=6 shift=0",
+          "table color tag=0 rel len=5 shift=0", "table color tag=1 abs len=16 shift=0"]
+
+
+def random_listing(rng: np.random.Generator):
+    bnv, bcv = int(rng.integers(2)), int(rng.integers(2))
+    cap = int(bcv and rng.integers(2))
+    lines = [f"state bnv={bnv} bcv={bcv} cap={cap} rnt=0 rct=0 tex=0", *TABLES]
+    pushes = 0
+
+    def normal():
+        if rng.random() < 0.5:
+            return f"normal tag=0 duv={rng.integers(-4, 4)},{rng.integers(-4, 4)}"
+        if rng.random() < 0.2:
+            return f"normal tag=1 sex={rng.integers(6, 8)} oct={rng.integers(8)} uv=0,0"
+        u = int(rng.integers(0, 64))           # 6-bit absolute u, v: 0..63 with u + v <= 64
+        return f"normal tag=1 sex={rng.integers(6)} oct={rng.integers(8)} uv={u},{rng.integers(0, min(64, 65 - u))}"
+
+    def color():
+        k = 4 if cap else 3
+        if rng.random() < 0.5:
+            return "color tag=0 d=" + ",".join(str(rng.integers(-16, 16)) for _ in range(k))
+        return "color tag=1 abs=" + ",".join(str(rng.integers(0, 32768)) for _ in range(k))
+
+    for _ in range(int(rng.integers(1, 6))):
+        for i in range(int(rng.integers(3, 8))):
+            rep = int(rng.integers(2)) if i == 0 else int(rng.integers(2, 4))
+            if pushes and rng.random() < 0.3:
+                if rng.random() < 0.3:
+                    lines.append(normal() if rng.random() < 0.5 else color())
+                lines.append(f"ref {rng.integers(min(pushes, 16))} rep={rep}")
+                continue
+            mbp = int(rng.random() < 0.8)
+            pushes += mbp
+            kind = rng.integers(3)
+            if kind == 0:
+                text = f"vertex tag=11 rep={rep} mbp={mbp} abs=" + ",".join(str(rng.integers(-32768, 32768)) for _ in range(3))
+            elif kind == 1:
+                text = f"vertex tag=0 rep={rep} mbp={mbp} d=" + ",".join(str(rng.integers(-16, 16)) for _ in range(3))
+            else:
+                text = f"vertex tag=10 rep={rep} mbp={mbp} d=" + ",".join(str(4 * rng.integers(-64, 64)) for _ in range(3))
+            if bnv:
+                text += " + " + normal()
+            if bcv:
+                text += " + " + color()
+            lines.append(text)
+            extra = rng.random()
+            if extra < 0.05:
+                lines.append(["eos", "skip8 0x5a", "pass 0xabcdef 0x01234567", "reserved 0x0c", "nop 9 fill=100000001"]
+                             [int(rng.integers(5))])
+            elif extra < 0.08 and not bnv:
+                lines.append(normal())
+    present = (DataPresent.NORMALS if bnv else 0) | (DataPresent.COLORS if bcv else 0) | \
+              (DataPresent.ALPHA if cap else 0)
+    return lines, DataPresent(present)
+
+
+def valid_streams(count: int, seed: int = 1996):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < count:
+        lines, present = random_listing(rng)
+        data = GEN.assemble_padded(lines)
+        try:
+            decode_bytes(data)
+        except FormatError:
+            continue            # e.g. a relative normal that leaves the patch: not a valid stream
+        out.append(CompressedGeometry(data=data, data_present=present))
+    return out
+
+
+def test_generated_streams_are_valid_and_varied():
+    streams = valid_streams(30)
+    kinds = set()
+    for cg in streams:
+        d = decode_bytes(cg.data, events=True)
+        kinds |= {e.kind for e in d.events}
+        assert len(d.triangles) > 0
+    assert kinds == {"vertex", "ref"}
+
+
+def _split_objects(text: str) -> list[str]:
+    parts, current = [], None
+    for line in text.splitlines():
+        if line.startswith("# object "):
+            current = []
+            parts.append(current)
+        if current is not None:
+            current.append(line)
+    return ["\n".join(p) for p in parts]
+
+
+def test_live_java3d_decodes_random_streams_like_hwtool(java3d, tmp_path):
+    streams = valid_streams(40)
+    path = tmp_path / "random.cg"
+    path.write_bytes(build_cg(streams))
+    obj, vlog = tmp_path / "random.obj", tmp_path / "random.vlog"
+    java3d("decompress", path, obj, "--fixed", "--vertex-log", vlog)
+    logs = _split_objects(vlog.read_text())
+    objs = _split_objects("\n".join(line for line in obj.read_text().splitlines()
+                                    if not line.startswith("# object") or " header " in line))
+    assert len(logs) == len(objs) == len(streams)
+    for k, (cg, log, body) in enumerate(zip(streams, logs, objs)):
+        info = next(line for line in body.splitlines() if line.startswith("# decoded_vertices"))
+        has_n, has_c, alpha = " normals true" in info, " colors true" in info, " alpha" in info
+        rows = [line.split() for line in log.splitlines() if line and not line.startswith("#")]
+        ncolor = (4 if alpha else 3) if has_c else 0
+        golden = GEN.split_vertex_rows(rows, has_n, ncolor)
+        d = decode_bytes(cg.data)
+        order = d.vertex_order
+        np.testing.assert_array_equal(d.replacement_codes, golden["codes"], err_msg=f"object {k}")
+        np.testing.assert_array_equal(d.positions_fixed[order], golden["pos"], err_msg=f"object {k}")
+        if has_n:
+            np.testing.assert_array_equal(d.normals[order].astype(np.float32), golden["normals"], err_msg=f"object {k}")
+        if has_c:
+            np.testing.assert_array_equal(d.colors_fixed[order][:, :ncolor], golden["colors"], err_msg=f"object {k}")
+        verts = [line.split()[1:4] for line in body.splitlines() if line.startswith("v ")]
+        tri_pos = np.array(verts, dtype=np.int32).reshape(-1, 3, 3)
+        np.testing.assert_array_equal(d.positions_fixed[d.triangles], tri_pos, err_msg=f"object {k}")
