@@ -90,6 +90,13 @@ def decode_text(data: bytes) -> str:
 
 def _logical_lines(text: str):
     """(line number, stripped content) with comments removed and `\\` continuations joined."""
+    if "\\" not in text:  # the common case, without the continuation bookkeeping
+        for number, raw in enumerate(text.splitlines(), 1):
+            if "#" in raw:
+                raw = raw.split("#", 1)[0]
+            if raw and not raw.isspace():
+                yield number, raw
+        return
     pending = ""
     start = 0
     for number, raw in enumerate(text.splitlines(), 1):
@@ -245,7 +252,10 @@ def _numeric_rows(rows: list[list[str]], lines: list[int], what: str, least: int
         idx = np.nonzero(widths == width)[0]
         take = min(int(width), most)
         try:
-            block = np.array([rows[i][:take] for i in idx], dtype=np.float64)
+            if len(idx) == len(rows) and take == width:  # one shape throughout: no copies
+                block = np.array(rows, dtype=np.float64)
+            else:
+                block = np.array([rows[i][:take] for i in idx.tolist()], dtype=np.float64)
         except ValueError:
             for i in idx:  # find the first bad one for the message
                 _floats(rows[i], lines[i], what)
@@ -270,61 +280,61 @@ def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
     bucket = None
 
     def current() -> _Bucket:
+        """The bucket of the current (object, group, material); o/g/usemtl reset `bucket`."""
         nonlocal bucket
         key = (obj_name, group_name, material)
-        if bucket is None or (bucket.object_name, bucket.group_name, bucket.material) != key:
-            bucket = buckets.get(key)
-            if bucket is None:
-                bucket = buckets[key] = _Bucket(*key)
-                if obj_name not in objects:
-                    objects.append(obj_name)
+        bucket = buckets.get(key)
+        if bucket is None:
+            bucket = buckets[key] = _Bucket(*key)
+            if obj_name not in objects:
+                objects.append(obj_name)
         return bucket
 
+    add_pos, add_pos_line = pos.append, pos_lines.append  # the hot loop: names bound once
     for line, content in _logical_lines(text):
         tokens = content.split()
         key = tokens[0]
-        args = tokens[1:]
         if key == "v":
-            pos.append(args)
-            pos_lines.append(line)
-            if len(pos) > max_vertices:
-                raise LimitError(f"more than {max_vertices} vertices", where=at_line(line, 1))
+            add_pos(tokens[1:])
+            add_pos_line(line)
+        elif key == "f" or key == "fo":  # fo: the old spelling
+            b = bucket or current()
+            b.face_tokens += tokens[1:]
+            b.face_sizes.append(len(tokens) - 1)
+            b.face_lines.append(line)
+            b.face_counts += (len(pos), len(tex), len(nrm))
         elif key == "vt":
-            tex.append(args)
+            tex.append(tokens[1:])
             tex_lines.append(line)
         elif key == "vn":
-            nrm.append(args)
+            nrm.append(tokens[1:])
             nrm_lines.append(line)
-        elif key == "f" or key == "fo":
-            b = current()
-            b.face_tokens.extend(args)
-            b.face_sizes.append(len(args))
-            b.face_lines.append(line)
-            b.face_counts.extend((len(pos), len(tex), len(nrm)))
         elif key == "l":
-            b = current()
+            args = tokens[1:]
+            b = bucket or current()
             counts = (len(pos), len(tex), len(nrm))
             for token in args:
                 b.line_corners.append(_corner(token, counts, line)[0])
             b.line_sizes.append(len(args))
             b.line_lines.append(line)
         elif key == "p":
-            b = current()
-            for token in args:
+            b = bucket or current()
+            for token in tokens[1:]:
                 b.points.append(_index(token.split("/")[0], len(pos), line, _KINDS[0]))
                 b.point_lines.append(line)
         elif key == "o":
-            obj_name = " ".join(args)
-            group_name = ""
+            obj_name, group_name, bucket = " ".join(tokens[1:]), "", None
         elif key == "g":
-            group_name = " ".join(args)
+            group_name, bucket = " ".join(tokens[1:]), None
         elif key == "usemtl":
-            material = " ".join(args)
+            material, bucket = " ".join(tokens[1:]), None
         elif key == "mtllib":
             mtllibs.append((content[len("mtllib"):].strip(), line))
         else:
             ignored[key] = ignored.get(key, 0) + 1
 
+    if len(pos) > max_vertices:
+        raise LimitError(f"more than {max_vertices} vertices", where=at_line(pos_lines[max_vertices], 1))
     v = _numeric_rows(pos, pos_lines, "v", 3, 7)
     positions = v[:, :3].copy()
     if not np.all(np.isfinite(positions)):
