@@ -23,10 +23,11 @@ nodes with a transform, a mesh, a light or a camera, and animation channels.
 - a Light is a light, a TeleportTarget a camera (an AvatarSoul too, unless
   a TeleportTarget with its name and transform stands beside it);
 - groups that only hold the structure importers make (an "environment"
-  group with an EnvironmentProximitySphere first, a "<name> scale" group
-  carrying a Scaler, a "<name> LOD" group, a group of the primitives of
-  one mesh, Colorer/Opacator groups around one Geom) are folded into the
-  node they belong to, and so are an Instance named like its Prototype
+  group with an EnvironmentProximitySphere first, a "<name>#scale" group
+  carrying a Scaler, a "<name>#lod" group around the levels of node
+  <name>, a group of the primitives "<mesh>#<i>" of one mesh,
+  Colorer/Opacator groups around a Geom) are folded into the node they
+  belong to, and so are an Instance named like its Prototype
   (a node drawing a shared mesh) and a Light, TeleportTarget or AvatarSoul
   with an identity transform (the light or camera of the node it hangs on),
   so glTF -> .hwb -> glTF keeps the source hierarchy.
@@ -273,14 +274,15 @@ class _Builder:
         inner = ancestors + [child]
         # "<name> scale": the Scaler of a node whose translation/rotation animate outside it
         if (isinstance(first, TRANSFORM_OPERATORS) and first.KIND == "Scaler"
-                and child.name in ("", f"{out.name} scale")
+                and child.name in ("", f"{out.name}#scale", f"{out.name} scale")
                 and not any(op.KIND == "Scaler" for op in out.operators)):
             out.operators.append(first)
             self.operators.append(first)
             self.fill(out, kids[1:], inner, where)
             return True
         # "<name> LOD": the levels of the node's own mesh
-        if isinstance(first, LOD) and child.name == f"{out.name} LOD" and not out.primitives \
+        if isinstance(first, LOD) and child.name in (f"{out.name}#lod", f"{out.name} LOD") \
+                and not out.primitives \
                 and not out.lod_levels:
             lod = self.lod_group(child, first, kids[1:], inner, where)
             out.primitives, out.mesh_key, out.mesh_name = lod.primitives, lod.mesh_key, lod.mesh_name
@@ -361,6 +363,10 @@ class _Builder:
         if not level_nodes:
             return out
         finest = level_nodes[-1]
+        if group.name == f"{finest.name}#lod" and group.transform.is_identity() and not finest.lod_levels:
+            # the importer's wrapper around a node with MSFT_lod: that node, with its levels
+            finest.lod_levels, finest.lod_distances = level_nodes[-2::-1], out.lod_distances
+            return finest
         if finest.transform.is_identity() and not finest.lod_levels:
             out.primitives, out.mesh_key, out.mesh_name = finest.primitives, finest.mesh_key, finest.mesh_name
             out.children = finest.children

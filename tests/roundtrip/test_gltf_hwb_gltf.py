@@ -243,3 +243,29 @@ def test_evaluator_cubicspline_matches_a_hand_computed_point(tmp_path):
     x = Gltf(path).world_matrices(0.5)[0][0, 3]
     assert x == pytest.approx(0.5 + 2 * (0.125 - 0.5 + 0.5) * 1.0 * 0 + 2 * 0.125)
     assert math.isclose(Gltf(path).world_matrices(1.0)[0][0, 3], 1.0)
+
+
+def test_msft_lod_round_trip(tmp_path):
+    """hwtool --lod -> glTF with MSFT_lod -> .hwb -> glTF: the same LOD nodes, names and triangle counts."""
+    source = _fixture("khronos/Duck/glTF-Binary/Duck.glb")
+    first, hwb, again = tmp_path / "lod.glb", tmp_path / "lod.hwb", tmp_path / "again.glb"
+    diag = Diagnostics(echo=False)
+    convert(source, tmp_path / "chain.hwb", ConvertOptions(lod=(1.0, 0.2)), diag)
+    convert(tmp_path / "chain.hwb", first, ConvertOptions(), diag)
+    convert(first, hwb, ConvertOptions(), diag)
+    convert(hwb, again, ConvertOptions(), diag)
+    a, b = Gltf(first), Gltf(again)
+
+    def lods(g):
+        out = []
+        for n in g.json["nodes"]:
+            ids = n.get("extensions", {}).get("MSFT_lod", {}).get("ids")
+            if ids:
+                levels = [n] + [g.json["nodes"][i] for i in ids]
+                out.append([(lv.get("name"), _triangles(g, lv["mesh"])) for lv in levels])
+        return out
+
+    assert lods(a) and lods(a) == lods(b)
+    assert lods(a)[0][0][1] > lods(a)[0][1][1]
+    _compare_static(a, b)
+    _check_validator(again)
