@@ -79,6 +79,7 @@ class _UsdReader:
         self.geometry = MeshReader(diag, self.materials.material_of, options.limits.max_vertices)
         self.mesh_cache: dict[str, object] = {}
         self.variant_key = ""  # set while reading inside a non-selected variant
+        self.containers: set[int] = set()  # nodes whose prim had children (see `_prune`)
         self.tracks: list = []  # every track, times in time codes until `_retime`
         self.baked: list = []  # BakedFrames, times in time codes until `_retime`
         self.node_count = 0
@@ -101,7 +102,10 @@ class _UsdReader:
             out.append(node)
             if prim.GetTypeName() != "PointInstancer" and not node.lod_levels:
                 kids = prim.GetFilteredChildren(predicate)
+                if kids:
+                    self.containers.add(id(node))
                 stack.extend((c, node.children) for c in reversed(kids))
+        roots = _prune(roots, self.containers)
         up = self.meta["up_axis"]
         if up == "X":  # turn X-up to Y-up here; scenebuild knows Y and Z
             turn = np.array([[0, -1.0, 0, 0], [1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])  # +X -> +Y
@@ -448,6 +452,26 @@ class _UsdReader:
         else:
             out.yfov = 2.0 * math.atan(v_ap / (2.0 * focal)) if focal > 0 else 0.8
         return out
+
+
+def _prune(roots: list, containers: set[int]) -> list:
+    """Drop container nodes left empty (e.g. a Scope that only holds Materials).
+
+    A prim without children stays even when empty: an Xform can be a locator.
+    """
+    def empty(n) -> bool:
+        return (id(n) in containers and not n.children and n.mesh is None and n.light is None
+                and n.camera is None and n.baked is None and not n.lod_levels and not n.tracks)
+
+    order, stack = [], [(None, r) for r in roots]
+    while stack:  # parents before children; pruned below in reverse (children first)
+        parent, node = stack.pop()
+        order.append((parent, node))
+        stack.extend((node, c) for c in node.children)
+    for parent, node in reversed(order):
+        if parent is not None and empty(node):
+            parent.children.remove(node)
+    return [r for r in roots if not empty(r)]
 
 
 def _natural(name: str):

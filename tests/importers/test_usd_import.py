@@ -408,7 +408,7 @@ def test_truncated_usdc_is_rejected(tmp_path):
                          ids=lambda p: str(p.relative_to(SHARED_USD)))
 def test_live_sweep_of_shared_usd_fixtures(path):
     src, diag = load(path, allow_external=True)
-    assert src.roots and not diag.errors
+    assert all(n.name for n in nodes(src)) and not diag.errors
 
 
 def test_deforming_points_are_baked_to_frames(tmp_path):
@@ -527,3 +527,12 @@ def Xform "c" (instanceable = true
     a, b, c = (by_name(src, n).children[0].mesh for n in "abc")
     assert b is c and a is not b
     assert src.materials[a.primitives[0].material].base_color[:3] == (1.0, 0.0, 0.0)
+
+
+def test_scopes_holding_only_materials_are_pruned(tmp_path):
+    src, _ = load(USD / "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz")
+    names = [n.name for n in nodes(src)]
+    assert "Materials" not in names and "Geom" in names
+    path = write(tmp_path, 'def Xform "locator" {\n}\n')
+    src, _ = load(path)
+    assert [n.name for n in src.roots] == ["locator"]  # a childless prim stays
