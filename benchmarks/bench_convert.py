@@ -2,7 +2,9 @@
 
 Inputs: a generated 1,000,000-triangle GLB (a 1000 x 500 quad grid, wavy so
 normals vary; written to a temp dir, never committed) and the largest shared
-glTF fixture (by bytes on disk, with its buffers and images).  Each tool runs
+glTF fixture (by bytes on disk, with its buffers and images), also with
+``--no-bake``: gltfpack keeps skins and morph targets, hwtool by default bakes
+them into a TLoop of compressed frames at 30 fps, which is different work.  Each tool runs
 `--runs` times per input, alternating; wall time is measured around the
 process, peak memory is `/usr/bin/time`'s maximum resident set size.  The
 first hwtool run of a session also pays numba's cache load; it is reported
@@ -73,8 +75,8 @@ def timed(cmd: list[str]) -> tuple[float, float, int]:
     return wall, rss_kb / 1024, proc.returncode
 
 
-def bench(label: str, src: Path, gltfpack: list[str], out: Path, runs: int) -> dict:
-    hw_cmd = [sys.executable, "-m", "hwtool", "convert", str(src), "-o", str(out / f"{src.stem}.hwb")]
+def bench(label: str, src: Path, gltfpack: list[str], out: Path, runs: int, *extra: str) -> dict:
+    hw_cmd = [sys.executable, "-m", "hwtool", "convert", str(src), "-o", str(out / f"{src.stem}.hwb"), *extra]
     gp_cmd = [*gltfpack, "-i", str(src), "-o", str(out / f"{src.stem}.gp.glb"), "-cc"]
     first = timed(hw_cmd)
     hw, gp = [], []
@@ -109,6 +111,8 @@ def main() -> None:
         fixture = largest_fixture()
         if fixture is not None:
             rows.append(bench(f"largest fixture `{fixture.name}`", fixture, gltfpack, tmp, args.runs))
+            # gltfpack keeps skins and morph targets as they are; hwtool bakes them into frames
+            rows.append(bench("largest fixture, `--no-bake`", fixture, gltfpack, tmp, args.runs, "--no-bake"))
     print("| input | hwtool wall (median; first run) | gltfpack -cc wall | ratio | hwtool peak RSS | "
           "gltfpack peak RSS | output bytes hwtool / gltfpack |")
     print("|---|---|---|---|---|---|---|")

@@ -89,14 +89,18 @@ class _Reader:
                 parents[c] = i
         if len(self.nodes_raw) > self.options.limits.max_nodes:
             raise LimitError(f"{len(self.nodes_raw)} nodes exceed the limit", code="HW-E-LIMIT-NODES")
-        for start in range(len(self.nodes_raw)):  # a parent chain that returns to its start is a cycle
-            seen, n = 0, start
-            while n in parents:
-                n = parents[n]
-                seen += 1
-                if n == start or seen > len(self.nodes_raw):
+        rooted: set[int] = set()  # nodes whose parent chain is known to end at a root
+        for start in range(len(self.nodes_raw)):
+            chain, on_chain, n = [], set(), start
+            while n in parents and n not in rooted:
+                if n in on_chain:
                     raise FormatError("node hierarchy has a cycle", code="HW-E-GLTF-GRAPH",
-                                      where=f"/nodes/{start}")
+                                      where=f"/nodes/{n}")
+                chain.append(n)
+                on_chain.add(n)
+                n = parents[n]
+            rooted.update(chain)
+            rooted.add(n)
         return parents
 
     def _roots(self) -> list[int]:

@@ -3,8 +3,10 @@
 The GLB container is parsed here (not by pygltflib, which trusts declared
 lengths and raises assorted exceptions): every structural problem is a
 one-line `FormatError` with a glTF-Validator-like code and a byte offset.
-The JSON is checked to be a glTF 2.x object and handed to pygltflib for the
-typed document.  Buffers and images come from the GLB BIN chunk, ``data:``
+The JSON is checked against pygltflib's typed schema (its dataclasses' field
+annotations, walked directly: decoding through dataclasses_json costs about
+3 ms per node, 17 of 24 s for a 5,000-node file), so a value of the wrong type
+is a FormatError with its JSON pointer.  Buffers and images come from the GLB BIN chunk, ``data:``
 URIs, or files that must lie inside the input's folder unless
 `ConvertOptions.allow_external`; network URIs are never fetched.
 """
@@ -30,10 +32,9 @@ CHUNK_BIN = 0x004E4942
 
 @dataclass
 class Asset:
-    """An opened glTF asset: the typed document, its raw JSON and its buffers' bytes."""
+    """An opened glTF asset: its JSON (schema-checked) and its buffers' bytes."""
 
-    doc: object            # pygltflib.GLTF2
-    raw: dict              # the JSON as parsed (for extensions pygltflib does not type)
+    raw: dict
     buffers: list[bytes] = field(default_factory=list)
     folder: Path = Path(".")
     path: Path = Path(".")
@@ -57,8 +58,8 @@ def open_asset(path: Path, options: ConvertOptions, diag: Diagnostics) -> Asset:
             raise FormatError("glTF JSON is not UTF-8", code="HW-E-GLTF-JSON",
                               where=at_byte(exc.start)) from None
     raw = _parse_json(text)
-    doc = _typed(raw)
-    asset = Asset(doc, raw, [], path.parent.resolve(), path)
+    check_schema(raw)
+    asset = Asset(raw, [], path.parent.resolve(), path)
     asset.buffers = [_load_buffer(asset, i, b, bin_chunk, options)
                      for i, b in enumerate(raw.get("buffers") or [])]
     return asset
@@ -134,18 +135,64 @@ def _parse_json(text: str) -> dict:
     return raw
 
 
-def _typed(raw: dict):
-    """The pygltflib document of the JSON (types checked by its dataclasses)."""
-    import warnings
-
+def check_schema(raw: dict) -> None:
+    """Check every value's JSON type against pygltflib's GLTF2 dataclass annotations."""
     from pygltflib import GLTF2
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # dataclasses_json warns on every defaulted field
-            return GLTF2.from_dict(raw, infer_missing=True)
-    except Exception as exc:  # pygltflib/dataclasses_json raise assorted types on bad JSON
-        raise FormatError(f"glTF JSON does not follow the schema ({type(exc).__name__}: {exc})",
-                          code="HW-E-GLTF-SCHEMA") from None
+    stack = [(raw, GLTF2, "")]
+    while stack:
+        value, kind, where = stack.pop()
+        stack.extend(_check_value(value, kind, where))
+
+
+def _check_value(value, kind, where: str) -> list:
+    """Problems raise; returns the nested (value, kind, where) items still to check."""
+    import dataclasses
+    import typing
+    origin, args = typing.get_origin(kind), typing.get_args(kind)
+    if kind is typing.Any:
+        return []
+    if origin is typing.Union:  # Optional[X]
+        if value is None:
+            return []
+        return _check_value(value, next(a for a in args if a is not type(None)), where)
+    if origin is list:
+        _expect(isinstance(value, list), "an array", where)
+        return [(v, args[0], f"{where}/{i}") for i, v in enumerate(value)] if args else []
+    if origin is dict:
+        _expect(isinstance(value, dict), "an object", where)
+        return []
+    if kind is bool:
+        _expect(isinstance(value, bool), "true or false", where)
+    elif kind is int:
+        _expect(isinstance(value, int) and not isinstance(value, bool), "an integer", where)
+    elif kind is float:
+        _expect(isinstance(value, (int, float)) and not isinstance(value, bool), "a number", where)
+    elif kind is str:
+        _expect(isinstance(value, str), "a string", where)
+    elif dataclasses.is_dataclass(kind):
+        _expect(isinstance(value, dict), "an object", where)
+        hints = _hints(kind)
+        return [(value[k], hints[k], f"{where}/{k}") for k in value if k in hints and k != "extras"]
+    elif isinstance(kind, type):  # pygltflib.Attributes: semantic name -> accessor index
+        _expect(isinstance(value, dict), "an object", where)
+        for k, v in value.items():
+            _expect(isinstance(v, int) and not isinstance(v, bool), "an accessor index", f"{where}/{k}")
+    return []
+
+
+_HINTS: dict = {}
+
+
+def _hints(kind) -> dict:
+    if kind not in _HINTS:
+        import typing
+        _HINTS[kind] = typing.get_type_hints(kind)
+    return _HINTS[kind]
+
+
+def _expect(ok: bool, what: str, where: str) -> None:
+    if not ok:
+        raise FormatError(f"expected {what}", code="HW-E-GLTF-SCHEMA", where=where or "/")
 
 
 def _load_buffer(asset: Asset, index: int, buf: dict, bin_chunk: bytes | None,

@@ -68,6 +68,7 @@ from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMa
 from .scenebuild_tracks import Track, align_quaternions, dense_times, evaluate, linearize  # noqa: F401
 
 RESIDUAL_TOLERANCE = 1e-6  # |residual - I| below this counts as a plain gen_ori
+_EYE3 = np.eye(3)
 MAX_LIGHTS = 8             # spec 8.4: lights 0..7
 POSITION_TOLERANCE = 2e-4  # animation: fraction of the scene's bounding-box diagonal
 ROTATION_TOLERANCE = 0.1   # animation: degrees
@@ -96,7 +97,7 @@ class SplitTransform:
 
     @property
     def has_residual(self) -> bool:
-        return not np.allclose(self.residual, np.eye(3), rtol=0, atol=RESIDUAL_TOLERANCE)
+        return float(np.abs(self.residual - _EYE3).max()) > RESIDUAL_TOLERANCE
 
     def residual_kinds(self) -> list[str]:
         """Which of 'negative', 'nonuniform', 'shear' the residual contains."""
@@ -121,7 +122,14 @@ def split_matrix(matrix: np.ndarray) -> SplitTransform:
     leaves a residual with det -1.
     """
     m = np.asarray(matrix, dtype=np.float64)
-    r, s, residual = split_linear_parts(m[None, :3, :3])
+    a = m[:3, :3]
+    gram = a.T @ a
+    s2 = gram[0, 0]
+    det = float(np.linalg.det(a))
+    if det > 0 and np.abs(gram - s2 * _EYE3).max() <= 1e-12 * s2:  # a similarity: no SVD needed
+        s = det ** (1.0 / 3.0)
+        return SplitTransform(m[:3, 3].copy(), a / s, s, _EYE3)
+    r, s, residual = split_linear_parts(a[None])
     return SplitTransform(m[:3, 3].copy(), r[0], float(s[0]), residual[0])
 
 
