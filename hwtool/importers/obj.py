@@ -547,7 +547,7 @@ def _face_primitive(data: ObjData, bucket: _Bucket, material: int | None, where:
                     diag: Diagnostics):
     """The triangles of a bucket as one SourcePrimitive (None when it has no usable face)."""
     from .scenebuild_source import SourcePrimitive
-    from .polygons import triangulate
+    from .polygons import repair_normals, triangulate
 
     sizes = np.asarray(bucket.face_sizes, dtype=np.int64)
     v, t, n = _corner_arrays(bucket)
@@ -581,19 +581,15 @@ def _face_primitive(data: ObjData, bucket: _Bucket, material: int | None, where:
     texcoords = None
     if use_t:
         texcoords = data.texcoords[unique[:, 1]]  # v up, as SourceScene and HoloWeb want
-    normals = unit_normals(data.normals[unique[:, 2]], diag, where) if use_n else None
+    normals = None
+    if use_n:
+        normals, fixed = repair_normals(positions, triangles, data.normals[unique[:, 2]])
+        if fixed:
+            diag.warn("HW-W-OBJ-NORMALS", f"{fixed} zero-length normal(s) replaced by the normal "
+                      "of the faces around the vertex", where=where)
     colors = data.colors[unique[:, 0]] if data.colors is not None else None
     return SourcePrimitive(positions=positions, triangles=triangles.astype(np.int64),
                            normals=normals, colors=colors, texcoords=texcoords, material=material)
-
-
-def unit_normals(normals: np.ndarray, diag: Diagnostics, where: str) -> np.ndarray | None:
-    """Normals scaled to unit length; None (with a warning) when some have no direction."""
-    length = np.linalg.norm(normals, axis=1, keepdims=True)
-    if np.any(length <= 1e-30):
-        diag.warn("HW-W-OBJ-NORMALS", "zero-length normals: normals of this part dropped", where=where)
-        return None
-    return normals / length
 
 
 def _vertex_subset(data: ObjData, indices: np.ndarray):

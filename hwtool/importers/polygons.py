@@ -1,4 +1,4 @@
-"""Polygon triangulation for the polygon formats (OBJ faces, USD faceVertexCounts).
+"""Polygon triangulation and normal repair for the polygon formats (OBJ, USD meshes).
 
 HoloWeb geometry is triangles (spec 12.3-12.4), so every n-gon an importer
 reads is cut into triangles here.  Fan triangulation (what most loaders do)
@@ -159,3 +159,29 @@ def _any_inside(xy: np.ndarray, others: list[int], a, b, c) -> bool:
     # a vertex coinciding with a triangle corner (a duplicated point) does not block the ear
     same = np.all(np.isclose(p[:, None, :], np.stack([a, b, c])[None], atol=1e-12), axis=2).any(axis=1)
     return bool(np.any(inside & ~same))
+
+
+def repair_normals(positions: np.ndarray, triangles: np.ndarray, normals: np.ndarray
+                   ) -> tuple[np.ndarray, int]:
+    """Unit normals, with zero-length (or non-finite) ones replaced by the area-weighted
+    normal of the triangles around the vertex; returns (normals, how many were replaced).
+
+    Files do contain `vn 0 0 0` (assimp's spider has them on its teeth); dropping every
+    normal of the part for that would flatten the smooth rest.
+    """
+    n = np.asarray(normals, dtype=np.float64).copy()
+    length = np.linalg.norm(n, axis=1)
+    bad = ~(np.isfinite(length) & (length > 1e-30))
+    n[~bad] /= length[~bad, None]
+    if not bad.any():
+        return n, 0
+    p = np.asarray(positions, dtype=np.float64)
+    t = np.asarray(triangles, dtype=np.int64).reshape(-1, 3)
+    face = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])  # length = 2 x area
+    acc = np.zeros_like(p)
+    for k in range(3):
+        np.add.at(acc, t[:, k], face)
+    fix = acc[bad]
+    fl = np.linalg.norm(fix, axis=1, keepdims=True)
+    n[bad] = np.where(fl > 1e-30, fix / np.where(fl > 0, fl, 1.0), np.array([0.0, 1.0, 0.0]))
+    return n, int(bad.sum())

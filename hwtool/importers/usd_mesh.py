@@ -122,7 +122,7 @@ class MeshReader:
     def mesh(self, prim, time, with_tracks: bool = True) -> list:
         from pxr import UsdGeom
 
-        from .polygons import triangulate
+        from .polygons import repair_normals, triangulate
         from .scenebuild_source import SourcePrimitive
 
         mesh = UsdGeom.Mesh(prim)
@@ -202,12 +202,16 @@ class MeshReader:
             if not len(tris):
                 continue
             used, remap = np.unique(tris, return_inverse=True)
-            if normals is not None and np.any(np.linalg.norm(normals[used], axis=1) <= 1e-30):
-                self.diag.warn("HW-W-USD-NORMALS", "zero-length normals: normals dropped", where=where)
-                normals = None
+            remap = remap.reshape(-1, 3)
+            part_normals = None
+            if normals is not None:
+                part_normals, fixed = repair_normals(positions[used], remap, normals[used])
+                if fixed:
+                    self.diag.warn("HW-W-USD-NORMALS", f"{fixed} zero-length normal(s) replaced by "
+                                   "the normal of the faces around the vertex", where=where)
             prims.append(SourcePrimitive(
-                positions=positions[used], triangles=remap.reshape(-1, 3),
-                normals=None if normals is None else _unit(normals[used]),
+                positions=positions[used], triangles=remap,
+                normals=part_normals,
                 colors=None if colors is None else colors[used],
                 texcoords=None if texcoords is None else texcoords[used],
                 material=material, tracks=list(tracks)))
@@ -363,7 +367,3 @@ def _merge_corners(indices: np.ndarray, attrs: list):
     first = first[order]
     return vertex_of_corner, indices[first], [None if a is None else a[first] for a in attrs]
 
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    norm = np.linalg.norm(v, axis=1, keepdims=True)
-    return v / np.where(norm > 0, norm, 1.0)

@@ -296,11 +296,15 @@ def test_random_statements_parse_or_fail_with_a_formaterror(tmp_path, lines):
             assert arr is None or np.all(np.isfinite(arr))
 
 
-def test_normals_are_unit_length_and_zero_ones_dropped(tmp_path):
+def test_normals_are_unit_length_and_zero_ones_repaired(tmp_path):
     src, _ = load_text(tmp_path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 2\nf 1//1 2//1 3//1\n")
     assert np.allclose(primitives(src)[0].normals, [0, 0, 1])
-    src, diag = load_text(tmp_path, "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nf 1//1 2//1 3//1\n")
-    assert primitives(src)[0].normals is None and "HW-W-OBJ-NORMALS" in codes(diag)
+    text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 0\nvn 1 0 0\nf 1//1 2//2 3//2\n"
+    src, diag = load_text(tmp_path, text)
+    normals = primitives(src)[0].normals
+    assert np.allclose(normals[0], [0, 0, 1])  # from the face around it
+    assert np.allclose(normals[1:], [1, 0, 0])  # the good ones are kept
+    assert "HW-W-OBJ-NORMALS" in codes(diag)
 
 
 def test_mtllib_with_several_files(tmp_path):
