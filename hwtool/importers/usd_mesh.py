@@ -188,6 +188,13 @@ class MeshReader:
             c_c = np.concatenate([np.ones((len(o_c), 3)), o_c], axis=1)
         vertex_of_corner, vertex_point, attrs = _merge_corners(indices, [n_c, c_c, t_c])
         normals, colors, texcoords = attrs
+        for name, arr in (("displayColor/displayOpacity", colors), ("st", texcoords)):
+            if arr is not None and not np.all(np.isfinite(arr)):
+                self.diag.warn("HW-W-USD-PRIMVAR", f"non-finite {name} values replaced by 0",
+                               where=where)
+                arr[~np.isfinite(arr)] = 0.0
+        if colors is not None:
+            colors = np.clip(colors, 0.0, 1.0)
         positions = points[vertex_point]
         corner_tris = triangulate(counts, points[indices])
         triangles = vertex_of_corner[corner_tris]

@@ -536,3 +536,19 @@ def test_scopes_holding_only_materials_are_pruned(tmp_path):
     path = write(tmp_path, 'def Xform "locator" {\n}\n')
     src, _ = load(path)
     assert [n.name for n in src.roots] == ["locator"]  # a childless prim stays
+
+
+def test_non_finite_primvars_are_replaced(tmp_path):
+    path = write(tmp_path, """
+def Mesh "m" {
+    int[] faceVertexCounts = [3]
+    int[] faceVertexIndices = [0, 1, 2]
+    point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+    color3f[] primvars:displayColor = [(nan, 0, 0), (0, 1, 0), (0, 0, 2)] (interpolation = "vertex")
+    texCoord2f[] primvars:st = [(inf, 0), (1, 0), (0, 1)] (interpolation = "vertex")
+}
+""")
+    src, diag = load(path)
+    p = src.roots[0].mesh.primitives[0]
+    assert np.all(np.isfinite(p.colors)) and np.all(np.isfinite(p.texcoords))
+    assert p.colors.max() <= 1.0 and "HW-W-USD-PRIMVAR" in codes(diag)
