@@ -43,6 +43,24 @@ _GROUP_KIND: dict[type, bool] = {}
 _REF_FIELDS: dict[type, tuple] = {}
 
 
+def check_unknown(node: UnknownNode, where: str) -> None:
+    """An UnknownNode must be writable and read back as itself: a u16 kind id no
+    registered kind uses, and a bytes payload."""
+    from ..model.node import KINDS_BY_ID
+    kind_id = node.kind_id
+    if isinstance(kind_id, bool) or not isinstance(kind_id, int) or not 0 <= kind_id <= 0xFFFF:
+        raise ValidationError(f"unknown record kind id {kind_id!r} is not a u16",
+                              code="HW-E-UNKNOWN-KIND", where=at_node(where))
+    if kind_id in KINDS_BY_ID:
+        raise ValidationError(f"unknown record kind id {kind_id} is the known kind "
+                              f"{KINDS_BY_ID[kind_id].KIND}", code="HW-E-UNKNOWN-KIND",
+                              where=at_node(where))
+    if not isinstance(node.payload, (bytes, bytearray, memoryview)):
+        raise ValidationError(f"unknown record payload must be bytes, not "
+                              f"{type(node.payload).__name__}", code="HW-E-UNKNOWN-KIND",
+                              where=at_node(where))
+
+
 def has_children(cls: type) -> bool:
     """Whether a node class is a group kind (declares a CHILDREN component)."""
     cached = _GROUP_KIND.get(cls)
@@ -101,6 +119,10 @@ def preorder(scene: Scene, max_depth: int | None = None) -> list[tuple[Node, int
         seen.add(key)
         out.append((node, depth))
         kids = getattr(node, "children", None) if has_children(type(node)) else None
+        if kids is not None and not isinstance(kids, (list, tuple)):
+            raise ValidationError(f"{node_label(node)}: children must be a list of nodes, not "
+                                  f"{type(kids).__name__}", code="HW-E-TREE-NOT-NODE",
+                                  where=at_node(path))
         if kids:
             for i in range(len(kids) - 1, -1, -1):
                 stack.append((kids[i], depth + 1, f"{path}/{i}"))
@@ -120,7 +142,11 @@ def iter_refs(node: Node) -> Iterator[tuple[str, Node | None]]:
     """(component name, referenced node) for every REF and REFS component of a node."""
     for fname, many in ref_fields(type(node)):
         if many:
-            for target in getattr(node, fname):
+            targets = getattr(node, fname)
+            if not isinstance(targets, (list, tuple)):
+                raise ValidationError(f"{node_label(node)}: {fname} must be a list of nodes, not "
+                                      f"{type(targets).__name__}", code="HW-E-REF-TYPE")
+            for target in targets:
                 yield fname, target
         else:
             yield fname, getattr(node, fname)
@@ -189,6 +215,10 @@ def check_references(order: list[tuple[Node, int]]) -> dict[int, int]:
         if not ref_fields(type(node)):
             continue
         for fname, target in iter_refs(node):
+            if target is not None and not isinstance(target, Node):
+                raise ValidationError(f"{node_label(node)}: {fname} refers to a "
+                                      f"{type(target).__name__}, not a node", code="HW-E-REF-TYPE",
+                                      where=at_node(str(i)))
             if target is not None and id(target) not in index:
                 raise ValidationError(f"{node_label(node)}: {fname} refers to a node that is not "
                                       "in the scene", code="HW-E-REF-OUTSIDE",

@@ -15,7 +15,8 @@ from ..errors import HwError, ValidationError, at_node
 from ..model.scene import Scene
 from . import layout
 from .codec import codec_for, describe_encode_error
-from .structure import UnknownNode, check_references, gc_paused, has_children, node_label, preorder
+from .structure import (UnknownNode, check_references, check_unknown, gc_paused, has_children, node_label,
+                        preorder)
 
 _ENCODE_ERRORS = (struct.error, TypeError, ValueError, OverflowError, AttributeError, KeyError,
                   IndexError)
@@ -41,6 +42,7 @@ def _encode(scene: Scene) -> bytes:
     for i, (node, _) in enumerate(order):
         cls = type(node)
         if cls is UnknownNode:
+            check_unknown(node, str(i))
             payload = bytes(node.payload)
             kind_id = node.kind_id
         else:
@@ -53,7 +55,7 @@ def _encode(scene: Scene) -> bytes:
                 raise ValidationError(f"{node_label(node)}: {describe_encode_error(node, exc)}",
                                       code="HW-E-HWB-VALUE", where=at_node(str(i))) from exc
             kind_id = cls.KIND_ID
-        kids = node.children if has_children(cls) else ()
+        kids = (node.children or ()) if has_children(cls) else ()
         try:
             append(record(kind_id, len(kids), len(payload)))
         except struct.error as exc:

@@ -15,8 +15,8 @@ from typing import Any, Callable
 
 from ..errors import HwError, InternalError, ValidationError, at_node
 from ..model.fields import CType, fields_of
-from ..binary.structure import (UnknownNode, check_references, gc_paused, has_children, iter_refs,
-                                preorder)
+from ..binary.structure import (UnknownNode, check_references, check_unknown, gc_paused, has_children,
+                                iter_refs, preorder)
 from . import values as V
 
 FORMAT_VERSION = "1.0"
@@ -194,7 +194,11 @@ def to_text(scene) -> str:
 
 
 def _write(scene) -> str:
+    from ..binary.writer import to_bytes
     from ..model.node import KINDS_BY_NAME
+    # The text holds exactly what .hwb holds: what .hwb cannot encode (a value assigned
+    # after construction out of its range, NaN, a wrong type) is refused here too.
+    to_bytes(scene)
     order = preorder(scene)
     check_references(order)
     referenced = {id(t) for node, _ in order for _, t in iter_refs(node) if t is not None}
@@ -209,6 +213,7 @@ def _write(scene) -> str:
         label = f" @{ctx.labels[id(node)]}" if id(node) in ctx.labels else ""
         cls = type(node)
         if cls is UnknownNode:
+            check_unknown(node, str(i))
             out.append(f"{indent}unknown{label} {int(node.kind_id)} {{")
             out.append(f"{inner}payload {_hex_block(bytes(node.payload), inner)}")
         else:

@@ -11,6 +11,7 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 
 from hwtool.binary.reader import from_bytes
@@ -129,3 +130,34 @@ def test_decoded_geometry_matches_a_constructed_one(fixtures_dir):
                               data=cg.data, version=cg.version)
     assert vars(made) == vars(cg)
     assert {k: type(v) for k, v in vars(made).items()} == {k: type(v) for k, v in vars(cg).items()}
+
+
+JUNK = [None, "x", -1, 2 ** 40, 1e400, float("nan"), [1, 2], (1.0,), object(), b"\xff", {"a": 1}, True,
+        3.5]
+
+
+def _junk_cases():
+    from hwtool.model import HRoot
+    for cls in list(ALL_KINDS) + [UnknownNode]:
+        names = [n for n, _ in fields_of(cls)] + (["kind_id", "payload"] if cls is UnknownNode else [])
+        for name in names:
+            yield cls, name
+
+
+@pytest.mark.parametrize("cls, name", list(_junk_cases()),
+                         ids=[f"{c.KIND or 'unknown'}.{n}" for c, n in _junk_cases()])
+def test_writers_raise_only_hwerrors_on_junk_assigned_later(cls, name):
+    """Attributes assigned after construction are not coerced; writers must still fail cleanly,
+    and whatever they do write must read back to the same bytes / text."""
+    from hwtool.errors import HwError
+    from hwtool.model import HRoot, Scene
+    for junk in JUNK:
+        node = UnknownNode(kind_id=9999) if cls is UnknownNode else cls()
+        setattr(node, name, junk)
+        scene = Scene([node] if cls is HRoot else [HRoot(children=[node])])
+        for write, read in ((to_bytes, from_bytes), (to_text, from_text)):
+            try:
+                out = write(scene)
+            except HwError:
+                continue
+            assert write(read(out)) == out, (name, junk)
