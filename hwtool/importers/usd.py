@@ -266,6 +266,10 @@ class _UsdReader:
         if len(times) > MAX_SAMPLES:
             times = np.linspace(lo, hi, MAX_SAMPLES)
         mats = [self._local(xf, Usd.TimeCode(float(t))) for t in times]
+        if not np.all(np.isfinite(mats)):
+            self.diag.warn("HW-W-USD-XFORM", "animated transform has non-finite samples; "
+                           "imported without its animation", str(prim.GetPath()))
+            return rest, []
         trs = [matrix_to_trs(m) for m in mats]
         trans = np.array([t[0] for t in trs])
         quats = np.array([t[1] for t in trs])
