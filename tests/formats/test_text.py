@@ -126,3 +126,13 @@ def test_a_unitless_last_coordinate_is_followed_by_the_next_component():
     scene = from_text("hwt 1.0\nHRoot {\n  position 0, 0, 5\n  Group {}\n}\n")
     assert scene.roots[0].position.z == 5 << 128
     assert len(scene.roots[0].children) == 1
+
+
+def test_the_example_in_the_syntax_doc_parses(fixtures_dir):
+    doc = (fixtures_dir.parent / "docs" / "hwt-format.md").read_text(encoding="utf-8")
+    example = doc.split("```\n", 2)[1]
+    assert example.startswith("hwt 1.0\n")
+    scene = from_text(example)
+    java = scene.roots[0].children[1]
+    assert java.arguments == [scene.roots[0].children[0].children[0]]
+    assert from_text(to_text(scene)) is not None
