@@ -5,7 +5,7 @@
   largest sampler input time) becomes the operators' forward_time.
 - translation / rotation / scale channels become `Track`s of their node
   (resampled later by scenebuild).  KHR_animation_pointer channels on
-  ``/nodes/N/{translation,rotation,scale}`` do the same; on a material's
+  ``/nodes/N/{translation,rotation,scale,weights}`` do the same; on a material's
   ``baseColorFactor`` they become a color track (and an opacity track from
   alpha for BLEND materials) of every primitive using the material; other
   pointers (lights, cameras, texture transforms) are dropped with a warning.
@@ -282,7 +282,8 @@ def _pointer(pointer) -> tuple[str | None, int | None, int | None]:
     if not isinstance(pointer, str):
         return None, None, None
     parts = pointer.strip("/").split("/")
-    if len(parts) == 3 and parts[0] == "nodes" and parts[1].isdigit() and parts[2] in WIDTH:
+    if len(parts) == 3 and parts[0] == "nodes" and parts[1].isdigit() and (parts[2] in WIDTH
+                                                                           or parts[2] == "weights"):
         return parts[2], int(parts[1]), None
     if (len(parts) == 4 and parts[0] == "materials" and parts[1].isdigit()
             and parts[2] == "pbrMetallicRoughness" and parts[3] == "baseColorFactor"):
