@@ -19,8 +19,10 @@ from .common import run
 @click.argument("source", type=click.Path(path_type=Path, dir_okay=False, allow_dash=False))
 @click.option("-o", "--output", "target", type=click.Path(path_type=Path, dir_okay=False, allow_dash=True),
               default=None, help="Output .hwt file ('-' for stdout; default: SOURCE with .hwt).")
+@click.option("--hex", "as_hex", is_flag=True,
+              help="Write geometry as hex instead of its command listing (reads back the same).")
 @run
-def command(source, target):
+def command(source, target, as_hex):
     """Disassemble the .hwb binary file SOURCE into canonical .hwt text (lossless).
 
     \b
@@ -29,9 +31,10 @@ def command(source, target):
 
     Exit code: 0 ok, 1 malformed input, 2 usage, 3 missing or unwritable file.
     """
+    from ..atomic import write_text
     from ..binary.reader import read_file
-    from ..text.writer import write_file
+    from ..text.writer import to_text
 
-    scene = read_file(source)
-    write_file(scene, target if target is not None else source.with_suffix(".hwt"))
+    text = to_text(read_file(source), listings=not as_hex)
+    write_text(target if target is not None else source.with_suffix(".hwt"), text)
     return 0

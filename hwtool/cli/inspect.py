@@ -82,12 +82,15 @@ def geometry_stats(scene) -> dict:
     from ..model.operators import TRANSFORM_OPERATORS
     from ..model import animation
 
-    decoded: dict[int, object] = {}
+    decoded: dict[tuple, object] = {}
 
     def decode(geom):
-        key = id(geom.geometry)
+        # Streams are decoded once per distinct content (files repeat shared geometry), and
+        # the Geom's transform composes into the walk's matrix, as decode_geom would apply it.
+        cg = geom.geometry
+        key = (bytes(cg.data), int(cg.buffer_type), int(cg.data_present), tuple(cg.version))
         if key not in decoded:
-            decoded[key] = geom.geometry.decode() if geom.geometry.data else None
+            decoded[key] = cg.decode() if cg.data else None
         return decoded[key]
 
     triangles = lines = points = 0

@@ -26,8 +26,9 @@ _GENERATED = re.compile(r"n\d+\Z")
 
 
 class _Ctx:
-    def __init__(self, labels: dict[int, str]):
+    def __init__(self, labels: dict[int, str], listings: bool = True):
         self.labels = labels
+        self.use_listings = listings
         self.listings: dict[tuple, list[str] | None] = {}  # streams repeat (shared geometry)
 
     def ref(self, target: Any) -> str:
@@ -92,7 +93,7 @@ def _geometry(cg, indent, ctx) -> str:
         f"{inner}version {' '.join(str(int(x)) for x in cg.version)}",
     ]
     key = (bytes(cg.data), int(cg.buffer_type), int(cg.data_present), tuple(cg.version))
-    listing = ctx.listings.get(key, False)
+    listing = ctx.listings.get(key, False) if ctx.use_listings else None
     if listing is False:
         listing = ctx.listings[key] = _listing(cg)
     if listing is None:
@@ -187,13 +188,17 @@ def assign_labels(order: list, referenced: set[int]) -> dict[int, str]:
     return labels
 
 
-def to_text(scene) -> str:
-    """The canonical `.hwt` text of a scene."""
+def to_text(scene, *, listings: bool = True) -> str:
+    """The canonical `.hwt` text of a scene.
+
+    ``listings=False`` writes every geometry stream as hex instead of its command
+    listing (ttx's ``-i``): not canonical, but it reads back to the same bytes.
+    """
     with gc_paused():
-        return _write(scene)
+        return _write(scene, listings)
 
 
-def _write(scene) -> str:
+def _write(scene, listings: bool) -> str:
     from ..binary.writer import to_bytes
     from ..model.node import KINDS_BY_NAME
     # The text holds exactly what .hwb holds: what .hwb cannot encode (a value assigned
@@ -202,7 +207,7 @@ def _write(scene) -> str:
     order = preorder(scene)
     check_references(order)
     referenced = {id(t) for node, _ in order for _, t in iter_refs(node) if t is not None}
-    ctx = _Ctx(assign_labels(order, referenced))
+    ctx = _Ctx(assign_labels(order, referenced), listings)
     out = [f"hwt {FORMAT_VERSION}"]
     open_depths: list[int] = []
     for i, (node, depth) in enumerate(order):

@@ -198,3 +198,13 @@ HRoot {{
     assert b["max"] == pytest.approx([0.99997, 10.99997, -299.00003], abs=1e-4)
     r = runner.invoke(main, ["inspect", str(src)])
     assert "Instance -> Prototype ''" in r.stdout
+
+
+def test_bin2text_hex_keeps_streams_as_hex_and_reads_back_the_same(runner, scenes, tmp_path):
+    out = tmp_path / "hex.hwt"
+    r = runner.invoke(main, ["bin2text", "--hex", str(scenes / "every_kind.hwb"), "-o", str(out)])
+    assert r.exit_code == ExitCode.OK
+    text = out.read_text(encoding="utf-8")
+    assert "commands {" not in text and "data hex {" in text
+    r = runner.invoke(main, ["text2bin", str(out), "-o", "-"])
+    assert r.stdout_bytes == (scenes / "every_kind.hwb").read_bytes()
