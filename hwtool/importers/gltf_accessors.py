@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import FormatError
+from ..errors import FormatError, LimitError
 
 COMPONENT = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16,
              5125: np.uint32, 5126: np.float32}
@@ -40,6 +40,9 @@ def read_accessor(asset, index, *, normalize: bool = True, where: str = "") -> n
                           where=here)
     if not isinstance(count, int) or count < 0:
         raise FormatError(f"accessor count {count!r} is invalid", code="HW-E-GLTF-ACCESSOR", where=here)
+    if count > asset.max_elements:
+        raise LimitError(f"accessor of {count} elements exceeds the limit of {asset.max_elements}",
+                         code="HW-E-LIMIT-VERTICES", where=here)
     dtype = np.dtype(COMPONENT[ctype]).newbyteorder("<")
     width = WIDTH[kind]
     if kind in ("MAT2", "MAT3") and dtype.itemsize < 4:

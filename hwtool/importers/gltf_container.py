@@ -38,6 +38,7 @@ class Asset:
     buffers: list[bytes] = field(default_factory=list)
     folder: Path = Path(".")
     path: Path = Path(".")
+    max_elements: int = 100_000_000  # accessor count cap (ConvertOptions.limits.max_vertices)
 
 
 def open_asset(path: Path, options: ConvertOptions, diag: Diagnostics) -> Asset:
@@ -59,7 +60,7 @@ def open_asset(path: Path, options: ConvertOptions, diag: Diagnostics) -> Asset:
                               where=at_byte(exc.start)) from None
     raw = _parse_json(text)
     check_schema(raw)
-    asset = Asset(raw, [], path.parent.resolve(), path)
+    asset = Asset(raw, [], path.parent.resolve(), path, options.limits.max_vertices)
     asset.buffers = [_load_buffer(asset, i, b, bin_chunk, options)
                      for i, b in enumerate(raw.get("buffers") or [])]
     return asset

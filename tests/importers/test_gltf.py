@@ -319,11 +319,14 @@ def test_malformed_glb_is_one_format_error(tmp_path, mutate, code):
     (lambda d: d["accessors"][0].update(componentType=1), "HW-E-GLTF-ACCESSOR"),
     (lambda d: d["asset"].update(version="1.0"), "HW-E-GLTF-VERSION"),
     (lambda d: d.update(nodes={"a": 1}), "HW-E-GLTF-SCHEMA"),
+    (lambda d: d["accessors"][0].update(count=10 ** 12, bufferView=None), "HW-E-LIMIT-VERTICES"),
+    (lambda d: d["nodes"][0].update(mesh="0"), "HW-E-GLTF-SCHEMA"),
 ])
 def test_malformed_json_is_one_format_error(tmp_path, edit, code):
+    from hwtool.errors import HwError
     doc, blob = _tri_doc(TRI)
     edit(doc)
-    with pytest.raises(FormatError) as info:
+    with pytest.raises(HwError) as info:
         read(_write(tmp_path, doc, blob))
     assert info.value.code == code
 
