@@ -171,9 +171,12 @@ class Animator:
         times = np.array([0.0])
         if moving and self.clip_length > 0:
             count = int(round(self.clip_length * self.options.bake_fps)) + 1
-            if count > MAX_BAKED_FRAMES:
-                raise LimitError(f"baking {count} frames exceeds {MAX_BAKED_FRAMES}; lower --bake-fps",
-                                 code="HW-E-LIMIT-FRAMES", where=f"/nodes/{index}")
+            vertices = count * sum(len(p.positions) for p in mesh.primitives)
+            if count > MAX_BAKED_FRAMES or vertices > self.options.limits.max_vertices:
+                raise LimitError(f"baking {count} frames ({vertices} vertices) exceeds the limits "
+                                 f"({MAX_BAKED_FRAMES} frames, {self.options.limits.max_vertices} vertices); "
+                                 f"lower --bake-fps or use --no-bake", code="HW-E-LIMIT-FRAMES",
+                                 where=f"/nodes/{index}")
             times = np.linspace(0.0, self.clip_length, max(count, 2))
         frames = []
         for t in times:
