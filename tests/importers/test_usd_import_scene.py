@@ -233,3 +233,57 @@ def test_interpolation_test_usdz_has_one_operator_per_animated_node():
     for op in ops:  # each operator is the first child of its group, flagged so
         group = next(n for n in walk(scene) if children_of(n) and children_of(n)[0] is op)
         assert group.flags & Flags.ELE_ANI_XFORM and group.flags & Flags.ELE_ANI_PRESENT
+
+
+@pytest.mark.parametrize("name", [
+    "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz",
+    "usd-wg/test_assets/USDZ/AnimatedTriangle/AnimatedTriangle.usdz",
+    "usd-wg/test_assets/USDZ/InterpolationTest/InterpolationTest.usdz",
+    "usd-wg/test_assets/_common/animated_cube_translation.usda",
+    "tinyusdz/tests/usda/timesamples-002.usda",
+    "tinyusdz/tests/usda/xform-timesamples-001.usda",
+])
+def test_world_transforms_follow_pxr_over_the_clip(name):
+    """Every uniquely named Xformable prim: its HoloWeb group's world transform, evaluated by
+    the spec's operator semantics at 25 times, matches pxr's ComputeLocalToWorldTransform at
+    the same time (converted to cm, +Y up) within 0.1 % of the scene diagonal and 0.5 degree."""
+    from pxr import Usd, UsdGeom
+
+    from hwtool.importers.scenebuild import conversion_matrix, split_matrix
+
+    from .gltf_helpers import rotation_angle_deg, world_transforms
+
+    scene, _ = read(USD / name)
+    stage = Usd.Stage.Open(str(USD / name))
+    mpu, up = UsdGeom.GetStageMetersPerUnit(stage), UsdGeom.GetStageUpAxis(stage)
+    conv = conversion_matrix(mpu, up)
+    tcps = stage.GetTimeCodesPerSecond()
+    prims = [p for p in stage.Traverse() if p.IsA(UsdGeom.Xformable)]
+    names = [p.GetName() for p in prims]
+    prims = [p for p in prims if names.count(p.GetName()) == 1]
+    samples = sorted({t for p in prims for op in UsdGeom.Xformable(p).GetOrderedXformOps()
+                      for t in op.GetTimeSamples()})
+    start = stage.GetStartTimeCode() if stage.HasAuthoredMetadata("startTimeCode") else samples[0]
+    end = stage.GetEndTimeCode() if stage.HasAuthoredMetadata("endTimeCode") else samples[-1]
+    bounds = UsdGeom.BBoxCache(Usd.TimeCode(start), ["default", "render"]).ComputeWorldBound(
+        stage.GetPseudoRoot()).ComputeAlignedRange()
+    diagonal = max(np.linalg.norm(np.array(bounds.GetMax()) - np.array(bounds.GetMin())), 1.0)
+    diagonal *= 100 * mpu
+    worst_d = worst_a = 0.0
+    compared = set()
+    for code in np.linspace(start, end, 25)[:-1]:  # the last instant wraps to alpha 0 (looped)
+        hw = world_transforms(scene, (code - start) / tcps)
+        for prim in prims:
+            if prim.GetName() not in hw:
+                continue
+            compared.add(prim.GetName())
+            src = conv @ np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(
+                Usd.TimeCode(code))).T @ np.linalg.inv(conv)
+            got = hw[prim.GetName()]
+            worst_d = max(worst_d, float(np.linalg.norm(got[:3, 3] - src[:3, 3])))
+            if not split_matrix(src).has_residual:
+                worst_a = max(worst_a, rotation_angle_deg(got, src))
+    assert worst_d <= 1e-3 * diagonal, (worst_d, diagonal)
+    assert worst_a <= 0.5
+    animated = {p.GetName() for p in prims if UsdGeom.Xformable(p).TransformMightBeTimeVarying()}
+    assert animated and animated <= compared
