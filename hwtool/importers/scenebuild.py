@@ -386,7 +386,10 @@ class _Builder:
             code, what = {"negative": ("HW-W-NEGATIVE-SCALE", "negative (mirroring) scale"),
                           "nonuniform": ("HW-W-NONUNIFORM-SCALE", "non-uniform scale"),
                           "shear": ("HW-W-SHEAR", "shear")}[kind]
-            self.diag.warn(code, f"baked {what} of node '{label}' into its geometry", where)
+            if node.mesh is not None or node.baked is not None or node.children:
+                self.diag.warn(code, f"baked {what} of node '{label}' into its geometry", where)
+            else:
+                self.diag.warn(code, f"dropped {what} of node '{label}': no geometry below it", where)
 
     # -- transform animation
     def _animated_group(self, node: SourceNode, tracks: list[Track], frame: _Frame,
