@@ -161,7 +161,6 @@ def decode_stream(data, nbits, buffer_type, cap_events):
     tables = np.zeros((3, 64, 5), np.int64)
     mb_pos = np.zeros((16, 3), np.int64)
     mb_nrm = np.zeros((16, 4), np.int64)
-    mb_nvalid = np.zeros(16, np.int64)          # slot holds a decoded normal (else Java 3D's zero normal)
     mb_col = np.zeros((16, 4), np.int64)
     mb_vertex = np.full(16, -1, np.int64)
     top = 15
@@ -288,7 +287,6 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                     normal_seen = nvalid = 1
                     if mbp:
                         mb_nrm[top, 0], mb_nrm[top, 1], mb_nrm[top, 2], mb_nrm[top, 3] = sx, oc, nu, nv
-                        mb_nvalid[top] = 1
                 else:
                     st, tl, n, sh, ab = _entry(tables, 1, h6)
                     if st != OK:
@@ -373,7 +371,7 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                 cx, cy, cz = mb_pos[slot, 0], mb_pos[slot, 1], mb_pos[slot, 2]
                 if bnv and not normal_override:
                     sx, oc, nu, nv = mb_nrm[slot, 0], mb_nrm[slot, 1], mb_nrm[slot, 2], mb_nrm[slot, 3]
-                    nvalid = mb_nvalid[slot]
+                    nvalid = 1      # Java 3D decodes the slot's code, (0, 0, 0, 0) if never set
                 if bcv and not color_override:
                     cr, cg, cb = mb_col[slot, 0], mb_col[slot, 1], mb_col[slot, 2]
                     if cap:

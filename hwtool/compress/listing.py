@@ -232,6 +232,16 @@ class _Disassembler:
 
 def assemble(lines) -> bytes:
     """The stream bytes of a listing (inverse of `disassemble`, bit for bit)."""
+    lines = lines.splitlines() if isinstance(lines, str) else list(lines)
+    data, nbits = assemble_bits(lines)
+    if nbits % 8:
+        raise FormatError(f"the stream would end inside a byte ({nbits} bits); pad it with a no-op",
+                          code="HW-E-CG-LISTING", where=at_line(max(1, len(lines)), 1))
+    return data
+
+
+def assemble_bits(lines) -> tuple[bytes, int]:
+    """(bytes zero-padded to a whole byte, exact bit length) of a listing."""
     if isinstance(lines, str):
         lines = lines.splitlines()
     return _Assembler().run(list(lines))
@@ -253,7 +263,7 @@ class _Assembler:
             if text:
                 entries.append((no, text))
         if not entries:
-            return b""
+            return b"", 0
         self.line_no, first = entries[0]
         words = first.split()
         if words[:1] != ["nop"] or "implicit" not in words:
@@ -276,9 +286,7 @@ class _Assembler:
         for i in range(len(self.pieces) - 1):
             w.write_bitstring(self.pieces[i + 1].header)
             w.write_bitstring(self.pieces[i].body)
-        if len(w) % 8:
-            self.fail(f"the stream would end inside a byte ({len(w)} bits)")
-        return w.getvalue()
+        return w.getvalue(), len(w)
 
     # -- small field parsers
     def kv(self, words: list[str]) -> dict[str, str]:

@@ -10,7 +10,7 @@ from hypothesis import given, settings, strategies as st
 
 from hwtool.compress.cgfile import parse_cg
 from hwtool.compress.decoder import decode_bytes
-from hwtool.compress.listing import assemble, disassemble
+from hwtool.compress.listing import assemble, assemble_bits, disassemble
 from hwtool.errors import FormatError
 
 CG = Path(__file__).resolve().parents[2] / "fixtures" / "cg"
@@ -110,14 +110,9 @@ def listing(draw):
 
 def _aligned(lines):
     """Make the implicit no-op's count absorb the bits left over to a whole byte."""
-    for count in range(32):
-        trial = [f"nop {count} implicit"] + lines[1:]
-        try:
-            return trial, assemble(trial)
-        except FormatError as e:
-            if "inside a byte" not in e.message:
-                raise
-    raise AssertionError("unreachable")
+    _, nbits = assemble_bits(["nop 0 implicit"] + lines[1:])
+    trial = [f"nop {(-nbits) % 8} implicit"] + lines[1:]
+    return trial, assemble(trial)
 
 
 @settings(max_examples=300, deadline=None)
