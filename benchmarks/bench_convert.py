@@ -65,14 +65,14 @@ def find_gltfpack(given: str | None, scratch: Path) -> list[str]:
     return ["node", str(scratch / "node_modules" / "gltfpack" / "cli.js")]
 
 
-def timed(cmd: list[str]) -> tuple[float, float, int]:
-    """(wall seconds, peak RSS MiB, exit code) of one process."""
+def timed(cmd: list[str]) -> tuple[float, float, int, float]:
+    """(wall seconds, peak RSS MiB, exit code, CPU seconds user+system) of one process."""
     start = time.perf_counter()
-    proc = subprocess.run(["/usr/bin/time", "-f", "%M", *cmd], capture_output=True, text=True,
+    proc = subprocess.run(["/usr/bin/time", "-f", "%M %U %S", *cmd], capture_output=True, text=True,
                           env={**os.environ, "PYTHONHASHSEED": "0"})
     wall = time.perf_counter() - start
-    rss_kb = int(proc.stderr.strip().splitlines()[-1])
-    return wall, rss_kb / 1024, proc.returncode
+    rss_kb, user, system = proc.stderr.strip().splitlines()[-1].split()
+    return wall, int(rss_kb) / 1024, proc.returncode, float(user) + float(system)
 
 
 def bench(label: str, src: Path, gltfpack: list[str], out: Path, runs: int, *extra: str) -> dict:
@@ -93,6 +93,8 @@ def bench(label: str, src: Path, gltfpack: list[str], out: Path, runs: int, *ext
            "hw_size": (out / f"{src.stem}.hwb").stat().st_size,
            "gp_size": (out / f"{src.stem}.gp.glb").stat().st_size if (out / f"{src.stem}.gp.glb").exists() else 0,
            "in_size": src.stat().st_size}
+    row["hw_cpu"] = statistics.median(r[3] for r in hw)
+    row["gp_cpu"] = statistics.median(r[3] for r in gp)
     row["ratio"] = row["hw_wall"] / row["gp_wall"]
     return row
 
@@ -113,13 +115,13 @@ def main() -> None:
             rows.append(bench(f"largest fixture `{fixture.name}`", fixture, gltfpack, tmp, args.runs))
             # gltfpack keeps skins and morph targets as they are; hwtool bakes them into frames
             rows.append(bench("largest fixture, `--no-bake`", fixture, gltfpack, tmp, args.runs, "--no-bake"))
-    print("| input | hwtool wall (median; first run) | gltfpack -cc wall | ratio | hwtool peak RSS | "
-          "gltfpack peak RSS | output bytes hwtool / gltfpack |")
-    print("|---|---|---|---|---|---|---|")
+    print("| input | hwtool wall (median; first run) | gltfpack -cc wall | wall ratio | CPU s hwtool / "
+          "gltfpack | hwtool peak RSS | gltfpack peak RSS | output bytes hwtool / gltfpack |")
+    print("|---|---|---|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['input']} | {r['hw_wall']:.2f} s ({r['hw_first']:.2f} s) | {r['gp_wall']:.2f} s | "
-              f"{r['ratio']:.2f}x | {r['hw_rss']:.0f} MiB | {r['gp_rss']:.0f} MiB | "
-              f"{r['hw_size']:,} / {r['gp_size']:,} |")
+              f"{r['ratio']:.2f}x | {r['hw_cpu']:.2f} / {r['gp_cpu']:.2f} | {r['hw_rss']:.0f} MiB | "
+              f"{r['gp_rss']:.0f} MiB | {r['hw_size']:,} / {r['gp_size']:,} |")
 
 
 if __name__ == "__main__":
