@@ -363,3 +363,34 @@ def test_mutated_obj_bytes_read_or_fail_with_one_line(tmp_path, seed):
             continue
         for p in primitives(src):
             assert p.triangles.max(initial=-1) < len(p.positions)
+
+
+@pytest.mark.parametrize("name", [
+    "trimesh/box/box.obj", "trimesh/negative_indices/negative_indices.obj",
+    "trimesh/groups/groups.obj", "trimesh/fuze/fuze.obj", "trimesh/two_objects/two_objects.obj",
+    "assimp/spider/spider.obj",
+    "common-3d-test-models/spot/spot_quadrangulated.obj", "assimp/cube_usemtl/cube_usemtl.obj",
+])
+def test_surface_matches_trimesh(name):
+    """Independent check of indices, relative indices and grouping: the same surface area
+    and bounds as trimesh's loader (for these convex faces any triangulation has that area)."""
+    import trimesh
+
+    ref = trimesh.load(OBJ / name, force="mesh", process=False)
+    src, _ = load(OBJ / name)
+    area, lo, hi = 0.0, np.full(3, np.inf), np.full(3, -np.inf)
+    for p in primitives(src):
+        area += float(np.linalg.norm(_areas(p), axis=1).sum()) / 2
+        used = p.positions[np.unique(p.triangles)]
+        lo, hi = np.minimum(lo, used.min(0)), np.maximum(hi, used.max(0))
+    assert area == pytest.approx(float(ref.area), rel=1e-9)
+    assert np.allclose(lo, ref.bounds[0]) and np.allclose(hi, ref.bounds[1])
+
+
+def test_relative_indices_per_object_cornell_light():
+    """trimesh 5.2.4 gets this wrong (its light, red and green walls all come out with the
+    same area); the light is the 130 x 105 quad its four `v` lines say."""
+    src, _ = load(OBJ / "tinyobjloader/cornell_box/cornell_box.obj")
+    light = next(n for n in src.roots if n.name == "light").mesh.primitives[0]
+    assert np.linalg.norm(_areas(light), axis=1).sum() / 2 == pytest.approx(130 * 105)
+    assert np.ptp(light.positions, axis=0).tolist() == pytest.approx([130, 0, 105])
