@@ -159,25 +159,24 @@ def _is_prototype(node: object) -> bool:
 def instance_cycle(nodes: list[Node], parents: list[int], index: dict[int, int]) -> str | None:
     """A description of an instancing cycle, or None (spec 9.1: instancing must terminate).
 
-    A Prototype P is in a cycle when its subtree holds a node referring to P
+    A Prototype P is in a cycle when its subtree holds an Instance of P
     (directly, or through other prototypes it instances).  `parents[i]` is the
     pre-order index of node i's parent (-1 for roots); `index` maps id(node) to
-    its pre-order index.  Iterative depth-first search with three colours.
+    its pre-order index.  Linear in the nodes; iterative depth-first search
+    with three colours over the prototypes.
     """
-    # For every node that refers to a Prototype, find which prototypes enclose it.
+    # The nearest enclosing Prototype of every node, in one pre-order pass.
+    enclosing = [-1] * len(nodes)
+    for i, p in enumerate(parents):
+        if p >= 0:
+            enclosing[i] = p if _is_prototype(nodes[p]) else enclosing[p]
     uses: dict[int, set[int]] = {}
     for i, node in enumerate(nodes):
-        if not ref_fields(type(node)):
+        if type(node).__name__ != "Instance" or enclosing[i] < 0:
             continue
-        for _, target in iter_refs(node):
-            if target is None or not _is_prototype(target):
-                continue
-            j = parents[i]
-            while j >= 0:
-                if _is_prototype(nodes[j]):
-                    uses.setdefault(j, set()).add(index[id(target)])
-                    break
-                j = parents[j]
+        target = getattr(node, "prototype", None)
+        if target is not None and _is_prototype(target) and id(target) in index:
+            uses.setdefault(enclosing[i], set()).add(index[id(target)])
     white, grey, black = 0, 1, 2
     colour = dict.fromkeys(uses, white)
     for start in sorted(uses):

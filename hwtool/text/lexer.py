@@ -149,9 +149,9 @@ class Lexer:
         parts: list[str] = []
         while True:
             close = text.find("}", pos)
-            hash_ = text.find("#", pos)
             if close < 0:
                 raise syntax_error("unterminated block: expected '}'", line, col)
+            hash_ = text.find("#", pos, close)  # bounded: no rescans of the rest of the file
             if 0 <= hash_ < close:  # a comment: skip to the end of its line ('}' in it too)
                 parts.append(text[pos:hash_])
                 eol = text.find("\n", hash_)
