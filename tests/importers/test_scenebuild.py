@@ -260,3 +260,13 @@ def test_z_up_source_keeps_where_cameras_and_lights_look():
             stack.extend((c, world) for c in children_of(node))
         else:
             pytest.fail(f"no {kind}")
+
+
+def test_animated_nonuniform_scale_is_approximated_and_reported():
+    diag = Diagnostics(echo=False)
+    node = SourceNode("stretch", mesh=SourceMesh("m", [_cube()]), tracks=[
+        Track("scale", np.array([0.0, 1.0]), np.array([[1, 1, 1], [1, 8, 1]], float))])
+    scene = build_scene(SourceScene(roots=[node]), diag=diag)
+    assert "HW-W-ANIMATED-NONUNIFORM-SCALE" in {i.code for i in diag.warnings}
+    scaler = next(n for n in iter_nodes(scene.roots) if n.KIND == "Scaler")
+    assert scaler.points[-1][1] == pytest.approx(2.0, rel=1e-3)  # cube root of 1 x 8 x 1
