@@ -6,7 +6,8 @@ concave polygons (triangles outside the outline) and replaces a broken `.mtl`
 silently.  Every one of those is something this importer must keep or report,
 and the format is small, so it is read here statement by statement.
 
-Mapping (documented in docs/import-mapping.md, "OBJ"):
+Mapping (documented in docs/import-mapping.md, "OBJ"; spec 4.1 units, 6.4.2 groups,
+6.4.3 Geoms, 9.1 materials and textures):
 
 - Units: OBJ has none.  The default assumption is metres (as glTF, and what
   Blender, Maya and most scanners write), so coordinates are multiplied by 100

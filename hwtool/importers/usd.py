@@ -1,5 +1,8 @@
 """USD importer (.usd, .usda, .usdc, .usdz) through usd-core: `read(path, options, diag) -> Scene`.
 
+Spec: units and axes 4.1, transforms 4.2, groups 6.4, operators 7.1-7.13, cameras and
+lights 8.1-8.4, prototypes and instances 9.1 (the mapping itself lives in scenebuild).
+
 The composed stage (sublayers, references, payloads, variants, inherits all
 resolved by pxr) is walked once, prim by prim, into a `SourceScene`; all
 HoloWeb mapping rules then live in `scenebuild` (docs/import-mapping.md, "USD"):
@@ -119,7 +122,7 @@ class _UsdReader:
                            clip_length=clip, extras={"usd": {"timeCodesPerSecond": self.meta["tcps"]}})
 
     def _node(self, prim):
-        """The SourceNode of one prim (None: skipped), without its children."""
+        """The SourceNode of one prim (None: skipped), without its children (spec 6.4.2)."""
         from pxr import UsdGeom, UsdLux
 
         from .scenebuild_source import SourceNode
@@ -240,6 +243,7 @@ class _UsdReader:
         return _matrix(xformable.GetLocalTransformation(time))
 
     def _transform(self, prim):
+        """Rest matrix and translation/rotation/scale tracks of an Xformable (spec 4.2, 7.1, 7.4-7.7)."""
         from pxr import Usd, UsdGeom
 
         from .scenebuild import matrix_to_trs
@@ -302,6 +306,7 @@ class _UsdReader:
 
     # -- PointInstancer ------------------------------------------------------------------------
     def _point_instancer(self, prim, node) -> None:
+        """One holder per instance around a copy of its prototype; meshes shared (spec 9.1)."""
         from pxr import UsdGeom
 
         from .scenebuild_source import SourceNode
@@ -350,6 +355,7 @@ class _UsdReader:
 
     # -- variants named like LOD ---------------------------------------------------------------
     def _variants(self, prim, node) -> None:
+        """A variant set named like LOD becomes LOD levels, finest first (spec 7.13)."""
         vsets = prim.GetVariantSets()
         names = vsets.GetNames()
         if not names:
@@ -394,6 +400,7 @@ class _UsdReader:
 
     # -- lights and cameras --------------------------------------------------------------------
     def _light(self, prim):
+        """A UsdLux light as a SourceLight (spec 8.4 light types)."""
         from pxr import UsdLux
 
         from .scenebuild_source import SourceLight
@@ -433,6 +440,7 @@ class _UsdReader:
         return light
 
     def _camera(self, prim):
+        """A UsdGeom camera as a SourceCamera (a TeleportTarget, spec 8.1-8.2)."""
         from pxr import UsdGeom
 
         from .scenebuild_source import SourceCamera

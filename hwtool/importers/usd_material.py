@@ -1,5 +1,7 @@
 """USD materials to `SourceMaterial`/`SourceTexture`: UsdPreviewSurface and displayColor.
 
+What the Geom's material and texture indices point at (spec 6.4.3, 9.1).
+
 A prim's material is its bound UsdShade material (`ComputeBoundMaterial`,
 so inherited and collection bindings count).  Its UsdPreviewSurface inputs map
 to the metallic-roughness SourceMaterial: diffuseColor -> base colour (a

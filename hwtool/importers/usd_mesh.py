@@ -1,5 +1,7 @@
 """USD geometry to `SourcePrimitive`s: Mesh (primvars, GeomSubsets), Points, BasisCurves, gprims.
 
+The Geom geometry of spec 6.4.3: triangles, lines and points (spec 12.3-12.4).
+
 Primvars are expanded to face corners by their interpolation (constant,
 uniform = per face, vertex/varying = per point, faceVarying = per corner),
 then corners with equal attributes are merged into vertices, so seams and hard
