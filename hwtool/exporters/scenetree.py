@@ -130,7 +130,6 @@ class _Builder:
         self.diag = diag
         self.operators: list = []
         self.tloops: list = []
-        self.dropped: dict[str, int] = {}
 
     # -- lookups
     @staticmethod

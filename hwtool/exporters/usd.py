@@ -129,6 +129,8 @@ class _UsdWriter:
         self.materials: dict = {}
         self.images: dict = {}
         self.prototypes: dict = {}
+        self.prototype_names: set[str] = set()
+        self.material_names: set[str] = set()
         self.stats = {"prims": 0, "meshes": 0, "triangles": 0, "lights": 0, "cameras": 0,
                       "materials": 0, "animated_xforms": 0, "lod_variant_sets": 0}
 
@@ -225,7 +227,7 @@ class _UsdWriter:
             base = self.root.AppendChild("Prototypes")
             if not self.stage.GetPrimAtPath(base):
                 self.stage.CreateClassPrim(base)
-            proto = base.AppendChild(_unique(node.mesh_name or "mesh", self.__dict__.setdefault("_pnames", set())))
+            proto = base.AppendChild(_unique(node.mesh_name or "mesh", self.prototype_names))
             self.stage.DefinePrim(proto, "Xform")
             self.mesh_prims(node, proto, set())
             self.prototypes[node.mesh_key] = proto
@@ -234,7 +236,7 @@ class _UsdWriter:
         holder.SetInstanceable(True)
 
     def mesh_prims(self, node: ExportNode, prim_path, names: set[str]) -> None:
-        from pxr import Gf, Sdf, UsdGeom, Vt
+        from pxr import UsdGeom, Vt
 
         for prim in node.primitives:
             data = mesh_data(prim.geom)
@@ -308,8 +310,7 @@ class _UsdWriter:
             self.materials[key] = None
             return None
         looks = self.root.AppendChild("Looks")
-        name = _unique(mat.name if mat is not None and mat.name else "material",
-                       self.__dict__.setdefault("_mnames", set()))
+        name = _unique(mat.name if mat is not None and mat.name else "material", self.material_names)
         material = UsdShade.Material.Define(self.stage, looks.AppendChild(name))
         shader = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("PreviewSurface"))
         shader.CreateIdAttr("UsdPreviewSurface")

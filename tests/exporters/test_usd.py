@@ -65,7 +65,7 @@ def test_validators_report_no_errors(stage_path):
 
 def test_animated_xforms_match_the_model(stage_path):
     """World positions of every drawn Geom at several times, from USD's own xform evaluation."""
-    from pxr import Usd, UsdGeom
+    from pxr import UsdGeom
     path, _ = stage_path
     stage = _open(path)
     scene = scenes.showcase()
