@@ -340,11 +340,15 @@ class _Builder:
         node = frame.node
         if node.extras:
             self.dropped_extras += 1
-        local = self.conv @ np.asarray(node.matrix, dtype=np.float64) @ self.conv_inv
+        xform_tracks = [t for t in node.tracks if t.path in ("translation", "rotation", "scale")]
+        matrix = np.asarray(node.matrix, dtype=np.float64)
+        if xform_tracks and self.clip_length <= 0:  # a clip of one instant: its pose, held
+            matrix = _posed(matrix, xform_tracks, 0.0)
+            xform_tracks = []
+        local = self.conv @ matrix @ self.conv_inv
         local[:3, :] = frame.residual @ local[:3, :]
         split = split_matrix(local)
-        xform_tracks = [t for t in node.tracks if t.path in ("translation", "rotation", "scale")]
-        if xform_tracks and self.clip_length > 0:
+        if xform_tracks:
             group, inner = self._animated_group(node, xform_tracks, frame, split)
         else:
             group = hw.group(node.name, hw.gen_ori(split.translation, split.rotation, split.scale))
@@ -640,6 +644,14 @@ class _Builder:
         center = 0.5 * (lo + hi)
         radius = max(float(np.linalg.norm(hi - lo)), 100.0)  # the box's circumsphere, doubled
         return [hw.environment(center, radius, aspects, content)]
+
+
+def _posed(matrix: np.ndarray, tracks: list[Track], t: float) -> np.ndarray:
+    """`matrix` with the parts that `tracks` animate replaced by their values at time t."""
+    parts = dict(zip(("translation", "rotation", "scale"), matrix_to_trs(matrix)))
+    for tr in tracks:
+        parts[tr.path] = evaluate(tr, np.array([t]))[0]
+    return trs_matrices(parts["translation"][None], parts["rotation"][None], parts["scale"][None])[0]
 
 
 def _op_name(owner: str, kind: str) -> str:

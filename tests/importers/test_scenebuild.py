@@ -270,3 +270,12 @@ def test_animated_nonuniform_scale_is_approximated_and_reported():
     assert "HW-W-ANIMATED-NONUNIFORM-SCALE" in {i.code for i in diag.warnings}
     scaler = next(n for n in iter_nodes(scene.roots) if n.KIND == "Scaler")
     assert scaler.points[-1][1] == pytest.approx(2.0, rel=1e-3)  # cube root of 1 x 8 x 1
+
+
+def test_a_clip_of_one_instant_poses_the_node():
+    node = SourceNode("held", mesh=SourceMesh("m", [_cube()]), tracks=[
+        Track("translation", np.array([0.0]), np.array([[0.0, 2.0, 0.0]]))])
+    scene = build_scene(SourceScene(roots=[node]))
+    held = next(n for n in iter_nodes(scene.roots) if n.name == "held")
+    assert held.transform.translation == pytest.approx((0.0, 200.0, 0.0))
+    assert not any(n.KIND == "PPath" for n in iter_nodes(scene.roots))
