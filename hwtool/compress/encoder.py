@@ -30,8 +30,8 @@ from numba import njit
 from ..model.geometry import BufferType, CompressedGeometry, DataPresent
 from . import huffman
 from .meshbuilder import build_mesh, drop_degenerate, sequence_buffer
-from .quantize import (EncodeError, quantize_colors, quantize_positions, quantize_texcoords,
-                       quantum)
+from .quantize import (EncodeError, quantize_colors, quantize_normals, quantize_positions,
+                       quantize_texcoords, quantum)
 
 TABLE_POSITION, TABLE_COLOR, TABLE_NORMAL = 0, 1, 2
 NORMAL_ABS_EXTRA = 6   # sextant + octant bits of an absolute normal
@@ -69,6 +69,8 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
                           code="HW-E-ENCODE-BITS")
     qpos, center, scale = quantize_positions(positions, position_bits)
     nverts = qpos.shape[0]
+
+    normal_codes = _encode_normals(normals, nverts, normal_bits) if normals is not None else None
 
     dropped = 0
     if lines is not None:
@@ -113,7 +115,7 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
     n_fields = np.zeros((len(sent_v), 4), np.int64)
     if bnv:
         present |= DataPresent.NORMALS
-        n_table, n_tok, n_fields = _normal_deltas(normals, nverts, normal_bits, sent_v, sent_prev)
+        n_table, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, sent_v, sent_prev)
 
     bcv = colors is not None or texcoords is not None
     cap = False
@@ -204,16 +206,21 @@ def _check_rows(values, nverts, what):
                           code="HW-E-ENCODE-SHAPE")
 
 
-def _normal_deltas(normals, nverts, normal_bits, sent_v, sent_prev):
-    """Table, token per sent vertex and fields (sextant, octant, u|du, v|dv) (section 8)."""
-    from .normals import encode_normals, relative_deltas
+def _encode_normals(normals, nverts, normal_bits):
+    """Checked normals -> (sextant, octant, u, v) at `normal_bits` (spec 12.13.4)."""
     nrm = np.asarray(normals, dtype=np.float64)
     if nrm.ndim != 2 or nrm.shape[1] != 3:
         raise EncodeError(f"normals must be (N, 3), got {nrm.shape}", code="HW-E-ENCODE-SHAPE")
     _check_rows(nrm, nverts, "normals")
     if nrm.size and not np.isfinite(nrm).all():
         raise EncodeError("normals contain NaN or infinity", code="HW-E-ENCODE-VALUE")
-    s, o, u, v = encode_normals(nrm, normal_bits)
+    return quantize_normals(nrm, normal_bits)
+
+
+def _normal_deltas(codes, normal_bits, sent_v, sent_prev):
+    """Table, token per sent vertex and fields (sextant, octant, u|du, v|dv) (section 8)."""
+    from .normals import relative_deltas
+    s, o, u, v = codes
     nshift = 6 - normal_bits
     cur = (s[sent_v], o[sent_v], u[sent_v], v[sent_v])
     has_prev = sent_prev >= 0
@@ -236,7 +243,7 @@ def _line_sequence(seg: np.ndarray, nverts: int):
     return _chain_lines(seg, np.int32(nverts))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chain_lines(seg, n):
     count = np.zeros(n + 1, np.int64)
     for e in range(seg.shape[0]):
@@ -333,7 +340,7 @@ def _write_stream(prefix, is_ref, code, ref_index, push, bnv, bcv, pos_table, po
     return buf[:nbits // 8].tobytes()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _put(buf, pos, value, nbits):
     """MSB-first: the low `nbits` (<= 32) bits of value at bit `pos`."""
     while nbits > 0:
@@ -346,14 +353,14 @@ def _put(buf, pos, value, nbits):
     return pos
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _flush(buf, pos, pv, pl, pc):
     for k in range(pc):
         pos = _put(buf, pos, pv[k], pl[k])
     return pos
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _subcommand(sv, sl, sc, pv, pl, pc):
     """Split subcommand fields S into its 6 header bits and the body fields appended to pv/pl.
 
@@ -385,7 +392,7 @@ def _subcommand(sv, sl, sc, pv, pl, pc):
     return header, pc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _emit(buf, prefix, is_ref, code, ref_index, push, bnv, bcv,
           p_tok, pcomp, p_tag, p_len, p_n,
           n_tok, n_fields, n_tag, n_len, n_n, n_abs,

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 MAX_TAG_BITS = 6
 
@@ -135,35 +136,28 @@ def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: 
                         | {Token(True, int(a), shift) for _, a in groups if a >= 0},
                         key=lambda t: (t.absolute, t.n))
 
+    g_rel, g_abs = groups[:, 0], groups[:, 1]
+
     def evaluate(tokens):
-        """(cost, lengths, group -> token) after a few assign/re-code rounds."""
-        lengths = [0] * len(tokens)
-        choice = None
+        """(cost, lengths, group -> token, counts) after a few assign/re-code rounds."""
+        absolute = np.array([t.absolute for t in tokens])
+        n = np.array([t.n for t in tokens], dtype=np.int64)
+        need = np.where(absolute[None, :], g_abs[:, None], g_rel[:, None])
+        admissible = (need >= 0) & (n[None, :] >= need)
+        if not admissible.any(axis=1).all():
+            return None
+        body = k * n + extra_abs_bits * absolute
+        lengths = np.zeros(len(tokens), dtype=np.int64)
         best = None
         for _ in range(4):
-            choice = np.full(len(groups), -1, dtype=np.int64)
-            counts = [0] * len(tokens)
-            total = 0
-            for g, (r, a) in enumerate(groups):
-                best_cost = None
-                for j, tok in enumerate(tokens):
-                    need = a if tok.absolute else r
-                    if need < 0 or tok.n < need:
-                        continue
-                    cost = lengths[j] + k * tok.n + (extra_abs_bits if tok.absolute else 0)
-                    if best_cost is None or cost < best_cost:
-                        best_cost, choice[g] = cost, j
-                if best_cost is None:
-                    return None
-                counts[choice[g]] += int(group_counts[g])
-                total += best_cost * int(group_counts[g])
-            new_lengths = _lengths_for(tokens, counts, k, extra_abs_bits)
-            real = sum(counts[j] * (new_lengths[j] + k * tokens[j].n
-                                    + (extra_abs_bits if tokens[j].absolute else 0))
-                       for j in range(len(tokens)))
+            cost = np.where(admissible, (lengths + body)[None, :], 1 << 40)
+            choice = np.argmin(cost, axis=1)
+            counts = np.bincount(choice, weights=group_counts, minlength=len(tokens)).astype(np.int64)
+            new_lengths = np.array(_lengths_for(tokens, counts.tolist(), k, extra_abs_bits), dtype=np.int64)
+            real = int((counts * (new_lengths + body)).sum())
             if best is not None and real >= best[0]:
                 break
-            best = (real, new_lengths, choice.copy(), counts)
+            best = (real, new_lengths.tolist(), choice, counts.tolist())
             lengths = new_lengths
         return best
 
@@ -196,28 +190,33 @@ def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: 
 def signed_bits(values: np.ndarray) -> np.ndarray:
     """Fewest two's-complement bits per row holding every entry (0 for all zeros)."""
     v = np.asarray(values, dtype=np.int64)
-    mag = np.where(v < 0, ~v, v)
-    if mag.ndim > 1:
-        mag = mag.max(axis=1)
-    bits = np.zeros(mag.shape, dtype=np.int64)
-    nz = mag > 0
-    bits[nz] = np.floor(np.log2(mag[nz])).astype(np.int64) + 2
-    # log2 rounding guard near powers of two
-    bits[nz] = np.where((1 << (bits[nz] - 2)) > mag[nz], bits[nz] - 1, bits[nz])
-    bits[nz] = np.where((1 << (bits[nz] - 1)) <= mag[nz], bits[nz] + 1, bits[nz])
-    any_neg = (v < 0) if v.ndim == 1 else (v < 0).any(axis=1)
-    bits = np.where(~nz & any_neg, 1, bits)
-    return bits
+    rows = v.reshape(v.shape[0], int(np.prod(v.shape[1:]))) if v.ndim > 1 else v.reshape(-1, 1)
+    return _bit_counts(np.ascontiguousarray(rows), True)
 
 
 def unsigned_bits(values: np.ndarray) -> np.ndarray:
     """Fewest unsigned bits per row holding every entry."""
     v = np.asarray(values, dtype=np.int64)
-    if v.ndim > 1:
-        v = v.max(axis=1)
-    out = np.zeros(v.shape, dtype=np.int64)
-    nz = v > 0
-    out[nz] = np.floor(np.log2(v[nz])).astype(np.int64) + 1
-    out[nz] = np.where((1 << out[nz]) <= v[nz], out[nz] + 1, out[nz])
-    out[nz] = np.where((1 << (out[nz] - 1)) > v[nz], out[nz] - 1, out[nz])
+    rows = v.reshape(v.shape[0], int(np.prod(v.shape[1:]))) if v.ndim > 1 else v.reshape(-1, 1)
+    return _bit_counts(np.ascontiguousarray(rows), False)
+
+
+@njit(cache=True, nogil=True)
+def _bit_counts(rows, signed):
+    out = np.zeros(rows.shape[0], np.int64)
+    for r in range(rows.shape[0]):
+        best = 0
+        for c in range(rows.shape[1]):
+            x = rows[r, c]
+            if signed and x < 0:
+                x = ~x
+            bits = 0
+            while x > 0:
+                x >>= 1
+                bits += 1
+            if signed and (bits > 0 or rows[r, c] < 0):
+                bits += 1
+            if bits > best:
+                best = bits
+        out[r] = best
     return out

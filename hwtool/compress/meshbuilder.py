@@ -118,7 +118,7 @@ HOLE_OPEN = 0
 _COST_REF, _COST_NEW, _COST_RESEND = 0, 1, 3
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _incidence(tris, n):
     """CSR lists of the triangles around each vertex."""
     count = np.zeros(n + 1, np.int64)
@@ -137,7 +137,7 @@ def _incidence(tris, n):
     return count, lst
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _orientation_ok(tris, t, p, q):
     """Whether p -> q is an edge of triangle t in its own (counter-clockwise) order."""
     for k in range(3):
@@ -146,7 +146,7 @@ def _orientation_ok(tris, t, p, q):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _third(tris, t, a, b):
     for k in range(3):
         v = tris[t, k]
@@ -155,7 +155,7 @@ def _third(tris, t, a, b):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _vertex_cost(x, sent, pushed_at, npush):
     if pushed_at[x] != _NEVER and npush - 1 - pushed_at[x] < BUFFER_SIZE:
         return _COST_REF
@@ -164,7 +164,7 @@ def _vertex_cost(x, sent, pushed_at, npush):
     return _COST_RESEND
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _step_weight(cost):
     """How much the walk dislikes outputting a vertex of this cost.
 
@@ -180,61 +180,99 @@ def _step_weight(cost):
     return 0
 
 
-@njit(cache=True)
-def _open_neighbours(tris, t, off, lst, visited):
+@njit(cache=True, nogil=True)
+def _adjacency(tris, off, lst):
+    """Triangle across each edge: its index, -1 for a border edge, -2 when several share it."""
+    T = tris.shape[0]
+    adj = np.full((T, 3), -1, np.int64)
+    for t in range(T):
+        for k in range(3):
+            a = tris[t, k]
+            b = tris[t, (k + 1) % 3]
+            for j in range(off[a], off[a + 1]):
+                s = lst[j]
+                if s != t and (tris[s, 0] == b or tris[s, 1] == b or tris[s, 2] == b):
+                    adj[t, k] = s if adj[t, k] == -1 else -2
+    return adj
+
+
+@njit(cache=True, nogil=True)
+def _open_neighbours(tris, t, adj, off, lst, visited):
     """Unvisited triangles sharing an edge with t (how much of t's surroundings is still open)."""
     c = 0
     for k in range(3):
-        a = tris[t, k]
-        b = tris[t, (k + 1) % 3]
-        for j in range(off[a], off[a + 1]):
-            s = lst[j]
-            if s != t and not visited[s]:
-                if tris[s, 0] == b or tris[s, 1] == b or tris[s, 2] == b:
-                    c += 1
-                    break
+        s = adj[t, k]
+        if s >= 0:
+            if not visited[s]:
+                c += 1
+        elif s == -2:
+            a = tris[t, k]
+            b = tris[t, (k + 1) % 3]
+            for j in range(off[a], off[a + 1]):
+                s = lst[j]
+                if s != t and not visited[s]:
+                    if tris[s, 0] == b or tris[s, 1] == b or tris[s, 2] == b:
+                        c += 1
+                        break
     return c
 
 
-@njit(cache=True)
-def _best_step(tris, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw):
-    """The best continuation of window (o, m, n): (score, triangle, third vertex, code)."""
+@njit(cache=True, nogil=True)
+def _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p, q, code):
+    """Score of continuing into triangle t (on edge a-n) if the strip orients it p -> q."""
+    if visited[t]:
+        return 1 << 30, -1
+    if not (tris[t, 0] == a or tris[t, 1] == a or tris[t, 2] == a):
+        return 1 << 30, -1
+    x = _third(tris, t, a, n)
+    if x < 0 or not _orientation_ok(tris, t, p, q):
+        return 1 << 30, -1
+    score = _step_weight(_vertex_cost(x, sent, pushed_at, npush))
+    score += 30 * _open_neighbours(tris, t, adj, off, lst, visited)
+    if code == 2:
+        score += 1
+    return score, x
+
+
+@njit(cache=True, nogil=True)
+def _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur):
+    """The best continuation of window (o, m, n) = triangle `cur`: (score, triangle, third vertex, code)."""
     best_score = 1 << 30
     best_t = -1
     best_x = -1
     best_code = 3
     for code in (3, 2):
         a = m if code == 3 else o
-        for j in range(off[n], off[n + 1]):
-            t = lst[j]
-            if visited[t]:
-                continue
-            if not (tris[t, 0] == a or tris[t, 1] == a or tris[t, 2] == a):
-                continue
-            x = _third(tris, t, a, n)
-            if x < 0:
-                continue
-            # orientation the strip would give this triangle (compressed-geometry.md 10)
-            if code == 3:
-                p, q = (m, n) if not ccw else (n, m)
-            else:
-                p, q = (o, n) if ccw else (n, o)
-            if not _orientation_ok(tris, t, p, q):
-                continue
-            score = _step_weight(_vertex_cost(x, sent, pushed_at, npush))
-            score += 30 * _open_neighbours(tris, t, off, lst, visited)
-            if code == 2:
-                score += 1
-            if score < best_score:
-                best_score, best_t, best_x, best_code = score, t, x, code
+        # orientation the strip would give the next triangle (compressed-geometry.md 10)
+        if code == 3:
+            p, q = (m, n) if not ccw else (n, m)
+        else:
+            p, q = (o, n) if ccw else (n, o)
+        across = -2
+        for k in range(3):
+            e0 = tris[cur, k]
+            e1 = tris[cur, (k + 1) % 3]
+            if (e0 == a and e1 == n) or (e0 == n and e1 == a):
+                across = adj[cur, k]
+        if across >= 0:
+            score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, across, a, n, p, q, code)
+            if x >= 0 and score < best_score:
+                best_score, best_t, best_x, best_code = score, across, x, code
+        elif across == -2:          # several triangles on this edge: look at all of them
+            for j in range(off[n], off[n + 1]):
+                t = lst[j]
+                score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p, q, code)
+                if x >= 0 and score < best_score:
+                    best_score, best_t, best_x, best_code = score, t, x, code
     return best_score, best_t, best_x, best_code
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _walk(tris, n, order, row_limit):
     """Pass 1: the generalized strip sequence (vertex, replacement code)."""
     T = tris.shape[0]
     off, lst = _incidence(tris, n)
+    adj = _adjacency(tris, off, lst)
     visited = np.zeros(T, np.bool_)
     vleft = np.zeros(n, np.int64)
     for v in range(n):
@@ -253,6 +291,7 @@ def _walk(tris, n, order, row_limit):
     o = m = nn = -1
     ccw = True
     have = False
+    cur = -1
     row_pushes = 0
     row_refs = 0
     fresh_run = 0
@@ -263,7 +302,7 @@ def _walk(tris, n, order, row_limit):
         x = -1
         code = 3
         if have:
-            score, t, x, code = _best_step(tris, off, lst, visited, sent, pushed_at, npush, o, m, nn, ccw)
+            score, t, x, code = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, nn, ccw, cur)
             if t >= 0:
                 take = True
                 needs_push = _vertex_cost(x, sent, pushed_at, npush) != _COST_REF and vleft[x] > 1
@@ -273,6 +312,7 @@ def _walk(tris, n, order, row_limit):
                     take = False      # past the end of the row it runs along: start the next one
         if take:
             visited[t] = True
+            cur = t
             remaining -= 1
             for k in range(3):
                 vleft[tris[t, k]] -= 1
@@ -311,7 +351,7 @@ def _walk(tris, n, order, row_limit):
                 continue
             for j in range(off[v], off[v + 1]):
                 s = lst[j]
-                if visited[s] or _open_neighbours(tris, s, off, lst, visited) > HOLE_OPEN:
+                if visited[s] or _open_neighbours(tris, s, adj, off, lst, visited) > HOLE_OPEN:
                     continue
                 waste = 0
                 for k in range(3):
@@ -351,7 +391,7 @@ def _walk(tris, n, order, row_limit):
                 c = 0
                 for k in range(3):
                     c += _step_weight(_vertex_cost(tris[s, k], sent, pushed_at, npush))
-                c += 10 * _open_neighbours(tris, s, off, lst, visited)
+                c += 10 * _open_neighbours(tris, s, adj, off, lst, visited)
                 if c < best:
                     best, seed_t = c, s
         else:
@@ -371,7 +411,7 @@ def _walk(tris, n, order, row_limit):
                     a, b, c = tris[seed_t, (k + 1) % 3], tris[seed_t, k], tris[seed_t, (k + 2) % 3]
                     cw = False
                 visited[seed_t] = True
-                sc, st, sx, scode = _best_step(tris, off, lst, visited, sent, pushed_at, npush, a, b, c, cw)
+                sc, st, sx, scode = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, a, b, c, cw, seed_t)
                 visited[seed_t] = False
                 if st < 0:
                     sc = 1 << 20
@@ -382,6 +422,7 @@ def _walk(tris, n, order, row_limit):
         for k in range(3):
             vleft[tris[seed_t, k]] -= 1
         o, m, nn, ccw = bo, bm, bn, bccw
+        cur = seed_t
         have = True
         row_pushes = 0
         row_refs = 0
@@ -403,7 +444,7 @@ def _walk(tris, n, order, row_limit):
     return out_v[:nout].copy(), out_c[:nout].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _simulate(vertex, n, allow_push, is_ref, ref_index, push):
     pushed_at = np.full(n, _NEVER, np.int64)
     npush = 0
@@ -423,7 +464,7 @@ def _simulate(vertex, n, allow_push, is_ref, ref_index, push):
                 npush += 1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _assign_buffer(vertex, n):
     """Pass 2: push only vertices whose next use is then a buffer reference."""
     L = vertex.shape[0]
