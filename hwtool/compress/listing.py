@@ -58,11 +58,19 @@ class _State:
     def __init__(self):
         self.tables = tb.new_tables()
         self.bnv = self.bcv = self.cap = 0
+        self.rows = [[(0, 0, 0, 0, 0)] * 64 for _ in range(3)]
+
+    def set_table(self, header: int, body: int) -> int:
+        """SET_TABLE on the table state; -1 for the invalid table 3."""
+        table = tb.apply_set_table(self.tables, header, body)
+        if table >= 0:
+            self.rows[table] = [(int(e[tb.DEFINED]), int(e[tb.TAG_LENGTH]), int(e[tb.DATA_LENGTH] - e[tb.SHIFT]),
+                                 int(e[tb.SHIFT]), int(e[tb.ABSOLUTE])) for e in self.tables[table]]
+        return table
 
     def entry(self, table: int, h6: int):
-        e = self.tables[table, h6]
-        return int(e[tb.DEFINED]), int(e[tb.TAG_LENGTH]), int(e[tb.DATA_LENGTH]) - int(e[tb.SHIFT]), \
-            int(e[tb.SHIFT]), int(e[tb.ABSOLUTE])
+        """(defined, tag length, component bits, shift, absolute) of a table entry."""
+        return self.rows[table][h6]
 
 
 # ----------------------------------------------------------------- disassembler
@@ -205,7 +213,7 @@ class _Disassembler:
                               f"rnt={(header >> 2) & 1} rct={(header >> 1) & 1} tex={b & 1}")
         elif header >> 3 == 2:
             body = r.read(tb.SET_TABLE_BODY_BITS, "SET_TABLE body")
-            if tb.apply_set_table(self.st.tables, header, body) < 0:
+            if self.st.set_table(header, body) < 0:
                 self._fail("SET_TABLE names table 3 (only 0 position, 1 color, 2 normal exist)",
                            "HW-E-CG-TABLE", header_at)
             t = tb.SetTable.from_fields(header, body)
@@ -391,7 +399,7 @@ class _Assembler:
             header, body = cmd.fields()
         except ValueError as e:
             self.fail(str(e))
-        tb.apply_set_table(self.st.tables, header, body)
+        self.st.set_table(header, body)
         self.pieces.append(Piece(_bin(header, 8), _bin(body, tb.SET_TABLE_BODY_BITS)))
 
     def vertex(self, text: str):
