@@ -46,9 +46,17 @@ import re
 from pathlib import Path
 
 import numpy as np
+from pxr import Tf, Usd, UsdGeom, UsdLux, UsdShade  # this module is imported only to read USD
 
 from ..diagnostics import Diagnostics
 from ..errors import HwError, LimitError
+from .scenebuild import build_scene, matrix_to_trs
+from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMesh, SourceNode,
+                                SourceScene)
+from .scenebuild_tracks import Track, align_quaternions
+from .usd_material import MaterialTable
+from .usd_mesh import MeshReader
+from .usd_stage import ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
 
 MAX_SAMPLES = 4000  # time samples per animated prim
 MAX_FRAMES = 1000  # baked frames per deforming mesh
@@ -65,12 +73,6 @@ def _matrix(gf_matrix) -> np.ndarray:
 
 class _UsdReader:
     def __init__(self, stage, path: Path, options, diag: Diagnostics):
-        from pxr import Usd
-
-        from .usd_material import MaterialTable
-        from .usd_mesh import MeshReader
-        from .usd_stage import stage_metadata
-
         self.stage = stage
         self.path = path
         self.options = options
@@ -90,10 +92,6 @@ class _UsdReader:
 
     # -- the walk ------------------------------------------------------------------------------
     def build(self):
-        from pxr import Usd
-
-        from .scenebuild_source import SourceScene
-
         roots: list = []
         predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
         stack = [(child, roots) for child in reversed(self.stage.GetPseudoRoot().GetFilteredChildren(predicate))]
@@ -112,7 +110,6 @@ class _UsdReader:
         up = self.meta["up_axis"]
         if up == "X":  # turn X-up to Y-up here; scenebuild knows Y and Z
             turn = np.array([[0, -1.0, 0, 0], [1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])  # +X -> +Y
-            from .scenebuild_source import SourceNode
             roots = [SourceNode(name=self.path.stem, matrix=turn, children=roots, path="/")]
             up = "Y"
         clip = self._retime()
@@ -123,10 +120,6 @@ class _UsdReader:
 
     def _node(self, prim):
         """The SourceNode of one prim (None: skipped), without its children (spec 6.4.2)."""
-        from pxr import UsdGeom, UsdLux
-
-        from .scenebuild_source import SourceNode
-
         kind = prim.GetTypeName()
         if kind in _SKIP_TYPES:
             if kind in ("Skeleton", "SkelAnimation", "BlendShape"):
@@ -173,8 +166,6 @@ class _UsdReader:
     # -- geometry ------------------------------------------------------------------------------
     def _geometry(self, prim):
         """The shared SourceMesh of a geometry prim (read once per prototype prim)."""
-        from .scenebuild_source import SourceMesh
-
         kind = prim.GetTypeName()
         reader = {"Mesh": self.geometry.mesh, "Points": self.geometry.points,
                   "BasisCurves": self.geometry.curves}.get(kind)
@@ -185,7 +176,6 @@ class _UsdReader:
         if prim.IsInstanceProxy():
             # shared by every instance, unless a binding outside the prototype gives it another
             # material (bindings on the instanceable prim are inherited by its proxies)
-            from pxr import UsdShade
             bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
             key = f"{prim.GetPrimInPrototype().GetPath()}|{bound.GetPath() if bound else ''}"
         else:
@@ -198,10 +188,6 @@ class _UsdReader:
 
     def _deformation(self, prim, node) -> None:
         """Time-sampled points: frames at `options.bake_fps` for a TLoop (spec 7.10), or rest pose."""
-        from pxr import Usd, UsdGeom
-
-        from .scenebuild_source import BakedFrames, SourceMesh
-
         points = UsdGeom.Mesh(prim).GetPointsAttr()
         samples = points.GetTimeSamples()
         if len(samples) < 2:
@@ -235,7 +221,6 @@ class _UsdReader:
         if xformable.GetResetXformStack():
             world = _matrix(xformable.ComputeLocalToWorldTransform(time))
             parent = xformable.GetPrim().GetParent()
-            from pxr import UsdGeom
             if parent and parent.IsA(UsdGeom.Xformable):
                 pw = _matrix(UsdGeom.Xformable(parent).ComputeLocalToWorldTransform(time))
                 return np.linalg.solve(pw, world)
@@ -244,11 +229,6 @@ class _UsdReader:
 
     def _transform(self, prim):
         """Rest matrix and translation/rotation/scale tracks of an Xformable (spec 4.2, 7.1, 7.4-7.7)."""
-        from pxr import Usd, UsdGeom
-
-        from .scenebuild import matrix_to_trs
-        from .scenebuild_tracks import Track
-
         xf = UsdGeom.Xformable(prim)
         rest = self._local(xf, self.rest_time)
         if not np.all(np.isfinite(rest)):
@@ -279,7 +259,6 @@ class _UsdReader:
         quats = np.array([t[1] for t in trs])
         scales = np.array([t[2] for t in trs])
         tracks = []
-        from .scenebuild_tracks import align_quaternions
         quats = align_quaternions(quats)
         for path, values in (("translation", trans), ("rotation", quats), ("scale", scales)):
             if np.ptp(values, axis=0).max() > 1e-9 * max(1.0, np.abs(values).max()):
@@ -307,10 +286,6 @@ class _UsdReader:
     # -- PointInstancer ------------------------------------------------------------------------
     def _point_instancer(self, prim, node) -> None:
         """One holder per instance around a copy of its prototype; meshes shared (spec 9.1)."""
-        from pxr import UsdGeom
-
-        from .scenebuild_source import SourceNode
-
         pi = UsdGeom.PointInstancer(prim)
         targets = pi.GetPrototypesRel().GetTargets()
         protos = [self._template(self.stage.GetPrimAtPath(t)) for t in targets]
@@ -335,8 +310,6 @@ class _UsdReader:
 
     def _template(self, prim):
         """A prototype subtree as SourceNodes (meshes shared through the cache)."""
-        from pxr import Usd
-
         if not prim or not prim.IsValid():
             return None
         # prototypes are often `over`s (not defined), so: active, loaded, not abstract
@@ -375,10 +348,6 @@ class _UsdReader:
             return
         selected = vset.GetVariantSelection()
         levels = []
-        from pxr import Usd
-
-        from .scenebuild_source import SourceNode
-
         predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
         with _session_edit(self.stage):
             for choice in choices:
@@ -401,10 +370,6 @@ class _UsdReader:
     # -- lights and cameras --------------------------------------------------------------------
     def _light(self, prim):
         """A UsdLux light as a SourceLight (spec 8.4 light types)."""
-        from pxr import UsdLux
-
-        from .scenebuild_source import SourceLight
-
         api = UsdLux.LightAPI(prim)
 
         def get(attr, default):
@@ -441,10 +406,6 @@ class _UsdReader:
 
     def _camera(self, prim):
         """A UsdGeom camera as a SourceCamera (a TeleportTarget, spec 8.1-8.2)."""
-        from pxr import UsdGeom
-
-        from .scenebuild_source import SourceCamera
-
         cam = UsdGeom.Camera(prim)
         t = self.rest_time
 
@@ -497,7 +458,6 @@ class _session_edit:
         self.stage = stage
 
     def __enter__(self):
-        from pxr import Usd
         self.context = Usd.EditContext(self.stage, self.stage.GetSessionLayer())
         self.context.__enter__()
         return self
@@ -525,9 +485,6 @@ def _copy_tree(node):
 
 def read(path: Path, options, diag: Diagnostics):
     """Read a USD stage into a HoloWeb Scene (one-line FormatError on malformed input)."""
-    from .scenebuild import build_scene
-    from .usd_stage import ensure_hw_error, open_stage, pxr_diagnostics
-
     path = Path(path)
     stage = open_stage(path, options, diag)
     try:
@@ -536,7 +493,6 @@ def read(path: Path, options, diag: Diagnostics):
     except HwError:
         raise
     except Exception as exc:  # pxr raises Tf errors (RuntimeError) from deep inside traversal
-        from pxr import Tf
         if isinstance(exc, Tf.ErrorException):
             raise ensure_hw_error(exc) from None
         raise

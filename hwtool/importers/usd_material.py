@@ -22,8 +22,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from pxr import Ar, UsdGeom, UsdShade
 
 from ..diagnostics import Diagnostics
+from .scenebuild_source import SourceMaterial, SourceTexture
 
 
 class MaterialTable:
@@ -41,8 +43,6 @@ class MaterialTable:
 
     def material_of(self, prim) -> int | None:
         """The material index for a gprim or GeomSubset prim (None: no material, no colour)."""
-        from pxr import UsdShade
-
         bound, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
         if bound:
             key = ("material", str(bound.GetPath()))
@@ -56,7 +56,6 @@ class MaterialTable:
         opacity = 1.0 if opacity is None else opacity
         key = ("displayColor", tuple(round(c, 6) for c in color), round(opacity, 6))
         if key not in self._by_key:
-            from .scenebuild_source import SourceMaterial
             self._by_key[key] = self._add(SourceMaterial(
                 name="displayColor", base_color=(*color, opacity), metallic=0.0, roughness=1.0,
                 alpha_mode="BLEND" if opacity < 1.0 else "OPAQUE"))
@@ -68,8 +67,6 @@ class MaterialTable:
 
     def _display_color(self, prim):
         """Constant displayColor and displayOpacity of a prim (or its parent mesh for a subset)."""
-        from pxr import UsdGeom
-
         target = prim
         if prim.GetTypeName() == "GeomSubset":
             target = prim.GetParent()
@@ -88,8 +85,6 @@ class MaterialTable:
         return color, opacity
 
     def _preview_surface(self, material, prim):
-        from .scenebuild_source import SourceMaterial
-
         name = material.GetPrim().GetName()
         shader, _, _ = material.ComputeSurfaceSource()
         if not shader or shader.GetIdAttr().Get() != "UsdPreviewSurface":
@@ -131,8 +126,6 @@ class MaterialTable:
 
     def _texture(self, inp, material_name: str):
         """(texture index or None, fallback rgb or None) of a connected UsdUVTexture."""
-        from pxr import Ar, UsdShade
-
         sources = inp.GetConnectedSources()[0]
         if not sources:
             return None, None
@@ -167,8 +160,6 @@ class MaterialTable:
             self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
                            f"'{asset.path}' not readable")
             return None, fallback
-        from .scenebuild_source import SourceTexture
-
         inner = resolved.rsplit("[", 1)[-1].rstrip("]") if "[" in resolved else resolved
         suffix = Path(inner).suffix.lower()
         mime = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}.get(suffix, "")

@@ -22,9 +22,13 @@ trimesh at a fixed, stated resolution so they are visible at all.
 from __future__ import annotations
 
 import numpy as np
+from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 from ..diagnostics import Diagnostics
 from ..errors import LimitError
+from .polygons import repair_normals, triangulate
+from .scenebuild_source import SourcePrimitive
+from .scenebuild_tracks import Track
 
 GPRIM_SECTIONS = 32  # segments around cylinders, cones, capsules and spheres
 
@@ -64,8 +68,6 @@ def expand(values: np.ndarray | None, interpolation: str, counts: np.ndarray, in
 
 def _primvar(prim, name: str, time, width: int):
     """(flattened values, interpolation) of primvar `name`, or (None, None)."""
-    from pxr import UsdGeom
-
     pv = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
     if not pv or not pv.HasValue():
         return None, None
@@ -74,8 +76,6 @@ def _primvar(prim, name: str, time, width: int):
 
 def _texcoord_primvar(prim, time):
     """The `st` primvar, else the first texCoord2f primvar (Blender writes `UVMap`)."""
-    from pxr import Sdf, UsdGeom
-
     values, interp = _primvar(prim, "st", time, 2)
     if values is not None:
         return values, interp
@@ -99,10 +99,6 @@ class MeshReader:
 
     def attribute_tracks(self, prim) -> list:
         """Tracks of time-sampled constant displayColor/displayOpacity (-> Colorer/Opacator)."""
-        from pxr import Usd, UsdGeom
-
-        from .scenebuild_tracks import Track
-
         out = []
         api = UsdGeom.PrimvarsAPI(prim)
         for name, path, width in (("displayColor", "color", 3), ("displayOpacity", "opacity", 1)):
@@ -122,11 +118,6 @@ class MeshReader:
 
     # -- Mesh ---------------------------------------------------------------------------------
     def mesh(self, prim, time, with_tracks: bool = True) -> list:
-        from pxr import UsdGeom
-
-        from .polygons import repair_normals, triangulate
-        from .scenebuild_source import SourcePrimitive
-
         mesh = UsdGeom.Mesh(prim)
         where = str(prim.GetPath())
         points = _array(mesh.GetPointsAttr().Get(time), 3)
@@ -228,8 +219,6 @@ class MeshReader:
 
     def _subsets(self, prim, n_faces: int, where: str):
         """[(face mask or None, material index)]: one per materialBind subset, plus the rest."""
-        from pxr import UsdGeom, UsdShade
-
         subsets = UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()
         whole_material = self.material_of(prim)
         if not subsets:
@@ -252,10 +241,6 @@ class MeshReader:
 
     # -- Points, BasisCurves --------------------------------------------------------------------
     def points(self, prim, time) -> list:
-        from pxr import UsdGeom
-
-        from .scenebuild_source import SourcePrimitive
-
         pts = _array(UsdGeom.Points(prim).GetPointsAttr().Get(time), 3)
         if pts is None:
             return []
@@ -264,10 +249,6 @@ class MeshReader:
                                 material=self.material_of(prim))]
 
     def curves(self, prim, time) -> list:
-        from pxr import UsdGeom
-
-        from .scenebuild_source import SourcePrimitive
-
         curves = UsdGeom.BasisCurves(prim)
         pts = _array(curves.GetPointsAttr().Get(time), 3)
         counts = np.asarray(curves.GetCurveVertexCountsAttr().Get(time) or [], dtype=np.int64)
@@ -301,8 +282,6 @@ class MeshReader:
     # -- implicit gprims -----------------------------------------------------------------------
     def gprim(self, prim, time) -> list:
         """Cube, Sphere, Cylinder, Cone, Capsule tessellated (trimesh.creation)."""
-        from .scenebuild_source import SourcePrimitive
-
         made = _tessellate(prim, time)
         if made is None:
             return []
@@ -313,8 +292,6 @@ class MeshReader:
 
 def _tessellate(prim, time):
     import trimesh
-    from pxr import UsdGeom
-
     kind = prim.GetTypeName()
     if kind == "Cube":
         size = float(UsdGeom.Cube(prim).GetSizeAttr().Get(time) or 2.0)
