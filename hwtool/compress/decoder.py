@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import FormatError, at_bit
+from ..errors import FormatError, LimitError, at_bit
 from ..model.geometry import BufferType, CompressedGeometry
 from .normals import normal_table
 
@@ -126,14 +126,23 @@ def check_version(version) -> None:
                           code="HW-E-CG-VERSION")
 
 
-def decode(cg: CompressedGeometry, events: bool = False) -> DecodedGeometry:
+# Output vertices a stream may decode to (hwtool.options.Limits.max_vertices by default);
+# each costs about 70 bytes while decoding.
+DEFAULT_MAX_VERTICES = 100_000_000
+
+
+def decode(cg: CompressedGeometry, events: bool = False,
+           max_vertices: int = DEFAULT_MAX_VERTICES) -> DecodedGeometry:
     """Decode a Geom's compressed geometry (spec 12.12)."""
     check_version(cg.version)
-    return decode_bytes(cg.data, int(cg.buffer_type), events=events)
+    return decode_bytes(cg.data, int(cg.buffer_type), events=events, max_vertices=max_vertices)
 
 
-def decode_bytes(data: bytes, buffer_type: int = BufferType.TRIANGLE, events: bool = False) -> DecodedGeometry:
-    """Decode a raw stream of the given buffer type (0 points, 1 lines, 2 triangles)."""
+def decode_bytes(data: bytes, buffer_type: int = BufferType.TRIANGLE, events: bool = False,
+                 max_vertices: int = DEFAULT_MAX_VERTICES) -> DecodedGeometry:
+    """Decode a raw stream of the given buffer type (0 points, 1 lines, 2 triangles).
+
+    More than `max_vertices` vertex events raise LimitError (HW-E-LIMIT-VERTICES)."""
     if int(buffer_type) not in (0, 1, 2):
         raise FormatError(f"unknown buffer type {int(buffer_type)}", code="HW-E-CG-BUFFER-TYPE")
     raw = np.frombuffer(bytes(data), dtype=np.uint8)
@@ -142,9 +151,13 @@ def decode_bytes(data: bytes, buffer_type: int = BufferType.TRIANGLE, events: bo
     kernel = _kernel()
     nbits = 8 * raw.size
     # A first guess at the output size keeps allocation small; rare dense streams run again.
-    result = kernel.decode_stream(padded, nbits, int(buffer_type), nbits // 20 + 64)
+    result = kernel.decode_stream(padded, nbits, int(buffer_type), min(nbits // 20 + 64, max_vertices))
     if result[0] == kernel.E_CAPACITY:
-        result = kernel.decode_stream(padded, nbits, int(buffer_type), kernel.max_events(nbits))
+        cap = min(kernel.max_events(nbits), max_vertices)
+        result = kernel.decode_stream(padded, nbits, int(buffer_type), cap)
+        if result[0] == kernel.E_CAPACITY:
+            raise LimitError(f"compressed geometry decodes to more than {max_vertices} vertices",
+                             code="HW-E-LIMIT-VERTICES", where=at_bit(int(result[1])))
     (status, err_bit, flags, ev_bit, ev_kind, ev_rep, ev_aux, ev_vertex,
      vpos, vnrm, vcol, vflag, tris, tri_mode, lines, points) = result
     if status:

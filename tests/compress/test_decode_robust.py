@@ -94,3 +94,12 @@ def test_unknown_buffer_type_and_version():
         decode(CompressedGeometry(data=_data("quad"), version=(1, 1, 2)))
     assert e.value.code == "HW-E-CG-VERSION"
     assert decode(CompressedGeometry(data=_data("quad"), version=(0, 9, 9))).vertex_count == 4
+
+
+def test_vertex_cap():
+    from hwtool.errors import LimitError
+    data = _data("sphere_cn")
+    assert decode_bytes(data, max_vertices=400).vertex_count > 0
+    with pytest.raises(LimitError) as e:
+        decode_bytes(data, max_vertices=100)
+    assert e.value.code == "HW-E-LIMIT-VERTICES" and e.value.where.startswith("bit ")
