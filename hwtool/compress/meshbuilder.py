@@ -184,7 +184,7 @@ def _step_weight(cost):
 def _adjacency(tris, off, lst):
     """Triangle across each edge: its index, -1 for a border edge, -2 when several share it."""
     T = tris.shape[0]
-    adj = np.full((T, 3), -1, np.int64)
+    adj = np.full((T, 3), -1, np.int32)
     for t in range(T):
         for k in range(3):
             a = tris[t, k]
