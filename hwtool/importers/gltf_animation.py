@@ -262,13 +262,16 @@ class Animator:
                 q = np.asarray(raw.get("rotation", [0, 0, 0, 1]), dtype=np.float64)
                 sc = np.asarray(raw.get("scale", [1, 1, 1]), dtype=np.float64)
             self._rest_trs[i] = {"translation": tr, "rotation": q, "scale": sc}
-        depth = {}
+        depth: dict[int, int] = {}  # each node's depth computed once: a long chain stays linear
         for i in range(len(nodes)):
-            d, n = 0, i
-            while n in self.reader.parents:
+            chain, n = [], i
+            while n not in depth and n in self.reader.parents:
+                chain.append(n)
                 n = self.reader.parents[n]
+            d = depth.setdefault(n, 0)
+            for m in reversed(chain):
                 d += 1
-            depth[i] = d
+                depth[m] = d
         self._order = sorted(range(len(nodes)), key=lambda i: depth[i])
 
 
