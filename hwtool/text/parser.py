@@ -273,7 +273,10 @@ class Parser:
                 raise self.error(tok, f"true or false for {what}")
             return tok.text == "true"
         if ct is CType.STR:
-            return self.expect("string", what=f"a string for {what}").text
+            parts = [self.expect("string", what=f"a string for {what}").text]
+            while self.lx.peek().kind == "string":  # adjacent literals join (multi-line text)
+                parts.append(self.lx.next().text)
+            return "".join(parts)
         if ct is CType.BYTES:
             return self.hex_bytes()
         if ct in (CType.VEC3D, CType.VEC3F, CType.COLOR3F):

@@ -46,6 +46,19 @@ def _hex_block(data: bytes, indent: str) -> str:
     return f"hex {{  # {_count(len(data), 'byte')}\n{body}\n{indent}}}"
 
 
+def _string(text: str, indent: str, ctx) -> str:
+    """One literal; text of several lines as one literal per line (adjacent literals join),
+    so Java source diffs line by line."""
+    if not isinstance(text, str):
+        raise TypeError(f"expected text, got {type(text).__name__}")
+    pieces = text.split("\n")
+    if len(pieces) < 3 and not (len(pieces) == 2 and pieces[1]):
+        return V.quote(text)  # one line, possibly ending in a newline
+    lines = [p + "\n" for p in pieces[:-1]] + ([pieces[-1]] if pieces[-1] else [])
+    inner = indent + INDENT
+    return "\n".join([V.quote(lines[0])] + [inner + V.quote(line) for line in lines[1:]])
+
+
 def _count(n: int, noun: str) -> str:
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
@@ -134,7 +147,7 @@ def _formatter(ctype: CType, comp) -> Formatter:
         CType.F32: lambda v, i, c: V.format_f32(v),
         CType.F64: lambda v, i, c: V.format_f64(v),
         CType.BOOL: lambda v, i, c: "true" if v else "false",
-        CType.STR: lambda v, i, c: V.quote(v),
+        CType.STR: _string,
         CType.BYTES: lambda v, i, c: _hex_block(v, i),
         CType.VEC3D: _floats(V.format_f64),
         CType.VEC3F: _floats(V.format_f32),

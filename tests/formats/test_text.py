@@ -136,3 +136,12 @@ def test_the_example_in_the_syntax_doc_parses(fixtures_dir):
     java = scene.roots[0].children[1]
     assert java.arguments == [scene.roots[0].children[0].children[0]]
     assert from_text(to_text(scene)) is not None
+
+
+@settings(max_examples=200)
+@given(st.text(alphabet=st.sampled_from("ab\n\r\t \"\\é")))
+def test_multi_line_text_is_one_literal_per_line_and_exact(s):
+    text = to_text(Scene([Java(source=s)]))
+    assert from_text(text).roots[0].source == s
+    if s.count("\n") >= 2:
+        assert text.count('"') - text.count('\\"') >= 2 * 2
