@@ -55,7 +55,7 @@ def main() -> int:
     import trimesh
 
     from hwtool.compress.cgfile import parse_cg
-    from hwtool.compress.decoder import decode, decode_bytes
+    from hwtool.compress.decoder import decode
     from hwtool.compress.encoder import encode_mesh
 
     ico = trimesh.creation.icosphere(7)

@@ -67,14 +67,6 @@ class BitReader:
     def read_signed(self, nbits: int, what: str = "field") -> int:
         return sign_extend(self.read(nbits, what), nbits)
 
-    def peek(self, nbits: int) -> int:
-        """Up to `nbits` next bits without consuming them (missing bits read as 0)."""
-        avail = min(nbits, self.remaining)
-        saved = self.pos
-        value = self.read(avail) << (nbits - avail)
-        self.pos = saved
-        return value
-
 
 class BitWriter:
     """MSB-first writer; `getvalue()` pads the last byte with zero bits."""

@@ -120,10 +120,3 @@ class SetTable:
         return cls(table, tag_length, tag, data_length, bool((body >> 4) & 1), body & 15,
                    zero_address=address == 0)
 
-
-def describe_entry(tables: np.ndarray, table: int, index: int) -> str:
-    e = tables[table, index]
-    if not e[DEFINED]:
-        return "undefined"
-    kind = "abs" if e[ABSOLUTE] else "rel"
-    return f"{kind} len{int(e[DATA_LENGTH])} sh{int(e[SHIFT])} (tag {int(e[TAG_LENGTH])}b)"
