@@ -40,7 +40,7 @@ class _Open:
     label: str | None
     kwargs: dict
     children: list
-    refs: list  # (field, _Ref | list[_Ref])
+    refs: list  # (field, _Ref | list[_Ref] | None)
     kind_id: int = 0
 
 
@@ -346,11 +346,8 @@ class Parser:
         if tok.text in frame.kwargs or any(f == tok.text for f, _ in frame.refs):
             raise syntax_error(f"{tok.text} given twice", tok.line, tok.col)
         value = self.value(comp, f"{frame.cls.KIND}.{tok.text}")
-        if comp.ctype is CType.REF:
-            if value is not None:
-                frame.refs.append((tok.text, value))
-        elif comp.ctype is CType.REFS:
-            frame.refs.append((tok.text, value))
+        if comp.ctype in (CType.REF, CType.REFS):
+            frame.refs.append((tok.text, value))  # resolved once every label is known
         else:
             frame.kwargs[tok.text] = value
 
@@ -432,6 +429,8 @@ class Parser:
 
     def resolve(self) -> None:
         for node, fname, ref in self.fixups:
+            if ref is None:
+                continue  # `none`: the default already
             if isinstance(ref, list):
                 setattr(node, fname, [self.target(r) for r in ref])
             else:
