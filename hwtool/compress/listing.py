@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from ..errors import FormatError, at_bit, at_line
 from ..model.geometry import CompressedGeometry
 from . import tables as tb
-from .bits import BitReader, BitWriter, fits_signed, sign_extend
+from .bits import BitReader, fits_signed, sign_extend
 
 REP_NAMES = ("restart-cw", "restart-ccw", "replace-middle", "replace-oldest")
 PIECE_TABLE = {"vertex": tb.POSITION, "normal": tb.NORMAL, "color": tb.COLOR}
@@ -290,11 +290,14 @@ class _Assembler:
         if tail is None:
             self.fail("a listing ends with 'tail 0xHH' (the last, never executed header)")
         self.pieces.append(Piece(_bin(tail, 8), ""))
-        w = BitWriter()
-        for i in range(len(self.pieces) - 1):
-            w.write_bitstring(self.pieces[i + 1].header)
-            w.write_bitstring(self.pieces[i].body)
-        return w.getvalue(), len(w)
+        # physical order: each header before the body of the piece before it (section 2)
+        pieces = self.pieces
+        bits = "".join([pieces[i + 1].header + pieces[i].body for i in range(len(pieces) - 1)])
+        nbits = len(bits)
+        if not nbits:
+            return b"", 0
+        pad = (-nbits) % 8
+        return (int(bits, 2) << pad).to_bytes((nbits + pad) // 8, "big"), nbits
 
     # -- small field parsers
     def kv(self, words: list[str]) -> dict[str, str]:
