@@ -159,9 +159,13 @@ def test_live_java3d_decodes_random_streams_like_hwtool(java3d, tmp_path):
     objs = _split_objects("\n".join(line for line in obj.read_text().splitlines()
                                     if not line.startswith("# object") or " header " in line))
     assert len(logs) == len(objs) == len(streams)
+    crosschecked = 0
     for k, (cg, log, body) in enumerate(zip(streams, logs, objs)):
         info = next(line for line in body.splitlines() if line.startswith("# decoded_vertices"))
         has_n, has_c, alpha = " normals true" in info, " colors true" in info, " alpha" in info
+        # the harness's decode-order triangles are Java 3D's own strip conversion
+        assert "MISMATCH" not in info, f"object {k}: {info}"
+        crosschecked += "crosscheck ok" in info
         rows = [line.split() for line in log.splitlines() if line and not line.startswith("#")]
         ncolor = (4 if alpha else 3) if has_c else 0
         golden = GEN.split_vertex_rows(rows, has_n, ncolor)
@@ -189,3 +193,4 @@ def test_live_java3d_decodes_random_streams_like_hwtool(java3d, tmp_path):
                    for a, b in zip(line.split()[1:-1], line.split()[2:])]
             np.testing.assert_array_equal(d.positions_fixed[d.lines], verts[np.array(seg, int).reshape(-1, 2)],
                                           err_msg=f"object {k}")
+    assert crosschecked >= len(streams) // 2
