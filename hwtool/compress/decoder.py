@@ -163,7 +163,7 @@ def decode_bytes(data: bytes, buffer_type: int = BufferType.TRIANGLE, events: bo
     if status:
         code, message = ERRORS[int(status)]
         raise FormatError(message, code=code, where=at_bit(int(err_bit)))
-    if tri_mode.any() and (tri_mode & 3).any():
+    if (tri_mode & 3).any():
         vpos, vnrm, vcol, vflag, tris = replicate_over_triangles(vpos, vnrm, vcol, vflag, tris, tri_mode)
     normal_seen, color_plain_seen, tex_seen, cap_seen, bits_used = (int(f) for f in flags)
     out = DecodedGeometry(positions=vpos.astype(np.float64) / 32768.0, triangles=tris, lines=lines,
