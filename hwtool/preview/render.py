@@ -27,6 +27,7 @@ from .shading import fog_factors, light_vertices, vertex_normals
 from .vertex import eye_and_clip, to_screen
 
 MAX_SAMPLE_PIXELS = 16384  # per axis, keeps the rasterizer's fixed point in range
+POINT_PIXELS = 2  # points are squares this many output pixels wide (GL would draw 1: too faint for a preview)
 
 
 @dataclasses.dataclass
@@ -186,7 +187,7 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
         pts = clipping.clip_points(c, pts, planes)
         stats["points"] = len(pts)
         x, y, z, iw = screen(c)
-        raster.draw_points(x, y, z, a, pts, color, depth, size_px=k, fog_color=fog_color)
+        raster.draw_points(x, y, z, a, pts, color, depth, size_px=POINT_PIXELS * k, fog_color=fog_color)
 
     if env.fade is not None:  # spec 8.3 fade: (1 - level) * scene + level * colour
         fade_color, level = env.fade
