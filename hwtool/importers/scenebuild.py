@@ -137,6 +137,9 @@ def bake_linear(prim: SourcePrimitive, linear: np.ndarray) -> SourcePrimitive:
     """`prim` with positions multiplied by the 3x3 `linear`; normals by its inverse
     transpose (renormalized); triangle winding flipped when `linear` mirrors."""
     linear = np.asarray(linear, dtype=np.float64)
+    k = linear[0, 0]
+    if k > 0 and np.array_equal(linear, k * _EYE3):  # a uniform scale: normals stay as they are
+        return dataclasses.replace(prim, positions=np.asarray(prim.positions, dtype=np.float64) * k)
     positions = np.asarray(prim.positions, dtype=np.float64) @ linear.T
     normals = prim.normals
     if normals is not None:
