@@ -75,14 +75,18 @@ class _State:
 
 # ----------------------------------------------------------------- disassembler
 
-def disassemble(cg: CompressedGeometry | bytes) -> list[str]:
-    """The command listing of a stream (raises FormatError like the decoder)."""
+def disassemble(cg: CompressedGeometry | bytes, comments: bool = True) -> list[str]:
+    """The command listing of a stream (raises FormatError like the decoder).
+
+    `comments=False` leaves out the `; ...` notes (replacement-code names and the
+    positions vertices and references produce), about half the text."""
     data = cg.data if isinstance(cg, CompressedGeometry) else bytes(cg)
-    return _Disassembler(data).run()
+    return _Disassembler(data, comments).run()
 
 
 class _Disassembler:
-    def __init__(self, data: bytes):
+    def __init__(self, data: bytes, comments: bool = True):
+        self.comments = comments
         self.r = BitReader(data)
         self.st = _State()
         self.pos = [0, 0, 0]
@@ -191,7 +195,8 @@ class _Disassembler:
             if rm & 1:
                 self.top = (self.top + 1) & 15
                 self.buffer[self.top] = list(self.pos)
-            comment = f"  ; {REP_NAMES[rm >> 1]} -> ({self.pos[0]},{self.pos[1]},{self.pos[2]})"
+            comment = f"  ; {REP_NAMES[rm >> 1]} -> ({self.pos[0]},{self.pos[1]},{self.pos[2]})" \
+                if self.comments else ""
             self.lines.append(" + ".join(texts) + comment)
             return h, h_at
         nxt_at = r.pos
@@ -204,8 +209,9 @@ class _Disassembler:
             index = (header >> 1) & 15
             rep = ((header & 1) << 1) | r.read(1, "reference rep")
             self.pos = list(self.buffer[(self.top - index) & 15])
-            self.lines.append(f"ref {index} rep={rep}  ; {REP_NAMES[rep]} -> "
-                              f"({self.pos[0]},{self.pos[1]},{self.pos[2]})")
+            comment = f"  ; {REP_NAMES[rep]} -> ({self.pos[0]},{self.pos[1]},{self.pos[2]})" \
+                if self.comments else ""
+            self.lines.append(f"ref {index} rep={rep}" + comment)
         elif header >> 3 == 3:
             b = r.read(3, "SET_STATE body")
             self.st.bnv, self.st.bcv, self.st.cap = header & 1, (b >> 2) & 1, (b >> 1) & 1

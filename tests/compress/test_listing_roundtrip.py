@@ -28,6 +28,7 @@ def test_golden_round_trip(name):
     assert assemble(lines) == data
     if len(data) < 50_000:
         assert assemble(_strip(lines)) == data
+        assert disassemble(data, comments=False) == _strip(lines)
         # the positions the listing reports are the decoder's
         d = decode_bytes(data, events=True)
         reported = [tuple(int(c) for c in m.group(1).split(","))
