@@ -82,16 +82,20 @@ def geometry_stats(scene) -> dict:
     from ..model.operators import TRANSFORM_OPERATORS
     from ..model import animation
 
-    decoded: dict[tuple, object] = {}
+    decoded: dict[tuple, tuple] = {}     # stream content -> (DecodedGeometry or None,)
+    by_object: dict[int, tuple] = {}     # id(CompressedGeometry) -> the same
 
     def decode(geom):
         # Streams are decoded once per distinct content (files repeat shared geometry), and
         # the Geom's transform composes into the walk's matrix, as decode_geom would apply it.
         cg = geom.geometry
-        key = (bytes(cg.data), int(cg.buffer_type), int(cg.data_present), tuple(cg.version))
-        if key not in decoded:
-            decoded[key] = cg.decode() if cg.data else None
-        return decoded[key]
+        hit = by_object.get(id(cg))
+        if hit is None:
+            key = (bytes(cg.data), int(cg.buffer_type), int(cg.data_present), tuple(cg.version))
+            if key not in decoded:
+                decoded[key] = (cg.decode() if cg.data else None,)
+            hit = by_object[id(cg)] = decoded[key]
+        return hit[0]
 
     triangles = lines = points = 0
     for node, _ in _walk(scene):
@@ -106,6 +110,7 @@ def geometry_stats(scene) -> dict:
     origin = hroots[0].position if hroots else None
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
+    placed: dict[int, tuple] = {}  # id(decoded stream) -> (decoded, world matrices of its Geoms)
     # (node, matrix of its parent frame, parameter substitutions, instancing depth)
     stack = []
     for root in reversed(scene.roots):
@@ -121,10 +126,7 @@ def geometry_stats(scene) -> dict:
         if isinstance(node, Geom):
             d = decode(node)
             if d is not None and len(d.positions):
-                w = m @ node.transform.to_matrix()
-                p = d.positions @ w[:3, :3].T + w[:3, 3]
-                lo = np.minimum(lo, p.min(axis=0))
-                hi = np.maximum(hi, p.max(axis=0))
+                placed.setdefault(id(d), (d, []))[1].append(m @ node.transform.to_matrix())
             continue
         kids = list(getattr(node, "children", None) or [])
         if not kids and not isinstance(node, Instance):
@@ -145,6 +147,15 @@ def geometry_stats(scene) -> dict:
                 m = m @ animation.operator_transform(op, animation.alpha(op, 0.0)).to_matrix()
         for kid in reversed(kids):
             stack.append((kid, m, subst, depth))
+    # Every placement of a stream at once: (k, 3, 3) x (n, 3) in chunks of ~1M points.
+    for d, matrices in placed.values():
+        pts = d.positions
+        step = max(1, 1_000_000 // len(pts))
+        for start in range(0, len(matrices), step):
+            w = np.stack(matrices[start:start + step])
+            p = np.einsum("kij,nj->kni", w[:, :3, :3], pts) + w[:, None, :3, 3]
+            lo = np.minimum(lo, p.min(axis=(0, 1)))
+            hi = np.maximum(hi, p.max(axis=(0, 1)))
     bounds = None
     if np.all(np.isfinite(lo)):
         bounds = {"min": [float(v) for v in lo], "max": [float(v) for v in hi]}
