@@ -44,8 +44,12 @@ class Piece:
     body: str             # body bits
 
 
+_BIN_FORMATS = [f"0{n}b" for n in range(65)]
+
+
 def _bin(value: int, n: int) -> str:
-    return format(value & ((1 << n) - 1), f"0{n}b") if n > 0 else ""
+    """The low n bits of value as '0'/'1' text, MSB first."""
+    return format(value & ((1 << n) - 1), _BIN_FORMATS[n]) if n > 0 else ""
 
 
 def _tag_text(tag_bits: str) -> str:
