@@ -59,12 +59,14 @@ def _grid_triangles(rows, cols):
 
 
 def _median_time(fn, repeat):
-    times = []
+    """(median wall seconds, median CPU seconds of the whole process -- all threads, llvmpipe's too, result)."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         out = fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), out
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    return (statistics.median(walls), statistics.median(cpus)), out
 
 
 def bench(name, p, t, n, camera, repeat, peer):
@@ -76,14 +78,14 @@ def bench(name, p, t, n, camera, repeat, peer):
     first = time.perf_counter() - start
     ours, result = _median_time(lambda: render(frame, camera, W, H), repeat)
     ours4, _ = _median_time(lambda: render(frame, camera, W, H, samples=4), max(1, repeat // 2))
-    row = {"scene": name, "triangles": len(t), "hwtool_first_s": first, "hwtool_s": ours, "hwtool_4spp_s": ours4}
+    row = {"scene": name, "triangles": len(t), "hwtool_first_s": first, "hwtool": ours, "hwtool_4spp": ours4}
     if peer is not None:
         kwargs = dict(normals=n, colors=np.full((len(p), 3), 0.8), light_dir=LIGHT, ambient=(0.1, 0.1, 0.1), lit=True)
         peer.render(p, t, camera, W, H, **kwargs)  # warm: shader compiled
         gl, (color, depth) = _median_time(lambda: peer.render(p, t, camera, W, H, **kwargs), repeat)
         draw = peer.prepared(p, t, camera, W, H, **kwargs)
         gl_draw, _ = _median_time(draw, repeat)
-        row.update(llvmpipe_s=gl, llvmpipe_draw_s=gl_draw,
+        row.update(llvmpipe=gl, llvmpipe_draw=gl_draw,
                    coverage_agreement=float(((result.depth < 1) == (depth < 1)).mean()))
     return row
 
@@ -98,8 +100,10 @@ def main():
         peer = GLPeer() if renderer else None
     except ImportError:
         renderer, peer = None, None
+    import os
     import numba
-    print(f"# numba {numba.__version__}, {numba.get_num_threads()} threads; GL renderer: {renderer or 'absent'}")
+    print(f"# numba {numba.__version__}, {numba.get_num_threads()} threads; GL renderer: {renderer or 'absent'}; "
+          f"load average {os.getloadavg()[0]:.1f}")
     rows = []
     p, t, n = uv_sphere()
     rows.append(bench("sphere", p, t, n, fit_bounds(p.min(0), p.max(0), aspect=W / H), args.repeat, peer))
@@ -107,15 +111,21 @@ def main():
     cam = Camera(eye=(0.0, 260.0, 620.0), rotation=look_rotation((0.0, -0.45, -1.0)), fov_y=60.0,
                  near=50.0, far=2000.0)
     rows.append(bench("terrain", p, t, n, cam, args.repeat, peer))
-    print("| scene | triangles | hwtool first | hwtool warm | hwtool 4 spp | llvmpipe (upload+draw+read) | "
-          "llvmpipe (draw+read) | ratio hwtool/llvmpipe | coverage agreement |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| scene | triangles | hwtool first | hwtool warm, wall / CPU | hwtool 4 spp, wall / CPU | "
+          "llvmpipe upload+draw+read, wall / CPU | llvmpipe draw+read, wall / CPU | wall ratio | CPU ratio | "
+          "coverage agreement |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    fmt = "{0[0]:.3f} / {0[1]:.3f} s".format
     for r in rows:
-        gl = r.get("llvmpipe_s")
-        print(f"| {r['scene']} | {r['triangles']:,} | {r['hwtool_first_s']:.3f} s | {r['hwtool_s']:.3f} s | "
-              f"{r['hwtool_4spp_s']:.3f} s | " + (f"{gl:.3f} s | {r['llvmpipe_draw_s']:.3f} s | "
-                                                  f"{r['hwtool_s'] / gl:.2f} | {r['coverage_agreement']:.4%} |"
-                                                  if gl else "- | - | - | - |"))
+        line = (f"| {r['scene']} | {r['triangles']:,} | {r['hwtool_first_s']:.3f} s | {fmt(r['hwtool'])} | "
+                f"{fmt(r['hwtool_4spp'])} | ")
+        if "llvmpipe" in r:
+            gl = r["llvmpipe"]
+            line += (f"{fmt(gl)} | {fmt(r['llvmpipe_draw'])} | {r['hwtool'][0] / gl[0]:.2f} | "
+                     f"{r['hwtool'][1] / gl[1]:.2f} | {r['coverage_agreement']:.4%} |")
+        else:
+            line += "- | - | - | - | - |"
+        print(line)
     if peer is not None:
         peer.release()
 
