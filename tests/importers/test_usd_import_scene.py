@@ -287,3 +287,22 @@ def test_world_transforms_follow_pxr_over_the_clip(name):
     assert worst_a <= 0.5
     animated = {p.GetName() for p in prims if UsdGeom.Xformable(p).TransformMightBeTimeVarying()}
     assert animated and animated <= compared
+
+
+def test_obj_and_usd_conversions_are_deterministic_across_hash_seeds(tmp_path):
+    import hashlib
+    import os
+
+    from .test_obj_import import OBJ
+
+    inputs = [OBJ / "assimp/spider/spider.obj",
+              USD / "usd-wg/full_assets/Vehicles/USD_Mini_Car_Kit/assets/wheels/wheelVariants.usda"]
+    for src in inputs:
+        digests = set()
+        for seed in ("1", "2"):
+            out = tmp_path / f"{src.stem}-{seed}.hwb"
+            env = {**os.environ, "PYTHONHASHSEED": seed}
+            subprocess.run([sys.executable, "-m", "hwtool", "-q", "convert", str(src), "-o", str(out),
+                            "--allow-external"], check=True, env=env, capture_output=True, timeout=300)
+            digests.add(hashlib.sha256(out.read_bytes()).hexdigest())
+        assert len(digests) == 1, src.name
