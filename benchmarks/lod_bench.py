@@ -29,13 +29,14 @@ ROOT = Path(__file__).resolve().parent.parent
 LEVELS = (0.5, 0.25, 0.1)
 
 
-def timed(cmd: list[str]) -> tuple[float, float, str]:
-    """(wall seconds, peak RSS MiB, stdout) of one command under /usr/bin/time -v."""
+def timed(cmd: list[str]) -> tuple[float, float, float, str]:
+    """(wall s, CPU s, peak RSS MiB, stdout) of one command under /usr/bin/time -v."""
     start = time.perf_counter()
     run = subprocess.run(["/usr/bin/time", "-v", *cmd], capture_output=True, text=True, check=True)
     wall = time.perf_counter() - start
     peak = float(re.search(r"Maximum resident set size \(kbytes\): (\d+)", run.stderr).group(1)) / 1024
-    return wall, peak, run.stdout
+    cpu = sum(float(re.search(rf"{k} time \(seconds\): ([0-9.]+)", run.stderr).group(1)) for k in ("User", "System"))
+    return wall, cpu, peak, run.stdout
 
 
 def glb_triangles(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -45,8 +46,8 @@ def glb_triangles(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
 
 
-def _build_lods_seconds(source: Path) -> float:
-    """Seconds inside build_lods alone (simplify + measure + encode the levels), in process."""
+def _build_lods_seconds(source: Path) -> tuple[float, float]:
+    """(wall, CPU) seconds inside build_lods alone (simplify + measure + encode the levels)."""
     from hwtool.api import read_scene
     from hwtool.diagnostics import Diagnostics
     from hwtool.optimize.lod import build_lods
@@ -54,9 +55,9 @@ def _build_lods_seconds(source: Path) -> float:
 
     options = ConvertOptions(lod=(1.0, *LEVELS))
     scene = read_scene(source, options, Diagnostics(echo=False))
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     build_lods(scene, options, Diagnostics(echo=False))
-    return time.perf_counter() - start
+    return time.perf_counter() - start, time.process_time() - cpu
 
 
 def main() -> int:
@@ -79,25 +80,28 @@ def main() -> int:
     cmd = [sys.executable, "-m", "hwtool", "convert", str(source), "-o", str(work / "lod.hwb"),
            "--lod", "1," + ",".join(map(str, LEVELS)), "--json"]
     subprocess.run(cmd, capture_output=True, check=True)          # warm numba's on-disk caches
-    wall, peak, out = timed(cmd)
+    wall, cpu, peak, out = timed(cmd)
     report = json.loads(out)
     levels = report["stats"]["lod"]["meshes"][0]["levels"][1:]
-    results["hwtool"] = {"wall_s": round(wall, 2), "peak_mib": round(peak),
-                         "build_lods_s": round(_build_lods_seconds(source), 2),
+    lods_wall, lods_cpu = _build_lods_seconds(source)
+    results["hwtool"] = {"wall_s": round(wall, 2), "cpu_s": round(cpu, 2), "peak_mib": round(peak),
+                         "build_lods_wall_s": round(lods_wall, 2), "build_lods_cpu_s": round(lods_cpu, 2),
                          "levels": [{"fraction": lv["fraction"], "triangles": lv["triangles"],
                                      "error_pct_diag": round(100 * lv["error_fraction_of_diagonal"], 3)}
                                     for lv in levels]}
     if Path(args.gltfpack).exists():
-        total_wall, max_peak, packs = 0.0, 0.0, []
+        total_wall, total_cpu, max_peak, packs = 0.0, 0.0, 0.0, []
         for f in LEVELS:
             target = work / f"pack_{f}.glb"
-            wall, peak, _ = timed([args.gltfpack, "-i", str(source), "-o", str(target), "-si", str(f), "-noq"])
+            wall, cpu, peak, _ = timed([args.gltfpack, "-i", str(source), "-o", str(target), "-si", str(f), "-noq"])
             total_wall += wall
+            total_cpu += cpu
             max_peak = max(max_peak, peak)
             p, t = glb_triangles(target)
             packs.append({"fraction": f, "triangles": int(len(t)),
                           "error_pct_diag": round(100 * hausdorff(full_p, full_t, p, t) / diagonal, 3)})
-        results["gltfpack"] = {"wall_s": round(total_wall, 2), "peak_mib": round(max_peak), "levels": packs}
+        results["gltfpack"] = {"wall_s": round(total_wall, 2), "cpu_s": round(total_cpu, 2),
+                               "peak_mib": round(max_peak), "levels": packs}
     print(json.dumps(results, indent=1))
     return 0
 

@@ -84,7 +84,7 @@ class SurfaceDistance:
         k = min(CANDIDATES, self.tree.n)
         for start in range(0, len(query), chunk):
             q = query[start:start + chunk]
-            _, nearest = self.tree.query(q, k=k)
+            _, nearest = self.tree.query(q, k=k, workers=-1)
             nearest = nearest.reshape(len(q), k)
             out[start:start + chunk] = kernel(q, self.corners, self.owner[nearest])
         return out
