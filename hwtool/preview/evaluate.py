@@ -44,6 +44,7 @@ from ..model import (AvatarSoul, Colorer, ElementalOperator, EnvironmentProximit
 from ..model import animation
 from ..model.enums import AvatarCenter, LoadPolicy
 from ..model.node import children_of
+from ..model.walk import PATH_HEAD, PATH_TAIL
 from ..model.operators import TRANSFORM_OPERATORS
 from ..options import ConvertOptions
 from . import environment as envmod
@@ -88,7 +89,24 @@ class _Context:
     base_dir: Path | None = None
     links: tuple = ()  # resolved link targets on the way here (cycle guard)
     depth: int = 0
-    path: str = ""
+    trail: tuple | None = None  # (parent trail, label): the node path, built only when needed
+
+    def step(self, label: str, **changes) -> "_Context":
+        """The context one level down, at child `label`."""
+        return dataclasses.replace(self, depth=self.depth + 1, trail=(self.trail, label), **changes)
+
+    @property
+    def path(self) -> str:
+        """``/Root/Arm/Geom``, shortened in the middle when very deep (as model.walk does)."""
+        labels, t = [], self.trail
+        while t is not None:
+            t, label = t
+            labels.append(label)
+        labels.reverse()
+        if len(labels) > PATH_HEAD + PATH_TAIL + 1:
+            skipped = len(labels) - PATH_HEAD - PATH_TAIL
+            labels = labels[:PATH_HEAD] + [f"...{skipped} more..."] + labels[-PATH_TAIL:]
+        return "/" + "/".join(labels)
 
 
 def _translation(v) -> np.ndarray:
@@ -143,7 +161,7 @@ class Evaluator:
         stack = []
         for i in range(len(roots) - 1, -1, -1):
             stack.append((roots[i], np.eye(4), _Context(root=i, base_dir=self.base_dir,
-                                                        path=f"/{roots[i].name or 'HRoot'}")))
+                                                        trail=(None, roots[i].name or "HRoot"))))
         visited = 0
         while stack:
             node, m, ctx = stack.pop()
@@ -225,8 +243,7 @@ class Evaluator:
         for i in reversed(list(shown)):
             child = children[i]
             label = child.name or getattr(child, "KIND", type(child).__name__)
-            stack.append((child, m, dataclasses.replace(ctx, depth=ctx.depth + 1,
-                                                       path=f"{ctx.path}/{label}")))
+            stack.append((child, m, ctx.step(label)))
 
     def _instance(self, node: Instance, ctx):
         proto = node.prototype
@@ -380,9 +397,8 @@ class Evaluator:
             return
         for root in reversed([r for r in scene.roots if isinstance(r, HRoot)]):
             rm = lm @ _translation(root.position.to_floats())
-            stack.append((root, rm, dataclasses.replace(
-                ctx, scope=(), color=None, opacity=None, substitute=(), base_dir=path.parent,
-                links=ctx.links + (path,), depth=ctx.depth + 1, path=f"{ctx.path}/{path.name}")))
+            stack.append((root, rm, ctx.step(path.name, scope=(), color=None, opacity=None, substitute=(),
+                                             base_dir=path.parent, links=ctx.links + (path,))))
 
 
 @dataclasses.dataclass

@@ -177,3 +177,20 @@ def test_roots_are_placed_relative_to_the_viewers_root():
     camera = ev.viewpoints(0.0)[0].camera()
     (mesh,) = ev.frame(0.0, camera).meshes
     assert np.allclose(mesh.positions.mean(axis=0), (0, 0, 300.25), atol=1e-3)
+
+
+def test_deep_chains_are_walked_without_recursion_and_capped():
+    from hwtool.diagnostics import Diagnostics
+    from hwtool.options import ConvertOptions, Limits
+
+    leaf = geom(quad_arrays(), name="leaf")
+    node = leaf
+    for _ in range(3000):
+        node = Group(children=[node], transform=GenOri(translation=(0.01, 0, 0)))
+    ev = Evaluator(world(node))
+    (mesh,) = ev.frame(0.0).meshes
+    assert np.isclose(mesh.positions[:, 0].mean(), 30.0, atol=1e-3)
+    assert "more..." in mesh.name  # the path is shortened in the middle
+    diag = Diagnostics(echo=False)
+    capped = Evaluator(world(node), options=ConvertOptions(limits=Limits(max_depth=1000)), diag=diag)
+    assert capped.frame(0.0).meshes == [] and [i.code for i in diag.warnings] == ["HW-W-PREVIEW-DEPTH"]
