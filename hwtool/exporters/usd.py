@@ -165,9 +165,11 @@ class _UsdWriter:
         if node.primitives:
             self.mesh_use(node, prim_path, names)
         if node.light is not None:
-            self.light(node, prim_path.AppendChild(_unique(node.name + "_light", names)), own=False)
+            name = node.light.name or f"{node.name}_light"
+            self.light(node, prim_path.AppendChild(_unique(name, names)), own=False)
         if node.camera is not None:
-            self.camera(node, prim_path.AppendChild(_unique(node.name + "_camera", names)), own=False)
+            name = node.camera.name or f"{node.name}_camera"
+            self.camera(node, prim_path.AppendChild(_unique(name, names)), own=False)
         for child in node.children:
             self.node(child, prim_path, names)
 

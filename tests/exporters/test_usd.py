@@ -110,3 +110,24 @@ def test_usda_is_deterministic(tmp_path):
     usd.write(scenes.showcase(), a, None, Diagnostics(echo=False))
     usd.write(scenes.showcase(), b, None, Diagnostics(echo=False))
     assert a.read_text().replace("a_0.png", "X") == b.read_text().replace("b_0.png", "X")
+
+
+def test_hwtool_reads_its_usd_back(tmp_path):
+    """USD out -> USD in: meshes, transform operators, the LOD, lights and the camera come back."""
+    from hwtool.api import read_scene
+    from hwtool.model import LOD, Light, PPath, PRPath, RPath, Scaler, TeleportTarget, children_of
+
+    path = tmp_path / "showcase.usda"
+    usd.write(scenes.showcase(), path, None, Diagnostics(echo=False))
+    scene = read_scene(path, None, Diagnostics(echo=False))
+    kinds: dict[str, list[str]] = {}
+    stack = list(scene.roots)
+    while stack:
+        node = stack.pop()
+        kinds.setdefault(type(node).__name__, []).append(node.name)
+        stack.extend(children_of(node))
+    assert any(k in kinds for k in (RPath.__name__, PRPath.__name__))
+    assert PRPath.__name__ in kinds or PPath.__name__ in kinds
+    assert Scaler.__name__ in kinds and LOD.__name__ in kinds
+    assert sorted(kinds[Light.__name__]) == ["fill", "spot", "sun"]
+    assert kinds[TeleportTarget.__name__] == ["camera"]
