@@ -33,6 +33,7 @@ E_SHORT_STRIP = 5
 E_BAD_ENTRY = 6
 E_EMPTY_SLOT = 7
 E_CAPACITY = 8          # output arrays too small: call again with max_events(nbits)
+E_SHORT_POSITION = 9    # position subcommand under 3 bits: rep/mbp cannot follow it (Java 3D fails)
 
 # command kinds of the 8-bit header (section 3)
 K_VERTEX, K_NORMAL, K_COLOR, K_MESHREF, K_STATE, K_TABLE, K_PASS, K_NOOP, K_EOS, K_SKIP8, K_RESERVED = range(11)
@@ -209,11 +210,11 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                 status, err_bit = st, header_bit
                 break
             length = tl + 3 * n
-            if length >= 6:
-                body_len = 3 + length - 6
-            else:
-                spare = 6 - length
-                body_len = 3 - spare if spare < 3 else 0
+            if length < 3:
+                status, err_bit = E_SHORT_POSITION, header_bit
+                break
+            # a subcommand under 6 bits leaves header bits that start rep/mbp (section 4)
+            body_len = 3 + length - 6
             if pos + body_len > nbits:
                 status, err_bit = E_TRUNCATED, pos
                 break
@@ -222,10 +223,7 @@ def decode_stream(data, nbits, buffer_type, cap_events):
                 sbody = pos + 3
             else:
                 spare = 6 - length
-                if spare < 3:
-                    rm = ((h6 & ((1 << spare) - 1)) << (3 - spare)) | _bits(data, pos, 3 - spare)
-                else:
-                    rm = (h6 >> (spare - 3)) & 7
+                rm = ((h6 & ((1 << spare) - 1)) << (3 - spare)) | _bits(data, pos, 3 - spare)
                 sbody = pos
             dx = _signed(_sub(data, h6, length, sbody, tl, n), n) << sh
             dy = _signed(_sub(data, h6, length, sbody, tl + n, n), n) << sh

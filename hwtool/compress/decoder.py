@@ -41,6 +41,8 @@ ERRORS = {
     5: ("HW-E-CG-SHORT-STRIP", "triangle strip ends with fewer than three vertices"),
     6: ("HW-E-CG-TABLE-ENTRY", "Huffman table entry shifts by more than its data length"),
     7: ("HW-E-CG-EMPTY-SLOT", "mesh buffer reference to a slot nothing was pushed into"),
+    9: ("HW-E-CG-SHORT-POSITION", "position subcommand shorter than 3 bits (no room for rep/mbp; "
+                                  "Java 3D fails on it too)"),
 }
 
 SUPPORTED_MAJOR, SUPPORTED_MINOR = 1, 0

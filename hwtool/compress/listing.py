@@ -19,7 +19,8 @@ embeds the listing.  Grammar (one command per line, `key=value` fields):
     pass 0x123456 0x89abcdef | eos | skip8 0x00 | reserved 0x02
     tail 0x01                               the last header, never executed
 
-`spare=bits` on a subcommand keeps header bits a short subcommand leaves unused.
+`spare=bits` on a normal or color keeps header bits a subcommand under 6 bits leaves
+unused (a short position's free header bits hold rep/mbp instead).
 Errors in a listing are FormatError with line:column.
 """
 
@@ -137,18 +138,14 @@ class _Disassembler:
         rm = None
         spare_bits = ""
         if kind == "vertex":
+            if length < 3:
+                self._fail("position subcommand shorter than 3 bits (no room for rep/mbp; Java 3D fails "
+                           "on it too)", "HW-E-CG-SHORT-POSITION", header_at)
             if length >= 6:
                 rm = r.read(3, "vertex rep/mbp")
             else:
                 spare = 6 - length
-                low = h6 & ((1 << spare) - 1)
-                if spare < 3:
-                    rm = (low << (3 - spare)) | r.read(3 - spare, "vertex rep/mbp")
-                else:
-                    rm = low >> (spare - 3)
-                    ignored = spare - 3
-                    if low & ((1 << ignored) - 1):
-                        spare_bits = _bin(low & ((1 << ignored) - 1), ignored)
+                rm = ((h6 & ((1 << spare) - 1)) << (3 - spare)) | r.read(3 - spare, "vertex rep/mbp")
         elif length < 6 and h6 & ((1 << (6 - length)) - 1):
             spare_bits = _bin(h6 & ((1 << (6 - length)) - 1), 6 - length)
         if length >= 6:
@@ -460,14 +457,13 @@ class _Assembler:
             rep = self.number(f.get("rep", ""), "rep", 0, 3)
             mbp = self.number(f.get("mbp", ""), "mbp", 0, 1)
             rm = _bin(rep, 2) + _bin(mbp, 1)
+            if spare:
+                self.fail("no spare bits in a vertex: rep/mbp fill the header")
+            if len(s) < 3:
+                self.fail("position subcommand shorter than 3 bits (no room for rep/mbp)")
             if len(s) >= 6:
-                if spare:
-                    self.fail("spare bits exist only for subcommands shorter than 6 bits")
                 return s[:6], rm + s[6:]
-            room = 6 - len(s)
-            if room > 3 and len(spare) != room - 3 and spare:
-                self.fail(f"spare needs {room - 3} bits")
-            combined = s + rm + (spare or "0" * max(0, room - 3))
+            combined = s + rm          # rep/mbp start in the header bits S leaves free
             return combined[:6], combined[6:]
         if len(s) >= 6:
             if spare:

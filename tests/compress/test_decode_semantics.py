@@ -164,6 +164,17 @@ def test_malformed_semantics(lines, code, bit):
         assert e.value.where == f"bit {bit}"
 
 
+def test_position_subcommand_under_3_bits_is_rejected():
+    # tag 00 with 0-bit components: rep/mbp would not fit the header (Java 3D fails as well)
+    head = assemble(["nop 0 implicit", "state bnv=0 bcv=0 cap=0 rnt=0 rct=0 tex=0",
+                     "table position tag=00 rel len=1 shift=1", "nop 4", "tail 0x40"])
+    with pytest.raises(FormatError) as e:
+        decode_bytes(head + bytes(4))
+    assert e.value.code == "HW-E-CG-SHORT-POSITION" and e.value.where == "bit 47"
+    with pytest.raises(FormatError):
+        disassemble(head + bytes(4))
+
+
 def test_undefined_tag_and_bad_table():
     # 0xbf = SET_COLOR with tag 111111; as the last header it is never executed ...
     prefix = assemble(["nop 0 implicit", "state bnv=0 bcv=0 cap=0 rnt=0 rct=0 tex=0", "tail 0xbf"])

@@ -135,6 +135,13 @@ def test_listing_errors_name_the_line():
     assert e.value.where == "3:1" and "does not fit" in e.value.message
     with pytest.raises(FormatError):
         assemble(["state bnv=0", "tail 0x01"])
+    short = ["nop 0 implicit", "table position tag=00 rel len=1 shift=0"]
+    with pytest.raises(FormatError) as e:        # a 5-bit subcommand leaves no spare bits after rep/mbp
+        assemble(short + ["vertex tag=00 rep=3 mbp=1 d=-1,0,-1 spare=1", "tail 0x01"])
+    assert "no spare bits" in e.value.message
+    with pytest.raises(FormatError):
+        assemble(["nop 0 implicit", "table position tag=00 rel len=1 shift=1",
+                  "vertex tag=00 rep=3 mbp=1 d=0,0,0", "tail 0x01"])
     with pytest.raises(FormatError):
         assemble(["nop 0 implicit", "vertex tag=1 rep=1 mbp=1 d=0,0,0", "tail 0x01"])
     assert assemble([]) == b"" and disassemble(b"") == []
