@@ -376,10 +376,17 @@ class _UsdReader:
             v = attr.Get(self.rest_time) if attr else None
             return default if v is None else v
 
-        color = tuple(float(c) for c in get(api.GetColorAttr(), (1.0, 1.0, 1.0)))
+        color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0)), dtype=np.float64)
         intensity = float(get(api.GetIntensityAttr(), 1.0)) * 2.0 ** float(get(api.GetExposureAttr(), 0.0))
+        # USD's emission is color x intensity (Blender writes dim colours with big intensities);
+        # hand scenebuild that product as a unit-peak colour and the peak as the intensity
+        emitted = np.clip(color * intensity, 0.0, None)
+        peak = float(emitted.max()) if np.all(np.isfinite(emitted)) else 0.0
+        if peak > 0:
+            color, intensity = emitted / peak, peak
         kind = prim.GetTypeName()
-        light = SourceLight(name=prim.GetName(), color=color, intensity=intensity)
+        light = SourceLight(name=prim.GetName(), color=tuple(float(c) for c in color),
+                            intensity=intensity)
         shaping = UsdLux.ShapingAPI(prim) if prim.HasAPI(UsdLux.ShapingAPI) else None
         cone = float(get(shaping.GetShapingConeAngleAttr(), 90.0)) if shaping else 180.0
         if kind == "DistantLight":

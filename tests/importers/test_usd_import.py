@@ -552,3 +552,11 @@ def Mesh "m" {
     p = src.roots[0].mesh.primitives[0]
     assert np.all(np.isfinite(p.colors)) and np.all(np.isfinite(p.texcoords))
     assert p.colors.max() <= 1.0 and "HW-W-USD-PRIMVAR" in codes(diag)
+
+
+def test_light_emission_is_color_times_intensity():
+    src, _ = load(USD / "tinyusdz/models/texture-cat-plane.usdz")
+    light = next(n.light for n in nodes(src) if n.light)
+    # color 0.0509 x intensity 683: the emission 34.7 becomes a unit colour of that intensity
+    assert light.color == pytest.approx((1.0, 1.0, 1.0))
+    assert light.intensity == pytest.approx(0.05087609 * 683.0134887695312, rel=1e-6)
