@@ -29,7 +29,7 @@ import numpy as np
 from ..model import Clip, Fade, Fog, Light, Sky, BackgroundRamp, BackgroundTexture
 from ..model.enums import DistancePolicy, LightType, World
 from .camera import NOMINAL_SCREEN_DISTANCE
-from .frame import DEFAULT_BACKGROUND, DepthCue, Environment, LightSource
+from .frame import DepthCue, Environment, LightSource
 
 HEADLIGHT = LightSource("directional", color=(1.0, 1.0, 1.0), direction=(0.4, -0.5, -1.0),
                         number=0, eye_fixed=True)

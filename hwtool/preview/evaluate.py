@@ -39,7 +39,7 @@ import numpy as np
 from ..diagnostics import Diagnostics
 from ..errors import LimitError
 from ..model import (AvatarSoul, Colorer, ElementalOperator, EnvironmentProximitySphere, Flags, Geom,
-                     Group, HRoot, Instance, Link, LOD, Material, Movie, Opacator, Prototype, Scene, Sound,
+                     Group, HRoot, Instance, Link, LOD, Material, Movie, Opacator, Prototype, Scene,
                      TeleportTarget, Text, Texture, TLoop)
 from ..model import animation
 from ..model.enums import AvatarCenter, LoadPolicy
