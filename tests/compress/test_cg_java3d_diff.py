@@ -29,20 +29,28 @@ TABLES = ["table position tag=0 rel len=5 shift=0", "table position tag=10 rel l
 
 ALT_TABLES = ["table position tag=- rel len=12 shift=3", "table normal tag=- abs len=6 shift=2",
               "table color tag=- rel len=8 shift=0"]
+# subcommands shorter than 6 bits (rep/mbp or ignored bits in the header); no short RGBA
+# colors: Java 3D's decoder drops their alpha (docs/compressed-geometry-notes.md)
+SHORT_TABLES = ["table position tag=- rel len=1 shift=0", "table normal tag=- rel len=2 shift=0",
+                "table color tag=0 rel len=1 shift=0", "table color tag=1 rel len=8 shift=0"]
+TABLE_SETS = [TABLES, ALT_TABLES, SHORT_TABLES]
 
 
 def random_listing(rng: np.random.Generator):
     """A random listing; state and tables may change mid-stream."""
     st = {"bnv": int(rng.integers(2)), "bcv": int(rng.integers(2))}
     st["cap"] = int(st["bcv"] and rng.integers(2))
-    alt = [False]
+    mode = [0]              # which TABLE_SETS entry is in force
     lines = [f"state bnv={st['bnv']} bcv={st['bcv']} cap={st['cap']} rnt=0 rct=0 tex=0", *TABLES]
     seen = {"bnv": st["bnv"], "bcv": st["bcv"], "cap": st["cap"]}
     pushes = 0
 
     def normal():
-        if alt[0]:
+        if mode[0] == 1:
             return f"normal tag=- sex={rng.integers(6)} oct={rng.integers(8)} uv={4 * rng.integers(8)},{4 * rng.integers(8)}"
+        if mode[0] == 2:
+            spare = f" spare={rng.integers(4):02b}"
+            return f"normal tag=- duv={rng.integers(-2, 2)},{rng.integers(-2, 2)}" + spare
         if rng.random() < 0.5:
             return f"normal tag=0 duv={rng.integers(-4, 4)},{rng.integers(-4, 4)}"
         if rng.random() < 0.2:
@@ -52,15 +60,22 @@ def random_listing(rng: np.random.Generator):
 
     def color():
         k = 4 if st["cap"] else 3
-        if alt[0]:
+        if mode[0] == 1:
             return "color tag=- d=" + ",".join(str(rng.integers(-128, 128)) for _ in range(k))
+        if mode[0] == 2:
+            if k == 3 and rng.random() < 0.7:
+                return "color tag=0 d=" + ",".join(str(rng.integers(-1, 1)) for _ in range(k)) + \
+                    f" spare={rng.integers(4):02b}"
+            return "color tag=1 d=" + ",".join(str(rng.integers(-128, 128)) for _ in range(k))
         if rng.random() < 0.5:
             return "color tag=0 d=" + ",".join(str(rng.integers(-16, 16)) for _ in range(k))
         return "color tag=1 abs=" + ",".join(str(rng.integers(0, 32768)) for _ in range(k))
 
     def position(rep, mbp):
-        if alt[0]:
+        if mode[0] == 1:
             return f"vertex tag=- rep={rep} mbp={mbp} d=" + ",".join(str(8 * rng.integers(-256, 256)) for _ in range(3))
+        if mode[0] == 2:
+            return f"vertex tag=- rep={rep} mbp={mbp} d=" + ",".join(str(rng.integers(-1, 1)) for _ in range(3))
         kind = rng.integers(3)
         if kind == 0:
             return f"vertex tag=11 rep={rep} mbp={mbp} abs=" + ",".join(str(rng.integers(-32768, 32768)) for _ in range(3))
@@ -75,9 +90,9 @@ def random_listing(rng: np.random.Generator):
             for k in st:
                 seen[k] |= st[k]
             lines.append(f"state bnv={st['bnv']} bcv={st['bcv']} cap={st['cap']} rnt=0 rct=0 tex=0")
-        if rng.random() < 0.15:                        # redefine every table with one 0-bit tag
-            alt[0] = not alt[0]
-            lines.extend(ALT_TABLES if alt[0] else TABLES)
+        if rng.random() < 0.25:                        # redefine the tables
+            mode[0] = int(rng.integers(3))
+            lines.extend(TABLE_SETS[mode[0]])
         for i in range(int(rng.integers(3, 8))):
             if i == 0:
                 rep = int(rng.integers(2))          # a restart
