@@ -10,7 +10,9 @@ is wrong for concave polygons: it makes triangles outside the outline.  So:
 - larger convex polygons are fanned, vectorized per polygon size;
 - larger concave polygons are ear-clipped in the plane of their Newell normal,
   one at a time; degenerate ones (zero area) fall back to a fan so no face is
-  silently lost.
+  silently lost, and so do ones above `EAR_CLIP_MAX_CORNERS` (ear clipping
+  costs up to n^3: a hostile 200,000-corner face would take days, a
+  degenerate 500-corner one takes seconds).
 
 Every triangle keeps the winding of its polygon (counter-clockwise front
 faces stay counter-clockwise).
@@ -19,6 +21,8 @@ faces stay counter-clockwise).
 from __future__ import annotations
 
 import numpy as np
+
+EAR_CLIP_MAX_CORNERS = 256
 
 
 def triangulate(face_sizes: np.ndarray, corner_positions: np.ndarray) -> np.ndarray:
@@ -104,6 +108,8 @@ def ear_clip(points: np.ndarray) -> np.ndarray:
     """Ear-clip one simple polygon (n, 3) in its own plane; (n-2, 3) local indices."""
     n = len(points)
     fan = np.stack([np.zeros(n - 2, np.int64), np.arange(1, n - 1), np.arange(2, n)], axis=1)
+    if n > EAR_CLIP_MAX_CORNERS:
+        return fan
     normal = _newell(points)
     length = np.linalg.norm(normal)
     if not np.isfinite(length) or length <= 1e-300:
