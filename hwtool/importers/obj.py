@@ -155,6 +155,9 @@ def _index(token: str, count: int, line: int, kind: str) -> int:
     if i == 0:
         raise FormatError(f"{kind} index 0 (OBJ indices start at 1)", code="HW-E-OBJ-INDEX",
                           where=at_line(line, 1))
+    if i > 2**62:  # beyond int64, so beyond any file; smaller ones are range-checked later
+        raise FormatError(f"{kind} index {token} is out of range", code="HW-E-OBJ-INDEX",
+                          where=at_line(line, 1))
     return i - 1
 
 
@@ -526,7 +529,7 @@ def resolve_reference(name: str, relative_to: Path, root: Path, allow_external: 
     candidate = (relative_to / text) if not Path(text).is_absolute() else Path(text)
     try:
         resolved = candidate.resolve()
-    except (OSError, RuntimeError) as exc:
+    except (OSError, RuntimeError, ValueError) as exc:  # ValueError: a NUL byte in the name
         return None, f"cannot resolve ({exc})"
     if not allow_external and not resolved.is_relative_to(root.resolve()):
         return None, "outside the input's folder (use --allow-external to read it)"
