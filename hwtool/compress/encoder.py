@@ -35,6 +35,7 @@ from .quantize import (EncodeError, quantize_colors, quantize_normals, quantize_
 
 TABLE_POSITION, TABLE_COLOR, TABLE_NORMAL = 0, 1, 2
 NORMAL_ABS_EXTRA = 6   # sextant + octant bits of an absolute normal
+RETABLE_BLOCK = 4096   # sent vertices per block where a table may be re-chosen
 
 
 @dataclass
@@ -104,23 +105,24 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
     base = np.where(sent_prev[:, None] >= 0, qpos[np.maximum(sent_prev, 0)], 0).astype(np.int64)
     pdelta = ((cur - base + 32768) & 0xFFFF) - 32768
     pcomp = pdelta >> pshift
-    pos_table, pos_tok = huffman.choose_tokens(np.maximum(huffman.signed_bits(pcomp), 1),
-                                               np.full(len(pcomp), -1), k=3, shift=pshift,
-                                               max_n=position_bits)
+    starts = _block_starts(len(sent_v))
+    pos_tables, pos_tok = huffman.choose_segment_tables(np.maximum(huffman.signed_bits(pcomp), 1),
+                                                        np.full(len(pcomp), -1), starts, k=3,
+                                                        shift=pshift, max_n=position_bits)
 
     present = DataPresent.NONE
     bnv = normals is not None
-    n_table = huffman.Table([], [], [])
+    n_tables = []
     n_tok = np.zeros(0, np.int64)
     n_fields = np.zeros((len(sent_v), 4), np.int64)
     if bnv:
         present |= DataPresent.NORMALS
-        n_table, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, sent_v, sent_prev)
+        n_tables, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, sent_v, sent_prev, starts)
 
     bcv = colors is not None or texcoords is not None
     cap = False
     tex = texcoords is not None
-    c_table = huffman.Table([], [], [])
+    c_tables = []
     c_tok = np.zeros(0, np.int64)
     c_comp = np.zeros((len(sent_v), 4), np.int64)
     ncomp = 0
@@ -144,16 +146,18 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
         cbase = np.where(sent_prev[:, None] >= 0, qcol[np.maximum(sent_prev, 0)], 0).astype(np.int64)
         cdelta = ((ccur - cbase + 32768) & 0xFFFF) - 32768
         ccomp = cdelta >> cshift
-        c_table, c_tok = huffman.choose_tokens(np.maximum(huffman.signed_bits(ccomp), 1),
-                                               np.full(len(ccomp), -1), k=ncomp, shift=cshift,
-                                               max_n=16 - cshift)
+        c_tables, c_tok = huffman.choose_segment_tables(np.maximum(huffman.signed_bits(ccomp), 1),
+                                                        np.full(len(ccomp), -1), starts, k=ncomp,
+                                                        shift=cshift, max_n=16 - cshift)
         c_comp[:, :ncomp] = ccomp
     t_tables = time.perf_counter()
 
-    prefix = _prefix_pieces(bnv, bcv, cap, tex, pos_table, c_table, n_table)
-    data = _write_stream(prefix, is_ref, code, ref_index, push, bnv, bcv,
-                         pos_table, pos_tok, pcomp, n_table, n_tok, n_fields,
-                         c_table, c_tok, c_comp, ncomp)
+    sent_at = np.nonzero(sent)[0]
+    prefix, mid_at, mid_off, mid_pieces = _table_pieces(bnv, bcv, cap, tex, pos_tables, c_tables,
+                                                        n_tables, sent_at)
+    data = _write_stream(prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, push, bnv, bcv,
+                         pos_tables, pos_tok, pcomp, n_tables, n_tok, n_fields,
+                         c_tables, c_tok, c_comp, ncomp)
     t_end = time.perf_counter()
 
     geometry = CompressedGeometry(buffer_type=buffer_type, data_present=present, data=data)
@@ -178,8 +182,9 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
         "color_bits": int(texcoord_bits if tex else color_bits) if bcv else None,
         "position_quantum": quantum(position_bits, scale),
         "tables": {name: [(int(t.absolute), t.n, t.shift, length)
-                          for t, length in zip(tab.tokens, tab.tag_lengths)]
-                   for name, tab in (("position", pos_table), ("color", c_table), ("normal", n_table))},
+                          for t, length in zip(tabs[0][1].tokens, tabs[0][1].tag_lengths)] if tabs else []
+                   for name, tabs in (("position", pos_tables), ("color", c_tables), ("normal", n_tables))},
+        "table_segments": {"position": len(pos_tables), "color": len(c_tables), "normal": len(n_tables)},
         "timings_ms": {"mesh": 1e3 * (t_built - t_start), "tables": 1e3 * (t_tables - t_built),
                        "write": 1e3 * (t_end - t_tables)},
     }
@@ -217,7 +222,13 @@ def _encode_normals(normals, nverts, normal_bits):
     return quantize_normals(nrm, normal_bits)
 
 
-def _normal_deltas(codes, normal_bits, sent_v, sent_prev):
+def _block_starts(count: int) -> list[int]:
+    """Where a table may change: every 4096 sent vertices (at most 32 blocks)."""
+    block = max(RETABLE_BLOCK, -(-count // 32))
+    return list(range(0, count, block))
+
+
+def _normal_deltas(codes, normal_bits, sent_v, sent_prev, starts):
     """Table, token per sent vertex and fields (sextant, octant, u|du, v|dv) (section 8)."""
     from .normals import relative_deltas
     s, o, u, v = codes
@@ -229,13 +240,14 @@ def _normal_deltas(codes, normal_bits, sent_v, sent_prev):
     du, dv, ok = relative_deltas(prev, cur)
     need_rel = np.where(ok, huffman.signed_bits(np.stack([du, dv], axis=1) >> nshift), -1)
     need_abs = huffman.unsigned_bits(np.stack([cur[2], cur[3]], axis=1) >> nshift)
-    table, tok = huffman.choose_tokens(need_rel, need_abs, k=2, shift=nshift, max_n=7,
-                                       extra_abs_bits=NORMAL_ABS_EXTRA)
-    is_abs = np.array([t.absolute for t in table.tokens], dtype=bool)[tok] if len(tok) else np.zeros(0, bool)
+    tables, tok = huffman.choose_segment_tables(need_rel, need_abs, starts, k=2, shift=nshift, max_n=7,
+                                                extra_abs_bits=NORMAL_ABS_EXTRA)
+    all_abs = np.array([t.absolute for _, tab in tables for t in tab.tokens], dtype=bool)
+    is_abs = all_abs[tok] if len(tok) else np.zeros(0, bool)
     fields = np.stack([cur[0], cur[1],
                        np.where(is_abs, cur[2] >> nshift, du >> nshift),
                        np.where(is_abs, cur[3] >> nshift, dv >> nshift)], axis=1).astype(np.int64)
-    return table, tok, fields
+    return tables, tok, fields
 
 
 def _line_sequence(seg: np.ndarray, nverts: int):
@@ -305,32 +317,48 @@ def _set_table_piece(table_no: int, token: huffman.Token, tag: int, tag_length: 
     return header, 8, body, 15
 
 
-def _prefix_pieces(bnv, bcv, cap, tex, pos_table, c_table, n_table):
-    """SET_STATE (header 00011 rnt rct bnv, body bcv cap tex) and every SET_TABLE."""
-    pieces = [((0b00011 << 3) | int(bnv), 8, (int(bcv) << 2) | (int(cap) << 1) | int(tex), 3)]
-    for table_no, table in ((TABLE_POSITION, pos_table), (TABLE_COLOR, c_table), (TABLE_NORMAL, n_table)):
-        for token, tag, length in zip(table.tokens, table.tags, table.tag_lengths):
-            pieces.append(_set_table_piece(table_no, token, tag, length))
-    return np.array(pieces, dtype=np.int64).reshape(-1, 4)
+def _table_pieces(bnv, bcv, cap, tex, pos_tables, c_tables, n_tables, sent_at):
+    """SET_STATE (header 00011 rnt rct bnv, body bcv cap tex) and the first SET_TABLEs as
+    the prefix; later segments' SET_TABLEs as (output index, pieces) before that vertex."""
+    prefix = [((0b00011 << 3) | int(bnv), 8, (int(bcv) << 2) | (int(cap) << 1) | int(tex), 3)]
+    later: dict[int, list] = {}
+    for table_no, segments in ((TABLE_POSITION, pos_tables), (TABLE_COLOR, c_tables),
+                               (TABLE_NORMAL, n_tables)):
+        for start, table in segments:
+            pieces = [_set_table_piece(table_no, token, tag, length)
+                      for token, tag, length in zip(table.tokens, table.tags, table.tag_lengths)]
+            (prefix if start == 0 else later.setdefault(int(sent_at[start]), [])).extend(pieces)
+    mid_at = np.array(sorted(later), dtype=np.int64)
+    mid_off = np.zeros(len(mid_at) + 1, dtype=np.int64)
+    rows = []
+    for i, at in enumerate(mid_at.tolist()):
+        rows.extend(later[at])
+        mid_off[i + 1] = len(rows)
+    return (np.array(prefix, dtype=np.int64).reshape(-1, 4), mid_at, mid_off,
+            np.array(rows, dtype=np.int64).reshape(-1, 4))
 
 
-def _table_arrays(table: huffman.Table):
-    if not table.tokens:
+def _table_arrays(segments):
+    tokens = [(t, tag, length) for _, table in segments
+              for t, tag, length in zip(table.tokens, table.tags, table.tag_lengths)]
+    if not tokens:
         return np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.bool_)
-    return (np.array(table.tags, np.int64), np.array(table.tag_lengths, np.int64),
-            np.array([t.n for t in table.tokens], np.int64),
-            np.array([t.absolute for t in table.tokens], np.bool_))
+    return (np.array([tag for _, tag, _ in tokens], np.int64),
+            np.array([length for _, _, length in tokens], np.int64),
+            np.array([t.n for t, _, _ in tokens], np.int64),
+            np.array([t.absolute for t, _, _ in tokens], np.bool_))
 
 
-def _write_stream(prefix, is_ref, code, ref_index, push, bnv, bcv, pos_table, pos_tok, pcomp,
-                  n_table, n_tok, n_fields, c_table, c_tok, c_comp, ncomp) -> bytes:
-    p_tag, p_len, p_n, _ = _table_arrays(pos_table)
-    n_tag, n_len, n_n, n_abs = _table_arrays(n_table)
-    c_tag, c_len, c_n, _ = _table_arrays(c_table)
+def _write_stream(prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, push, bnv, bcv,
+                  pos_tables, pos_tok, pcomp, n_tables, n_tok, n_fields, c_tables, c_tok, c_comp,
+                  ncomp) -> bytes:
+    p_tag, p_len, p_n, _ = _table_arrays(pos_tables)
+    n_tag, n_len, n_n, n_abs = _table_arrays(n_tables)
+    c_tag, c_len, c_n, _ = _table_arrays(c_tables)
     L = is_ref.shape[0]
-    bound = 64 * (prefix.shape[0] + 4) + L * (8 + 51 + 6 + 40 + 6 + 70 + 8) + 256
+    bound = 64 * (prefix.shape[0] + mid_pieces.shape[0] + 4) + L * (8 + 51 + 6 + 40 + 6 + 70 + 8) + 256
     buf = np.zeros(bound // 8 + 16, np.uint8)
-    nbits = _emit(buf, prefix, is_ref, code.astype(np.int64), ref_index.astype(np.int64),
+    nbits = _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code.astype(np.int64), ref_index.astype(np.int64),
                   push, bool(bnv), bool(bcv),
                   np.asarray(pos_tok, np.int64), np.ascontiguousarray(pcomp, np.int64), p_tag, p_len, p_n,
                   np.asarray(n_tok, np.int64), np.ascontiguousarray(n_fields, np.int64),
@@ -393,7 +421,7 @@ def _subcommand(sv, sl, sc, pv, pl, pc):
 
 
 @njit(cache=True, nogil=True)
-def _emit(buf, prefix, is_ref, code, ref_index, push, bnv, bcv,
+def _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, push, bnv, bcv,
           p_tok, pcomp, p_tag, p_len, p_n,
           n_tok, n_fields, n_tag, n_len, n_n, n_abs,
           c_tok, c_comp, c_tag, c_len, c_n, ncomp):
@@ -415,7 +443,16 @@ def _emit(buf, prefix, is_ref, code, ref_index, push, bnv, bcv,
         pl[0] = prefix[r, 3]
         pc = 1
     j = 0
+    nxt = 0
     for i in range(is_ref.shape[0]):
+        while nxt < mid_at.shape[0] and mid_at[nxt] == i:     # a table re-chosen here
+            for r in range(mid_off[nxt], mid_off[nxt + 1]):
+                pos = _put(buf, pos, mid_pieces[r, 0], mid_pieces[r, 1])
+                pos = _flush(buf, pos, pv, pl, pc)
+                pv[0] = mid_pieces[r, 2]
+                pl[0] = mid_pieces[r, 3]
+                pc = 1
+            nxt += 1
         if is_ref[i]:
             pos = _put(buf, pos, (1 << 5) | (ref_index[i] << 1) | (code[i] >> 1), 8)
             pos = _flush(buf, pos, pv, pl, pc)

@@ -109,34 +109,24 @@ def _lengths_for(tokens, counts, k, extra_abs_bits):
     return lengths
 
 
-def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: int,
-                  max_n: int, extra_abs_bits: int = 0) -> tuple[Table, np.ndarray]:
-    """Token set, tags and per-element token index for one table.
-
-    `need_rel[i]` is the fewest data bits a relative token needs for element i
-    (-1 when a relative delta cannot reach it), `need_abs[i]` the same for an
-    absolute one (-1 when absolute is not wanted).  `k` components per element;
-    `extra_abs_bits` are the sextant/octant bits of absolute normals.  Returns
-    the table and an int array with each element's token index.
-    """
-    need_rel = np.asarray(need_rel, dtype=np.int64)
-    need_abs = np.asarray(need_abs, dtype=np.int64)
-    if need_rel.size == 0:
-        return Table([], [], []), np.zeros(0, dtype=np.int64)
-    # group the elements by (need_rel, need_abs): a bincount over a combined key
+def _group(need_rel, need_abs):
+    """Elements grouped by (need_rel, need_abs): (groups (G,2), group index per element)."""
     key = (need_rel + 1) * 128 + (need_abs + 1)
     hist = np.bincount(key)
     present = np.nonzero(hist)[0]
     groups = np.stack([present // 128 - 1, present % 128 - 1], axis=1)
-    group_counts = hist[present]
     lookup = np.zeros(hist.shape[0], dtype=np.int64)
     lookup[present] = np.arange(present.shape[0])
-    inverse = lookup[key]
-    candidates = sorted({Token(False, int(r), shift) for r, _ in groups if r >= 0}
-                        | {Token(True, int(a), shift) for _, a in groups if a >= 0},
-                        key=lambda t: (t.absolute, t.n))
+    return groups, lookup[key]
 
+
+def _optimize(groups, group_counts, k, shift, extra_abs_bits):
+    """(cost in bits, table, token index per group) for the groups with a non-zero count."""
+    live = group_counts > 0
     g_rel, g_abs = groups[:, 0], groups[:, 1]
+    candidates = sorted({Token(False, int(r), shift) for r in g_rel[live] if r >= 0}
+                        | {Token(True, int(a), shift) for a in g_abs[live] if a >= 0},
+                        key=lambda t: (t.absolute, t.n))
 
     def evaluate(tokens):
         """(cost, lengths, group -> token, counts) after a few assign/re-code rounds."""
@@ -144,7 +134,7 @@ def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: 
         n = np.array([t.n for t in tokens], dtype=np.int64)
         need = np.where(absolute[None, :], g_abs[:, None], g_rel[:, None])
         admissible = (need >= 0) & (n[None, :] >= need)
-        if not admissible.any(axis=1).all():
+        if not (admissible.any(axis=1) | ~live).all():
             return None
         body = k * n + extra_abs_bits * absolute
         lengths = np.zeros(len(tokens), dtype=np.int64)
@@ -161,7 +151,7 @@ def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: 
             lengths = new_lengths
         return best
 
-    current = [t for t in candidates]
+    current = list(candidates)
     result = evaluate(current)
     improved = True
     while improved and len(current) > 1:
@@ -175,7 +165,7 @@ def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: 
         if best_trial is not None:
             current, result = best_trial
             improved = True
-    _, lengths, choice, counts = result
+    cost, lengths, choice, counts = result
     keep = [j for j in range(len(current)) if counts[j] > 0]
     remap = np.full(len(current), -1, dtype=np.int64)
     remap[keep] = np.arange(len(keep))
@@ -184,7 +174,94 @@ def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: 
     if len(tokens) == 1:
         lengths = [max(0, _min_tag(tokens[0], k, extra_abs_bits))]
     table = Table(tokens, lengths, canonical_tags(lengths))
-    return table, remap[choice[inverse]]
+    return cost, table, np.where(live, remap[choice], -1)
+
+
+def _cost_under(table: Table, groups, group_counts, k, extra_abs_bits):
+    """Bits of the groups coded with an existing table, or None if some group does not fit."""
+    absolute = np.array([t.absolute for t in table.tokens])
+    n = np.array([t.n for t in table.tokens], dtype=np.int64)
+    need = np.where(absolute[None, :], groups[:, 1:2], groups[:, 0:1])
+    admissible = (need >= 0) & (n[None, :] >= need)
+    live = group_counts > 0
+    if not (admissible.any(axis=1) | ~live).all():
+        return None
+    cost = np.where(admissible, (np.array(table.tag_lengths) + k * n + extra_abs_bits * absolute)[None, :],
+                    1 << 40)
+    return int((cost.min(axis=1) * group_counts)[live].sum())
+
+
+def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: int,
+                  max_n: int, extra_abs_bits: int = 0) -> tuple[Table, np.ndarray]:
+    """Token set, tags and per-element token index for one table.
+
+    `need_rel[i]` is the fewest data bits a relative token needs for element i
+    (-1 when a relative delta cannot reach it), `need_abs[i]` the same for an
+    absolute one (-1 when absolute is not wanted).  `k` components per element;
+    `extra_abs_bits` are the sextant/octant bits of absolute normals.  Returns
+    the table and an int array with each element's token index.
+    """
+    segments, tok = choose_segment_tables(need_rel, need_abs, [0], k=k, shift=shift, max_n=max_n,
+                                          extra_abs_bits=extra_abs_bits)
+    return (segments[0][1] if segments else Table([], [], [])), tok
+
+
+SET_TABLE_BITS = 23
+
+
+def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max_n: int,
+                          extra_abs_bits: int = 0):
+    """Tables re-chosen mid-stream where that pays (spec 12.8: SET_TABLE anywhere).
+
+    `starts` are the element indices where a new table may begin (0 first).  A
+    block gets its own table when its cost with that table plus the SET_TABLE
+    commands (23 bits each) beats its cost under the table in force; each
+    segment's table is then re-optimized over the whole segment.  Returns
+    ``([(start, Table), ...], token index per element)``, the indices counting
+    through the tables' tokens concatenated in segment order.
+    """
+    need_rel = np.asarray(need_rel, dtype=np.int64)
+    need_abs = np.asarray(need_abs, dtype=np.int64)
+    if need_rel.size == 0:
+        return [], np.zeros(0, dtype=np.int64)
+    groups, inverse = _group(need_rel, need_abs)
+    bounds = [int(s) for s in starts if 0 <= s < need_rel.size] or [0]
+    bounds = sorted(set(bounds) | {0}) + [need_rel.size]
+    block_of = np.searchsorted(np.array(bounds[1:]), np.arange(need_rel.size), side="right")
+    hist = np.zeros((len(bounds) - 1, len(groups)), dtype=np.int64)
+    np.add.at(hist, (block_of, inverse), 1)
+    segment_blocks = [[0]]
+    _, current, _ = _optimize(groups, hist[0], k, shift, extra_abs_bits)
+    for b in range(1, len(bounds) - 1):
+        own_cost, own, _ = _optimize(groups, hist[b], k, shift, extra_abs_bits)
+        kept = _cost_under(current, groups, hist[b], k, extra_abs_bits)
+        if kept is None or own_cost + SET_TABLE_BITS * len(own.tokens) < kept:
+            segment_blocks.append([b])
+            current = own
+        else:
+            segment_blocks[-1].append(b)
+    # merge neighbours back where one table for both is cheaper after all
+    merged = [segment_blocks[0]]
+    for blocks in segment_blocks[1:]:
+        a = _optimize(groups, hist[merged[-1]].sum(axis=0), k, shift, extra_abs_bits)
+        b = _optimize(groups, hist[blocks].sum(axis=0), k, shift, extra_abs_bits)
+        both = _optimize(groups, hist[merged[-1] + blocks].sum(axis=0), k, shift, extra_abs_bits)
+        if both[0] <= a[0] + b[0] + SET_TABLE_BITS * len(b[1].tokens):
+            merged[-1] = merged[-1] + blocks
+        else:
+            merged.append(blocks)
+    segment_blocks = merged
+    segments = []
+    tok = np.zeros(need_rel.size, dtype=np.int64)
+    offset = 0
+    for blocks in segment_blocks:
+        counts = hist[blocks].sum(axis=0)
+        _, table, choice = _optimize(groups, counts, k, shift, extra_abs_bits)
+        lo, hi = bounds[blocks[0]], bounds[blocks[-1] + 1]
+        tok[lo:hi] = choice[inverse[lo:hi]] + offset
+        offset += len(table.tokens)
+        segments.append((lo, table))
+    return segments, tok
 
 
 def signed_bits(values: np.ndarray) -> np.ndarray:

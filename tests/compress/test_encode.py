@@ -202,3 +202,23 @@ def test_bad_input_is_an_hw_error(kwargs, code):
     with pytest.raises(EncodeError) as info:
         encode_mesh(positions, triangles, **kwargs)
     assert info.value.code == code
+
+
+def two_scales():
+    """A fine sphere and a far coarser one in one stream: the delta statistics change."""
+    fine, ff, _ = sphere(5)
+    coarse, cf, _ = sphere(3)
+    pos = np.concatenate([fine * 0.05, coarse * 3.0 + 4.0])
+    tris = np.concatenate([ff, cf + len(fine)])
+    return pos, tris
+
+
+def test_tables_are_re_chosen_mid_stream_where_it_pays(monkeypatch):
+    import hwtool.compress.encoder as encoder_module
+    pos, tris = two_scales()
+    em, _, _ = check_round_trip(pos, tris)
+    assert em.stats["table_segments"]["position"] >= 2
+    monkeypatch.setattr(encoder_module, "RETABLE_BLOCK", 1 << 30)      # one table for everything
+    single = encode_mesh(pos, tris)
+    assert single.stats["table_segments"]["position"] == 1
+    assert len(em.geometry.data) < len(single.geometry.data)

@@ -149,3 +149,13 @@ def test_lines_and_points(java3d, tmp_path):
     em = encode_mesh(pos, points=pts, normals=pos - 0.5)
     jv, _, _, _, _, jp = java3d_decode(java3d, tmp_path, em.geometry, "points")
     assert [tuple(jv[i]) for i in jp] == [tuple(q[i]) for i in pts]
+
+
+def test_tables_re_chosen_mid_stream(java3d, tmp_path):
+    fine = trimesh.creation.icosphere(5)
+    coarse = trimesh.creation.icosphere(3)
+    pos = np.concatenate([np.asarray(fine.vertices) * 0.05, np.asarray(coarse.vertices) * 3.0 + 4.0])
+    tris = np.concatenate([fine.faces, coarse.faces + len(fine.vertices)])
+    normals = np.concatenate([fine.vertex_normals, coarse.vertex_normals])
+    em = cross_check(java3d, tmp_path, "retable", pos, tris, normals=normals)
+    assert em.stats["table_segments"]["position"] >= 2
