@@ -140,7 +140,7 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
             cap = qcol.shape[1] == 4
             if cap:
                 present |= DataPresent.ALPHA
-            cshift = 15 - color_bits
+            cshift = 15 - min(int(color_bits), 15)
         ncomp = qcol.shape[1]
         ccur = qcol[sent_v].astype(np.int64)
         cbase = np.where(sent_prev[:, None] >= 0, qcol[np.maximum(sent_prev, 0)], 0).astype(np.int64)
@@ -179,7 +179,7 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
         "dropped_degenerate": int(dropped),
         "position_bits": int(position_bits),
         "normal_bits": int(normal_bits) if bnv else None,
-        "color_bits": int(texcoord_bits if tex else color_bits) if bcv else None,
+        "color_bits": int(texcoord_bits if tex else min(int(color_bits), 15)) if bcv else None,
         "position_quantum": quantum(position_bits, scale),
         "tables": {name: [(int(t.absolute), t.n, t.shift, length)
                           for t, length in zip(tabs[0][1].tokens, tabs[0][1].tag_lengths)] if tabs else []

@@ -77,10 +77,11 @@ def quantum(bits: int, scale: float) -> float:
 def quantize_colors(colors, bits: int = 8):
     """Colors (N,3|4) in 0..1 to s.15 with `bits` bits of positive precision (spec 12.6).
 
+    16 is accepted and means 15, all the fixed point has.
     A component c becomes round(c * (2^bits - 1)) << (15 - bits); 1.0 decodes as
     just under 1 (Java 3D does the same, compressed-geometry.md section 7).
     """
-    bits = _check_bits(bits, 1, 15, "color bits")
+    bits = min(_check_bits(bits, 1, 16, "color bits"), 15)   # s.15 holds 15 bits of a positive value
     c = np.asarray(colors, dtype=np.float64)
     if c.ndim != 2 or c.shape[1] not in (3, 4):
         raise EncodeError(f"colors must be (N, 3) or (N, 4), got {c.shape}", code="HW-E-ENCODE-SHAPE")

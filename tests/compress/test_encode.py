@@ -222,3 +222,11 @@ def test_tables_are_re_chosen_mid_stream_where_it_pays(monkeypatch):
     single = encode_mesh(pos, tris)
     assert single.stats["table_segments"]["position"] == 1
     assert len(em.geometry.data) < len(single.geometry.data)
+
+
+def test_sixteen_color_bits_mean_all_fifteen_the_fixed_point_has():
+    v, f, _ = sphere(1)
+    c = np.random.default_rng(9).random((len(v), 3))
+    a = encode_mesh(v, f, colors=c, color_bits=16)
+    assert a.geometry.data == encode_mesh(v, f, colors=c, color_bits=15).geometry.data
+    assert a.stats["color_bits"] == 15
