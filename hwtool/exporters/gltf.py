@@ -19,6 +19,8 @@ The node tree comes from `scenetree.export_tree` (see its rules).  Mapping:
   and scale channels keyed at every time its operators bend (exact there,
   and exact between for the piecewise linear HoloWeb paths), over one period
   of looping waveforms; TLoop frames get STEP scale channels (0 = hidden);
+  Colorer/Opacator drive their Geoms' base color factor through
+  KHR_animation_pointer (each such Geom gets its own material);
 - LOD: MSFT_lod on the node showing the finest level, the coarser levels as
   extra nodes outside the scene tree, with MSFT_screencoverage extras at
   the reference 60 degree field of view (`docs/export-mapping.md`);
@@ -44,7 +46,8 @@ from ..atomic import write_bytes
 from ..diagnostics import Diagnostics
 from ..model import LightType
 from .meshdata import as_png, image_mime, mesh_data
-from .scenetree import ExportNode, ExportTree, export_tree, keyframe_times, sample_node, visibility_keys
+from .scenetree import (ExportNode, ExportTree, base_color_at, export_tree, keyframe_times, operator_keys,
+                        sample_node, visibility_keys)
 
 CM_TO_M = 0.01
 CAMERA_YFOV = math.radians(60.0)
@@ -111,6 +114,7 @@ class _Writer:
         self.node_index: dict[int, int] = {}
         self.channels: list = []
         self.samplers_anim: list = []
+        self.animated_materials: list = []
         self.stats = {"nodes": 0, "meshes": 0, "primitives": 0, "triangles": 0, "materials": 0,
                       "textures": 0, "lights": 0, "cameras": 0, "animated_nodes": 0, "lod_nodes": 0}
 
@@ -255,15 +259,18 @@ class _Writer:
     def material(self, prim, data) -> int | None:
         geom, mat, tex = prim.geom, prim.material, prim.texture
         vertex_colors = data.colors is not None
+        animated = bool(prim.color_operators) and not vertex_colors  # vertex colors replace the color
         key = (id(mat), id(tex) if data.texcoords is not None else None, tuple(geom.color), geom.opacity,
-               vertex_colors)
+               vertex_colors, tuple(id(op) for op in prim.color_operators) if animated else ())
         if key in self.materials:
             return self.materials[key]
-        if mat is None and tex is None and tuple(geom.color) == (1.0, 1.0, 1.0) and geom.opacity >= 1.0:
+        if (mat is None and tex is None and tuple(geom.color) == (1.0, 1.0, 1.0) and geom.opacity >= 1.0
+                and not animated):
             self.materials[key] = None
             return None
-        base = [1.0, 1.0, 1.0] if vertex_colors else [float(c) for c in geom.color]
-        pbr: dict = {"baseColorFactor": [_num(c) for c in base + [float(geom.opacity)]]}
+        r, g, b, opacity = base_color_at(prim, 0.0) if animated else (*geom.color, geom.opacity)
+        base = [1.0, 1.0, 1.0] if vertex_colors else [float(r), float(g), float(b)]
+        pbr: dict = {"baseColorFactor": [_num(c) for c in base + [float(opacity)]]}
         out: dict = {}
         if mat is not None and mat.name:
             out["name"] = mat.name
@@ -288,10 +295,13 @@ class _Writer:
         else:
             pbr["metallicFactor"] = 0.0
         out["pbrMetallicRoughness"] = pbr
-        if geom.opacity < 1.0 or (vertex_colors and data.colors.shape[1] == 4):
+        fading = animated and any(op.KIND == "Opacator" for op in prim.color_operators)
+        if geom.opacity < 1.0 or fading or (vertex_colors and data.colors.shape[1] == 4):
             out["alphaMode"] = "BLEND"
         self.lists["materials"].append(_ordered(out))
         self.materials[key] = len(self.lists["materials"]) - 1
+        if animated and not unlit:
+            self.animated_materials.append((self.materials[key], prim))
         return self.materials[key]
 
     def texture(self, tex) -> int | None:
@@ -402,6 +412,8 @@ class _Writer:
                 self.transform_channels(node, target, length)
             if node.switch is not None:
                 self.visibility_channel(node, target, length)
+        for material, prim in self.animated_materials:
+            self.color_channel(material, prim, length)
         if self.channels:
             self.lists["animations"].append({"name": "holoweb", "channels": self.channels,
                                              "samplers": self.samplers_anim})
@@ -424,6 +436,21 @@ class _Writer:
             self.samplers_anim.append({"input": times, "interpolation": "LINEAR", "output": output})
             self.channels.append({"sampler": len(self.samplers_anim) - 1,
                                   "target": {"node": target, "path": path}})
+
+    def color_channel(self, material: int, prim, length: float) -> None:
+        """Colorer/Opacator as a KHR_animation_pointer channel on the material's base color factor."""
+        keys = operator_keys(prim.color_operators, length)
+        if len(keys) < 2:
+            return
+        values = np.array([base_color_at(prim, t) for _, t in keys])
+        times = self.accessor(np.array([k for k, _ in keys]), "SCALAR", bounds=True)
+        self.samplers_anim.append({"input": times, "interpolation": "LINEAR",
+                                   "output": self.accessor(values, "VEC4")})
+        pointer = f"/materials/{material}/pbrMetallicRoughness/baseColorFactor"
+        self.channels.append({"sampler": len(self.samplers_anim) - 1,
+                              "target": {"path": "pointer",
+                                         "extensions": {"KHR_animation_pointer": {"pointer": pointer}}}})
+        self.used_extensions.add("KHR_animation_pointer")
 
     def visibility_channel(self, node: ExportNode, target: int, length: float) -> None:
         steps = visibility_keys(node, length)

@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from ..diagnostics import Diagnostics
-from ..model import (ATTRIBUTE_OPERATORS, LOD, TRANSFORM_OPERATORS, AvatarSoul, Collision,
+from ..model import (ATTRIBUTE_OPERATORS, LOD, TRANSFORM_OPERATORS, AvatarSoul, Collision, Flags,
                      EnvironmentProximitySphere, GenOri, Geom, Group, HRoot, Instance, Light,
                      Material, Prototype, TeleportTarget, Texture, TLoop, children_of)
 from ..model import animation as anim
@@ -58,6 +58,7 @@ class Primitive:
     geom: Geom
     material: Material | None
     texture: Texture | None
+    color_operators: tuple = ()    # Colorer/Opacator driving it, outermost first (spec 7.3, 7.8, 7.9)
 
 
 @dataclasses.dataclass(eq=False)
@@ -129,6 +130,7 @@ class _Builder:
     def __init__(self, diag: Diagnostics):
         self.diag = diag
         self.operators: list = []
+        self.attribute_operators: list = []
         self.tloops: list = []
 
     # -- lookups
@@ -153,7 +155,7 @@ class _Builder:
     def clip_length(self) -> float:
         """Seconds covering one period of every looping operator and the end of every one-shot."""
         length = 0.0
-        for op in self.operators + self.tloops:
+        for op in self.operators + self.attribute_operators + self.tloops:
             length = max(length, _operator_span(op))
         return length
 
@@ -210,10 +212,7 @@ class _Builder:
             self.operators.append(first)
             kids = kids[1:]
         elif isinstance(first, ATTRIBUTE_OPERATORS):
-            self.diag.warn("HW-W-EXPORT-ATTRIBUTE-ANIMATION",
-                           f"{first.KIND} '{first.name}' (color/opacity animation) is not exported; "
-                           f"the base color is kept", where)
-            kids = kids[1:]
+            kids = kids[1:]      # drives the Geoms below (`add_primitive`)
         elif isinstance(first, LOD):
             return self.lod_group(group, first, kids[1:], ancestors, where)
         elif isinstance(first, TLoop):
@@ -244,8 +243,13 @@ class _Builder:
             out.mesh_key = tuple(id(p.geom) for p in out.primitives)
 
     def add_primitive(self, out: ExportNode, geom: Geom, ancestors: list) -> None:
+        ops = ()
+        if not geom.flags & Flags.WRITE_DISABLED:
+            firsts = [children_of(a)[0] for a in ancestors if children_of(a)]
+            ops = tuple(op for op in firsts if isinstance(op, ATTRIBUTE_OPERATORS))
+            self.attribute_operators.extend(ops)
         out.primitives.append(Primitive(geom, self.resolve(Material, geom.material_index, ancestors),
-                                        self.resolve(Texture, geom.texture_index, ancestors)))
+                                        self.resolve(Texture, geom.texture_index, ancestors), ops))
 
     def fold(self, out: ExportNode, child, ancestors: list, where: str) -> bool:
         """Fold an importer-made structural group into `out`; True when done."""
@@ -305,10 +309,7 @@ class _Builder:
         found = []
         kids = list(children_of(group))
         if kids and isinstance(kids[0], ATTRIBUTE_OPERATORS):
-            self.diag.warn("HW-W-EXPORT-ATTRIBUTE-ANIMATION",
-                           f"{kids[0].KIND} '{kids[0].name}' (color/opacity animation) is not exported; "
-                           f"the base color is kept", group.name)
-            kids = kids[1:]
+            kids = kids[1:]      # drives the Geoms (`add_primitive`)
         if not kids:
             return None
         for k in kids:
@@ -458,20 +459,24 @@ def _breakpoints(op, t0: float, t1: float, switch_count: int | None = None) -> l
 
 
 def keyframe_times(node: ExportNode, length: float) -> list[tuple[float, float]]:
-    """(key time, sample time) pairs over [0, length] that reproduce `node`'s operators exactly.
+    """(key time, sample time) pairs over [0, length] that reproduce `node`'s operators exactly."""
+    return _split_wide_turns(node, operator_keys(node.operators, length))
+
+
+def operator_keys(operators, length: float) -> list[tuple[float, float]]:
+    """(key time, sample time) pairs over [0, length] at which `operators` bend or jump.
 
     Where a value jumps (a loop snapping back), the key at the jump holds the
     value from the left (sampled just before it) and a second key a little
     later (1e-4 s) holds the value there, since LINEAR channels cannot jump.
     """
     times = set()
-    for op in node.operators:
+    for op in operators:
         times.update(_breakpoints(op, 0.0, length))
     keys = []
     for t in sorted(times):
         before = t - 1e-9 * max(1.0, abs(t))
-        jumps = t > 0 and any(abs(anim.alpha(op, before) - anim.alpha(op, t)) > 1e-6
-                              for op in node.operators)
+        jumps = t > 0 and any(abs(anim.alpha(op, before) - anim.alpha(op, t)) > 1e-6 for op in operators)
         if not jumps:
             keys.append((t, t))
             continue
@@ -479,7 +484,21 @@ def keyframe_times(node: ExportNode, length: float) -> list[tuple[float, float]]
         after = t + 1e-4 * max(1.0, abs(t))
         if after < length:
             keys.append((after, after))
-    return _split_wide_turns(node, keys)
+    return keys
+
+
+def base_color_at(prim: Primitive, t: float) -> tuple[float, float, float, float]:
+    """The primitive's (r, g, b, opacity) at time t: its Geom's, replaced by its Colorer/Opacator
+    (the innermost wins, spec 7.8, 7.9)."""
+    r, g, b = prim.geom.color
+    a = prim.geom.opacity
+    for op in prim.color_operators:
+        value = anim.value_at(op, anim.alpha(op, t))
+        if op.KIND == "Colorer":
+            r, g, b = value
+        else:
+            a = value
+    return float(r), float(g), float(b), float(a)
 
 
 def _split_wide_turns(node: ExportNode, keys: list[tuple[float, float]]) -> list[tuple[float, float]]:

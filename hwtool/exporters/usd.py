@@ -14,7 +14,8 @@ The node tree comes from `scenetree.export_tree`.  Mapping:
   normals, ``displayColor``/``displayOpacity``, ``primvars:st``) bound to a
   UsdPreviewSurface material (diffuse = color x diffuse, metallic/roughness
   as for glTF, emissive; texture images written beside the layer and read
-  by a UsdUVTexture); lines become BasisCurves, points Points;
+  by a UsdUVTexture); lines become BasisCurves, points Points; a Colorer /
+  Opacator becomes time samples of ``displayColor`` / ``displayOpacity``;
 - a shared mesh (Prototype/Instance) is written once under `/World/Prototypes`
   (a ``class`` prim) and referenced by each use, marked instanceable;
 - an LOD node gets a variant set ``LOD`` with one variant per level,
@@ -44,7 +45,8 @@ from ..diagnostics import Diagnostics
 from ..errors import HwIOError
 from ..model import LightType
 from .meshdata import image_mime, mesh_data
-from .scenetree import ExportNode, export_tree, keyframe_times, sample_node, visibility_keys
+from .scenetree import (ExportNode, base_color_at, export_tree, keyframe_times, operator_keys, sample_node,
+                        visibility_keys)
 
 TIME_CODES_PER_SECOND = 24.0
 FOCAL_LENGTH = 20.0      # with the aperture below: 60 degrees vertical field of view
@@ -289,6 +291,15 @@ class _UsdWriter:
             if data.colors.shape[1] == 4:
                 gprim.CreateDisplayOpacityPrimvar(UsdGeom.Tokens.vertex).Set(
                     Vt.FloatArray.FromNumpy(np.asarray(data.colors[:, 3], np.float32)))
+        elif prim.color_operators and self.length > 0:
+            # Colorer/Opacator: displayColor/displayOpacity time samples (the USD importer reads them back)
+            color = gprim.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant)
+            opacity = gprim.CreateDisplayOpacityPrimvar(UsdGeom.Tokens.constant)
+            for t, sample in operator_keys(prim.color_operators, self.length):
+                r, g, b, a = base_color_at(prim, sample)
+                code = t * TIME_CODES_PER_SECOND
+                color.Set([Gf.Vec3f(r, g, b)], code)
+                opacity.Set([a], code)
         else:
             gprim.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set([Gf.Vec3f(*map(float, geom.color))])
             if geom.opacity < 1.0:

@@ -8,8 +8,8 @@ import math
 import numpy as np
 
 from hwtool.compress.encoder import encode_mesh
-from hwtool.model import (LOD, AvatarSoul, Flags, GenOri, Geom, Group, HRoot, Instance, Light, LightType,
-                          Material, PPath, Prototype, RPath, Scaler, Scene, TeleportTarget, Texture, TLoop,
+from hwtool.model import (LOD, AvatarSoul, Colorer, Flags, GenOri, Geom, Group, HRoot, Instance, Light, LightType,
+                          Material, Opacator, PPath, Prototype, RPath, Scaler, Scene, TeleportTarget, Texture, TLoop,
                           Waveform)
 
 
@@ -104,6 +104,14 @@ def showcase() -> Scene:
                    children=[TLoop(name="flip", forward_time=1.0),
                              geom(bp, bt, normals=bn, name="frame0"),
                              geom(sp * 0.2, st, normals=sn, name="frame1")])
+    glow = Group(name="glow", flags=Flags.ELE_ANI_PRESENT | Flags.ELE_ANI_ATTR,
+                 transform=GenOri(translation=(-60.0, 60.0, 0.0)), children=[
+                     Colorer(name="glow colorer", forward_time=1.5, waveform=Waveform.LOOP_FORWARD_BACKWARD,
+                             backward_time=1.5, points=((0.0, 1.0, 0.0, 0.0), (1.0, 0.0, 0.0, 1.0))),
+                     Group(name="glow fade", flags=Flags.ELE_ANI_PRESENT | Flags.ELE_ANI_ATTR, children=[
+                         Opacator(name="fade", forward_time=3.0, waveform=Waveform.ONE_SHOT_FORWARD,
+                                  points=((0.0, 1.0), (1.0, 0.25))),
+                         geom(sp * 0.3, st, normals=sn, name="glowball")])])
     lights = Group(name="lights", children=[
         Light(name="sun", light_type=LightType.DIRECTIONAL, color=(1.0, 0.9, 0.8),
               transform=GenOri.from_axis_angle((1, 0, 0), -0.8)),
@@ -115,6 +123,6 @@ def showcase() -> Scene:
         Material(name="plastic", index=1, ambient=(1, 1, 1), diffuse=(1, 1, 1), specular=(0.3, 0.3, 0.3),
                  shininess=20.0),
         Texture(name="checker", index=1, image=checker_png()),
-        proto, spinner, mover, scaled, textured, lod, frames, lights,
+        proto, spinner, mover, scaled, textured, lod, frames, glow, lights,
         TeleportTarget(name="camera", transform=view), AvatarSoul(name="camera", transform=view)])
     return Scene([root])

@@ -64,7 +64,7 @@ def test_structure(showcase_glb):
     scene = doc["scenes"][0]
     assert scene["name"] == "showcase"
     top = [doc["nodes"][i]["name"] for i in scene["nodes"]]
-    assert top == ["spinner", "mover", "scaled", "textured", "detail", "frames", "lights", "camera"]
+    assert top == ["spinner", "mover", "scaled", "textured", "detail", "frames", "glow", "lights", "camera"]
     # instancing: both instances draw one shared mesh
     by_name = {n.get("name"): n for n in doc["nodes"]}
     assert by_name["box_a"]["mesh"] == by_name["box_b"]["mesh"]
@@ -178,3 +178,30 @@ def test_bytes_do_not_depend_on_the_hash_seed(tmp_path):
         subprocess.run([sys.executable, "-c", code, str(out)], check=True, env=env, cwd=tmp_path, timeout=300)
         outputs.append(out.read_bytes())
     assert outputs[0] == outputs[1]
+
+
+def test_color_and_opacity_animation_as_animation_pointer(showcase_glb):
+    """Colorer (looping forward + backward) and Opacator (one-shot) on one Geom: a base color channel."""
+    from hwtool.model import animation as anim
+
+    path, _, _ = showcase_glb
+    g = Gltf(path)
+    doc = g.json
+    assert "KHR_animation_pointer" in doc["extensionsUsed"]
+    glow = next(n for n in doc["nodes"] if n.get("name") == "glow")
+    material = doc["meshes"][glow["mesh"]]["primitives"][0]["material"]
+    assert doc["materials"][material]["alphaMode"] == "BLEND"
+    pointer = f"/materials/{material}/pbrMetallicRoughness/baseColorFactor"
+    anim0 = doc["animations"][0]
+    channel = next(c for c in anim0["channels"]
+                   if c["target"].get("extensions", {}).get("KHR_animation_pointer", {}).get("pointer") == pointer)
+    sampler = anim0["samplers"][channel["sampler"]]
+    root = scenes.showcase().roots[0]
+    group = next(c for c in root.children if c.name == "glow")
+    colorer, fade_group = group.children[0], group.children[1]
+    opacator = fade_group.children[0]
+    for t in np.linspace(0.0, 3.0, 31):
+        value = g.sample(sampler, "pointer", float(t))
+        rgb = anim.value_at(colorer, anim.alpha(colorer, t))
+        a = anim.value_at(opacator, anim.alpha(opacator, t))
+        assert value == pytest.approx([*rgb, a], abs=1e-5), t

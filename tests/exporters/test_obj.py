@@ -37,9 +37,9 @@ def test_time_zero_geometry_in_metres(tmp_path):
     verts, objects = parse_obj(path)
     ref = reference.drawn_geoms(scenes.showcase(), 0.0)
     # every drawn Geom at time 0 (the finest LOD, the TLoop's first frame, both instances)
-    assert sorted(objects) == sorted(["spinner", "mover/box_a", "scaled/box_b", "textured", "detail", "frames/frame0"])
+    assert sorted(objects) == sorted(["spinner", "mover/box_a", "scaled/box_b", "textured", "detail", "frames/frame0", "glow"])
     drawn = sum(len(v) for v in ref.values())
-    assert stats["objects"] == drawn == 6
+    assert stats["objects"] == drawn == 7
     ball = verts[np.unique(objects["spinner"])] * 100.0
     assert np.abs(ball - ref["ball"][0]).max() < 1e-4
     assert stats["unit_cm"] == 100.0

@@ -37,9 +37,9 @@ def test_stage_metadata_and_counts(stage_path):
     kinds = {}
     for prim in stage.Traverse():
         kinds[prim.GetTypeName()] = kinds.get(prim.GetTypeName(), 0) + 1
-    # composed: ball, quad, detail (finest LOD selected), frame0, frame1 (the box is in the
-    # prototype class); written: those, the coarse LOD variant and the box
-    assert kinds["Mesh"] == 5 and stats["meshes"] == 7
+    # composed: ball, quad, detail (finest LOD selected), frame0, frame1, glowball (the box is in
+    # the prototype class); written: those, the coarse LOD variant and the box
+    assert kinds["Mesh"] == 6 and stats["meshes"] == 8
     assert kinds["DistantLight"] == 1 and kinds["SphereLight"] == 1 and kinds["DomeLight"] == 1
     assert kinds["Camera"] == 1
     assert stats["lod_variant_sets"] == 1
@@ -131,3 +131,21 @@ def test_hwtool_reads_its_usd_back(tmp_path):
     assert Scaler.__name__ in kinds and LOD.__name__ in kinds
     assert sorted(kinds[Light.__name__]) == ["fill", "spot", "sun"]
     assert kinds[TeleportTarget.__name__] == ["camera"]
+
+
+def test_color_animation_as_display_color_samples(stage_path):
+    from pxr import UsdGeom
+    from hwtool.model import animation as anim
+
+    path, _ = stage_path
+    stage = _open(path)
+    mesh = UsdGeom.Mesh(next(p for p in stage.Traverse() if p.GetName() == "glowball"))
+    root = scenes.showcase().roots[0]
+    group = next(c for c in root.children if c.name == "glow")
+    colorer, opacator = group.children[0], group.children[1].children[0]
+    for t in (0.0, 0.4, 1.5, 2.2, 3.0):
+        code = t * usd.TIME_CODES_PER_SECOND
+        rgb = mesh.GetDisplayColorPrimvar().Get(code)[0]
+        a = mesh.GetDisplayOpacityPrimvar().Get(code)[0]
+        assert list(rgb) == pytest.approx(anim.value_at(colorer, anim.alpha(colorer, t)), abs=1e-5)
+        assert a == pytest.approx(anim.value_at(opacator, anim.alpha(opacator, t)), abs=1e-5)
