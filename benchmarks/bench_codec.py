@@ -8,7 +8,7 @@ icosphere(7), merged by position and given smooth per-vertex normals
 positions with 6-bit normals: bits per triangle, vertex commands and mesh-buffer
 references per triangle (hwtool, Java 3D), Draco's bits per triangle
 (compression level 7, 10-bit normals), and on the icosphere the encode and
-decode throughput in triangles per second (in-process, best of 3) for hwtool
+decode throughput in triangles per second (in-process, best of 3 in CPU seconds) for hwtool
 and DracoPy, plus the first call in a fresh process (with an empty numba cache,
 so JIT compilation is included, and with the on-disk cache).  Prints a Markdown
 table (the BENCHMARKS.md section) and optionally JSON.
@@ -101,11 +101,12 @@ def draco_size(v, f, n, pb):
 
 
 def best_of(fn, repeat=3):
+    """Best CPU time of `repeat` calls (the machine is shared: wall time measures the others)."""
     best = None
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = time.process_time()
         fn()
-        dt = time.perf_counter() - t
+        dt = time.process_time() - t
         best = dt if best is None else min(best, dt)
     return best
 
@@ -136,13 +137,13 @@ import time, sys, numpy as np, trimesh
 sys.path.insert(0, {root!r})
 m = trimesh.creation.icosphere(subdivisions=7)
 v, f, n = np.asarray(m.vertices), np.asarray(m.faces), np.asarray(m.vertex_normals)
-t = time.perf_counter()
+t = time.process_time()
 from hwtool.compress.encoder import encode_mesh
 g = encode_mesh(v, f, normals=n).geometry
-t1 = time.perf_counter()
+t1 = time.process_time()
 from hwtool.compress.decoder import decode
 decode(g)
-t2 = time.perf_counter()
+t2 = time.process_time()
 print(t1 - t, t2 - t1)
 """
 
@@ -203,14 +204,14 @@ def markdown(r) -> str:
                      f"{fmt(row['hwtool'], 'refs_per_tri', 3)} | {fmt(j, 'refs_per_tri', 3)} |")
     t = r["throughput_tris_per_s"]
     lines += ["", "icosphere-7 (327,680 triangles, 16-bit positions, 6-bit normals; Draco 10-bit normals), "
-              "in-process, best of 3:", "",
+              "in-process, best of 3, CPU seconds of this process:", "",
               "| | encode (tris/s) | decode (tris/s) |", "|---|---:|---:|",
               f"| hwtool | {t['hwtool_encode']:,.0f} | {t['hwtool_decode']:,.0f} |",
               f"| DracoPy level 7 | {t['draco_encode']:,.0f} | {t['draco_decode']:,.0f} |",
               f"| ratio hwtool/Draco | {t['hwtool_encode'] / t['draco_encode']:.2f} | "
               f"{t['hwtool_decode'] / t['draco_decode']:.2f} |", ""]
     a, b = r["first_call_empty_numba_cache"], r["first_call_disk_cache"]
-    lines.append(f"First call in a fresh process (icosphere-7): encode {a['encode_s']:.2f} s, decode "
+    lines.append(f"First call in a fresh process (icosphere-7, CPU seconds, imports included): encode {a['encode_s']:.2f} s, decode "
                  f"{a['decode_s']:.2f} s with an empty numba cache (JIT compile included); encode "
                  f"{b['encode_s']:.2f} s, decode {b['decode_s']:.2f} s with the on-disk cache.")
     return "\n".join(lines)
