@@ -62,7 +62,7 @@ def diff_assets(path_a: str | Path, path_b: str | Path, *, options: ConvertOptio
             frame_a = prev_a.evaluator.frame(t, camera)
             frame_b = prev_b.evaluator.frame(t, camera)
             both = Frame(meshes=frame_a.meshes + frame_b.meshes, environment=frame_a.environment)
-            camera = with_clip_distances(camera, both)
+            camera = with_clip_distances(camera, both, width / height)
             image_a = render(frame_a, camera, width, height, samples).image
             image_b = render(frame_b, camera, width, height, samples).image
             views.append({"time": t, "azimuth_deg": azimuth, "psnr_db": compare.psnr(image_a, image_b)})

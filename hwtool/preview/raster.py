@@ -15,7 +15,8 @@ here are OpenGL 1.x's, the ones llvmpipe follows (the test compares against it):
 - Depth test LESS against a float32 depth buffer; attributes are interpolated
   perspective-correct (attr/w and 1/w), depth linearly in screen space.
 - Colour = interpolated rgb x texel (GL_MODULATE), then fog
-  ``f * colour + (1 - f) * fog_colour``.  The opaque pass writes colour and depth;
+  ``f * colour + (1 - f) * fog_colour`` with f from the eye depth per pixel (triangles)
+  or interpolated per vertex (lines, points).  The opaque pass writes colour and depth;
   the blended pass does ``src*a + dst*(1-a)`` without writing depth, so callers
   submit transparent triangles back to front.
 - Triangles are binned into horizontal bands of rows; the threads take bands
@@ -129,6 +130,17 @@ def _bin_into_bands(bounds, band_rows, nbands):
 
 
 @njit(cache=True, inline="always")
+def _depth_cue(w, fog):
+    """Fog scale at eye depth w; fog = (on, front distance, front scale, rear distance, rear scale)."""
+    span = fog[3] - fog[1]
+    if span <= 0.0:
+        t = 1.0 if w >= fog[3] else 0.0
+    else:
+        t = min(1.0, max(0.0, (w - fog[1]) / span))
+    return fog[2] + (fog[4] - fog[2]) * t
+
+
+@njit(cache=True, inline="always")
 def _is_top_left(dx, dy):
     """Top-left fill rule for an edge of a positively oriented triangle (y down)."""
     return dy < 0 or (dy == 0 and dx > 0)
@@ -177,7 +189,7 @@ def sample_texture(data, info, tex, u, v, out):
 
 
 def _raster_bands(fx, fy, z, iw, attr, tris, tri_tex, bounds, band_start, band_ids,
-                  band_rows, tex_data, tex_info, fog_color, color, depth, blend, nthreads):
+                  band_rows, tex_data, tex_info, fog_color, fog, color, depth, blend, nthreads):
     height, width = depth.shape
     nbands = band_start.shape[0] - 1
     for worker in prange(nthreads):
@@ -241,7 +253,8 @@ def _raster_bands(fx, fy, z, iw, attr, tris, tri_tex, bounds, band_start, band_i
                                     g *= texel[1]
                                     b_ *= texel[2]
                                     a *= texel[3]
-                                f = min(1.0, max(0.0, value[ATTR_FOG]))
+                                f = value[ATTR_FOG] if fog[0] == 0.0 else _depth_cue(s, fog)
+                                f = min(1.0, max(0.0, f))
                                 r = f * r + (1 - f) * fog_color[0]
                                 g = f * g + (1 - f) * fog_color[1]
                                 b_ = f * b_ + (1 - f) * fog_color[2]
@@ -269,12 +282,14 @@ def _workers() -> int:
 
 
 def draw_triangles(x, y, z, iw, attr, tris, color, depth, *, tri_tex=None, textures=None,
-                   fog_color=(0.0, 0.0, 0.0), blend=False) -> None:
+                   fog_color=(0.0, 0.0, 0.0), fog=None, blend=False) -> None:
     """Rasterize triangles into `color` (H, W, 3) float32 and `depth` (H, W) float32.
 
     x, y: screen positions in sample pixels; z: window depth; iw: 1/w; attr (N, NATTR)
     float; tris (T, 3) int vertex indices; tri_tex (T,) texture index or -1;
     textures = pack_textures(...) output.  blend=True: alpha-blend, no depth writes.
+    fog = (front distance, front scale, rear distance, rear scale): fog per pixel from the
+    interpolated eye depth (GL's per-fragment fog); None: the ATTR_FOG attribute's factor.
     """
     tris = np.ascontiguousarray(tris, dtype=np.int32).reshape(-1, 3)
     if tris.shape[0] == 0:
@@ -294,6 +309,7 @@ def draw_triangles(x, y, z, iw, attr, tris, color, depth, *, tri_tex=None, textu
                   np.ascontiguousarray(attr, dtype=np.float32), tris,
                   np.ascontiguousarray(tri_tex, dtype=np.int32), bounds, band_start, band_ids,
                   BAND_ROWS, tex_data, tex_info, np.asarray(fog_color, dtype=np.float64),
+                  np.array([0.0, 0.0, 1.0, 0.0, 1.0] if fog is None else [1.0, *fog], dtype=np.float64),
                   color, depth, bool(blend), _workers() if parallel else 1)
 
 

@@ -1,11 +1,12 @@
 """A Frame seen by a Camera -> pixels: vertex stage, clipping, rasterization, resolve.
 
-The vertex stage is vectorized numpy: positions relative to the eye (float64,
-small near the viewer), per-vertex lighting (`shading.py`) and fog, clip-space
+The vertex stage (numba kernels in `vertex.py`, `shading.py`): positions relative
+to the eye (float64, small near the viewer), per-vertex lighting, clip-space
 (x, y, w).  All opaque triangles of the frame go to the rasterizer in one call;
 transparent ones (opacity < 1, vertex alpha, textures with alpha) are sorted
 back to front by centroid depth and blended afterwards (spec 7.9).  Lines and
-points are unlit (spec 11.1).  Supersampling renders at ``k x k`` samples per
+points are unlit (spec 11.1).  Fog (spec 8.6) is per pixel on triangles, per vertex
+on lines and points.  Supersampling renders at ``k x k`` samples per
 pixel and box-filters down (`samples` = k*k).
 """
 
@@ -133,6 +134,7 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
         tris = np.asarray(mesh.triangles, dtype=np.int32).reshape(-1, 3)
         if len(tris):
             tri_attr = attr.copy()
+            tri_attr[:, raster.ATTR_FOG] = 1.0  # triangles are fogged per pixel
             if mesh.lit:
                 normals = mesh.normals if mesh.normals is not None and len(mesh.normals) == n \
                     else vertex_normals(np.asarray(mesh.positions, dtype=np.float64), tris)
@@ -154,6 +156,8 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
     planes = clipping.clip_planes(near, far, guard_x, guard_y)
     textures = _packed(tuple(frame.textures))
     fog_color = background.astype(np.float64)
+    fog = None if env.fog is None else (env.fog.front_distance, env.fog.front_scale,
+                                        env.fog.rear_distance, env.fog.rear_scale)
     stats = {"triangles_in": 0, "triangles_drawn": 0, "lines": 0, "points": 0}
 
     def screen(c):
@@ -173,7 +177,7 @@ def render(frame: Frame, camera: Camera, width: int, height: int, samples: int =
         stats["triangles_drawn"] += len(tris)
         x, y, z, iw = screen(c)
         raster.draw_triangles(x, y, z, iw, a, tris, color, depth, tri_tex=tex, textures=textures,
-                              fog_color=fog_color, blend=blend)
+                              fog_color=fog_color, fog=fog, blend=blend)
     arrays = lines.arrays(2)
     if arrays is not None:
         c, a, segs, _ = arrays

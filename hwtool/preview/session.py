@@ -9,8 +9,9 @@ the chosen eye, so LOD choice, active aspects and proximity links follow the
 real viewer.
 
 Clip distances: an active Clip aspect decides (spec 8.7); otherwise far is just
-beyond the farthest vertex and near the nearest one in front of the eye, but no
-closer than far / 10**4 (the float32 depth buffer's useful range).
+beyond the farthest vertex and near just short of the nearest point any mesh's
+bounding box allows inside the view, but no closer than far / 10**4 (the float32
+depth buffer's useful range).
 """
 
 from __future__ import annotations
@@ -44,35 +45,50 @@ class Shot:
     frame: Frame
 
 
-def _depth_range(frame: Frame, camera: Camera) -> tuple[float, float] | None:
-    """Nearest (in front) and farthest vertex depth along the view direction, or None."""
+def _depth_range(frame: Frame, camera: Camera, aspect: float) -> tuple[float, float] | None:
+    """A safe near distance and the farthest vertex depth along the view direction, or None.
+
+    Far: depth is linear over a triangle, so its maximum is at a vertex.  Near: no
+    point of a mesh is closer to the eye than the mesh's bounding box, and a point
+    inside the view frustum at distance r has depth >= r * cos(angle to the
+    frustum's corner); the nearest *vertex* would not do (a large triangle can pass
+    much closer than its corners).
+    """
     eye = np.asarray(camera.eye, dtype=np.float64)
     forward = camera.forward()
-    lo, hi = np.inf, -np.inf
+    t = np.tan(np.radians(camera.fov_y) / 2.0)
+    cos_corner = 1.0 / np.sqrt(1.0 + t * t * (1.0 + aspect * aspect))
+    near, far = np.inf, -np.inf
     for mesh in frame.meshes:
         if len(mesh.positions) == 0:
             continue
-        d = (np.asarray(mesh.positions, dtype=np.float64) - eye) @ forward
-        ahead = d[d > 0]
-        if ahead.size:
-            lo = min(lo, float(ahead.min()))
-            hi = max(hi, float(ahead.max()))
-    return (lo, hi) if np.isfinite(lo) else None
+        p = np.asarray(mesh.positions, dtype=np.float64)
+        d = (p[:, 0] - eye[0]) * forward[0] + (p[:, 1] - eye[1]) * forward[1] + (p[:, 2] - eye[2]) * forward[2]
+        if d.max() <= 0:
+            continue
+        far = max(far, float(d.max()))
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        box_distance = float(np.linalg.norm(np.maximum(0.0, np.maximum(lo - eye, eye - hi))))
+        near = min(near, box_distance * cos_corner)
+    return (near, far) if np.isfinite(far) else None
 
 
-def with_clip_distances(camera: Camera, frame: Frame) -> Camera:
-    """`camera` with near/far from the active Clip aspect, else from the frame's depth range."""
+def with_clip_distances(camera: Camera, frame: Frame, aspect: float = 4 / 3) -> Camera:
+    """`camera` with near/far from the active Clip aspect, else from the frame's extent
+    (`_depth_range`), near no closer than far * NEAR_FAR_RATIO."""
     clip = frame.environment.clip
     if clip is not None:
         near, far = clip
         if 0 < near < far:
             return dataclasses.replace(camera, near=float(near), far=float(far))
-    span = _depth_range(frame, camera)
+    span = _depth_range(frame, camera, aspect)
     if span is None:
         return camera
     lo, hi = span
     far = hi * 1.01 + 1e-9
     near = max(lo * 0.99, far * NEAR_FAR_RATIO)
+    if near >= far:  # everything lies off to the side: nothing is visible anyway
+        near = far * NEAR_FAR_RATIO
     return dataclasses.replace(camera, near=near, far=far)
 
 
@@ -113,5 +129,5 @@ class Previewer:
         if camera is None:
             camera = self.camera(t, width, height, name=name, fov=fov, azimuth=azimuth)
         frame = self.evaluator.frame(t, camera)
-        camera = with_clip_distances(camera, frame)
+        camera = with_clip_distances(camera, frame, width / height)
         return Shot(t, camera, render(frame, camera, width, height, samples), frame)

@@ -102,7 +102,7 @@ def _picture(scene):
     ev = Evaluator(scene)
     camera = Camera(eye=(0.0, 0.0, 0.0), fov_y=40.0)
     frame = ev.frame(0.0, camera)
-    return render(frame, with_clip_distances(camera, frame), 64, 48).image
+    return render(frame, with_clip_distances(camera, frame, 64 / 48), 64, 48).image
 
 
 def test_fog_fades_far_geometry_to_the_sky_colour_and_clip_removes_it():

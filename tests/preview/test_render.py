@@ -107,3 +107,19 @@ def test_background_ramp_runs_from_down_to_up_and_fade_mixes_everything():
     faded = render(frame, cam, 8, 32).image.astype(int)
     assert np.allclose(faded[..., 0], np.round(0.75 * image + 0.25 * 255), atol=1)
     assert np.allclose(faded[..., 1], np.round(0.75 * image), atol=1)
+
+
+def test_fog_is_per_pixel_even_across_one_huge_triangle_pair():
+    from hwtool.preview.frame import DepthCue
+    floor = np.array([[-5000.0, -100.0, 100.0], [5000.0, -100.0, 100.0], [5000.0, -100.0, -5000.0],
+                      [-5000.0, -100.0, -5000.0]])
+    frame = Frame([Mesh(positions=floor, triangles=np.array([[0, 1, 2], [0, 2, 3]]), lit=False)])
+    frame.environment.background = (0.0, 0.0, 0.0)
+    cue = DepthCue(front_distance=200.0, front_scale=1.0, rear_distance=1200.0, rear_scale=0.0)
+    frame.environment.fog = cue
+    cam = Camera(eye=(0.0, 0.0, 0.0), fov_y=60.0, near=1.0, far=6000.0)
+    image = render(frame, cam, 32, 64).image[..., 0].astype(float) / 255.0
+    rows = np.arange(33, 64)
+    ndc_y = 1.0 - 2.0 * (rows + 0.5) / 64
+    depth = 100.0 / (-ndc_y * np.tan(np.radians(30)))  # where the pixel's ray meets the floor
+    assert np.allclose(image[rows, 16], cue.factor(depth), atol=1.5 / 255)
