@@ -118,6 +118,9 @@ def main() -> None:
     data = w_hwb[2]
     r_hwb = timed(lambda: from_bytes(data), args.repeat)
     assert to_bytes(r_hwb[2]) == data
+    from hwtool.cli.inspect import geometry_stats
+    geometry_stats(r_hwb[2])  # warm: numba's import and kernel cache load are not the walk
+    stats = timed(lambda: geometry_stats(r_hwb[2]), 1)
     w_pkl = timed(lambda: pickle.dumps(scene, protocol=pickle.HIGHEST_PROTOCOL), args.repeat)
     r_pkl = timed(lambda: pickle.loads(w_pkl[2]), args.repeat)
     text_scene = build_scene(args.nodes // 10)  # the listing makes .hwt ~100x larger than .hwb
@@ -158,6 +161,8 @@ def main() -> None:
     print(row(f"peer: USD crate write ({n} Xform prims)", w_usd, f"{w_usd[2] / 1e6:.1f} MB; "
               f"ratio hwb/usd {w_hwb[0] / w_usd[0]:.2f}x"))
     print(row("peer: USD crate open + traverse", r_usd, f"ratio hwb/usd {r_hwb[0] / r_usd[0]:.2f}x"))
+    print(row("inspect --stats walk (counts + bounds at t=0)", stats,
+              f"{stats[2]['triangles']} triangles; decoder warm"))
     print(row(f".hwt write (to_text), {n_text} nodes", w_hwt,
               f"{len(w_hwt[2]) / 1e6:.1f} MB with command listings, one run"))
     print(row(f".hwt parse (from_text), {n_text} nodes", r_hwt, "one run"))
