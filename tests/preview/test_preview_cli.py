@@ -155,3 +155,16 @@ def test_diff_across_formats_sees_only_quantization(files, tmp_path):
 
 def test_diff_missing_input_exits_3(files, tmp_path):
     assert _invoke("diff", files / "a.hwb", tmp_path / "none.obj").exit_code == ExitCode.IO
+
+
+def test_diff_usage_error_exits_2(files):
+    assert _invoke("diff", files / "a.hwb", files / "a.hwb", "--size", "big").exit_code == ExitCode.USAGE
+
+
+def test_preview_times_json_lists_every_frame(files, tmp_path):
+    r = _invoke("preview", files / "a.hwb", "-o", tmp_path / "f.png", "--times", "0:1:0.5", "--size", "32x24",
+                "--samples", "1", "--json")
+    doc = json.loads(r.stdout)
+    assert [f["time"] for f in doc["frames"]] == [0.0, 0.5, 1.0]
+    assert len({tuple(f["camera"]["position"]) for f in doc["frames"]}) == 1  # one steady automatic camera
+    assert doc["output"] == [str(tmp_path / f"f_000{i}.png") for i in range(3)]
