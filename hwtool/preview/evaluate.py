@@ -49,7 +49,7 @@ from ..model.operators import TRANSFORM_OPERATORS
 from ..options import ConvertOptions
 from . import environment as envmod
 from .camera import Camera, DEFAULT_FOV, eye_of_platform
-from .flat import image_mesh, text_mesh
+from .flat import MAX_TEXT_CHARS, image_mesh, text_mesh
 from .frame import Frame, Mesh, Surface
 from .resources import Resources, decode_image
 from .vertex import affine
@@ -328,6 +328,9 @@ class Evaluator:
         out.frame.meshes.append(self._place(mesh, m, offset))
 
     def _text(self, node: Text, m, ctx, offset, out):
+        if len(node.text) > MAX_TEXT_CHARS:
+            self._warn("HW-W-TEXT-LONG", f"text of {len(node.text)} characters drawn cut at {MAX_TEXT_CHARS}",
+                       ctx.path)
         slot = out.next_texture_slot()
         made = text_mesh(node, slot)
         if made is None:

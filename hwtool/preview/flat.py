@@ -25,6 +25,8 @@ import numpy as np
 from .frame import Mesh, TextureImage
 
 EM_PIXELS = 96  # glyph raster resolution per em
+MAX_MASK_PIXELS = 8192  # per side of a text's mask: long texts get fewer pixels per em
+MAX_TEXT_CHARS = 10_000  # a Text longer than this is drawn cut (with a warning by the caller)
 LINE_SPACING = 1.2
 _STYLE = {0: "", 1: ":bold", 2: ":italic", 3: ":bold:italic"}
 
@@ -65,18 +67,28 @@ def quad(x0: float, y0: float, x1: float, y1: float) -> tuple[np.ndarray, np.nda
     return positions, triangles, texcoords
 
 
-def text_mask(text: str, family: str, style: int, align: int) -> tuple[np.ndarray, float, float]:
-    """(mask (h, w, 4) float32, origin_x, origin_y): the text's image and where the local origin
-    (first baseline, aligned) lies in it, in pixels from the top-left corner."""
+def text_mask(text: str, family: str, style: int, align: int) -> tuple[np.ndarray, float, float, float]:
+    """(mask (h, w, 4) float32, origin_x, origin_y, pixels per em): the text's image and where
+    the local origin (first baseline, aligned) lies in it, in pixels from the top-left corner.
+
+    The resolution is `EM_PIXELS` per em, less for texts whose mask would exceed
+    `MAX_MASK_PIXELS` on a side (never below 8), so hostile text cannot blow up memory.
+    """
     from PIL import Image, ImageDraw
 
-    font = load_font(family, int(style), EM_PIXELS)
-    lines = text.split("\n")
+    lines = text[:MAX_TEXT_CHARS].split("\n")
+    em = EM_PIXELS
+    font = load_font(family, int(style), em)
+    longest = max(font.getlength(line) for line in lines)
+    tallest = LINE_SPACING * em * len(lines)
+    if max(longest, tallest) > MAX_MASK_PIXELS:
+        em = max(8, int(em * MAX_MASK_PIXELS / max(longest, tallest)))
+        font = load_font(family, int(style), em)
     ascent, descent = font.getmetrics()
     widths = [font.getlength(line) for line in lines]
-    width = max(int(np.ceil(max(widths))) + 4, 1)
-    step = LINE_SPACING * EM_PIXELS
-    height = int(np.ceil(ascent + descent + step * (len(lines) - 1))) + 4
+    width = min(max(int(np.ceil(max(widths))) + 4, 1), MAX_MASK_PIXELS + 4)
+    step = LINE_SPACING * em
+    height = min(int(np.ceil(ascent + descent + step * (len(lines) - 1))) + 4, MAX_MASK_PIXELS + 4)
     image = Image.new("L", (width, height), 0)
     draw = ImageDraw.Draw(image)
     origin_x = {0: 2.0, 1: width / 2.0, 2: width - 2.0}.get(int(align), 2.0)
@@ -86,16 +98,16 @@ def text_mask(text: str, family: str, style: int, align: int) -> tuple[np.ndarra
     alpha = np.asarray(image, dtype=np.float32) / 255.0
     mask = np.ones((height, width, 4), dtype=np.float32)
     mask[..., 3] = alpha
-    return mask, origin_x, 2.0 + ascent
+    return mask, origin_x, 2.0 + ascent, float(em)
 
 
 def text_mesh(node, texture: int) -> tuple[Mesh, TextureImage] | None:
     """The Text node as a quad in its own frame (texture index `texture` for the mesh), or None."""
     if not node.text.strip():
         return None
-    mask, ox, oy = text_mask(node.text, node.font_family, node.style, node.align)
+    mask, ox, oy, em = text_mask(node.text, node.font_family, node.style, node.align)
     h, w = mask.shape[:2]
-    s = float(node.height) / EM_PIXELS
+    s = float(node.height) / em
     positions, triangles, texcoords = quad(-ox * s, (oy - h) * s, (w - ox) * s, oy * s)
     mesh = Mesh(positions=positions, triangles=triangles, texcoords=texcoords,
                 normals=np.tile([0.0, 0.0, 1.0], (4, 1)), color=tuple(node.color),

@@ -194,3 +194,15 @@ def test_deep_chains_are_walked_without_recursion_and_capped():
     diag = Diagnostics(echo=False)
     capped = Evaluator(world(node), options=ConvertOptions(limits=Limits(max_depth=1000)), diag=diag)
     assert capped.frame(0.0).meshes == [] and [i.code for i in diag.warnings] == ["HW-W-PREVIEW-DEPTH"]
+
+
+def test_hostile_text_is_cut_and_rendered_at_bounded_size():
+    from hwtool.diagnostics import Diagnostics
+    from hwtool.preview.flat import MAX_MASK_PIXELS
+
+    diag = Diagnostics(echo=False)
+    ev = Evaluator(world(Text(name="essay", text="HoloWeb " * 5000, height=10.0)), diag=diag)
+    frame = ev.frame(0.0)
+    pixels = frame.textures[frame.meshes[0].texture].pixels
+    assert max(pixels.shape[:2]) <= MAX_MASK_PIXELS + 4
+    assert [i.code for i in diag.warnings] == ["HW-W-TEXT-LONG"]
