@@ -123,3 +123,15 @@ def test_fog_is_per_pixel_even_across_one_huge_triangle_pair():
     ndc_y = 1.0 - 2.0 * (rows + 0.5) / 64
     depth = 100.0 / (-ndc_y * np.tan(np.radians(30)))  # where the pixel's ray meets the floor
     assert np.allclose(image[rows, 16], cue.factor(depth), atol=1.5 / 255)
+
+
+@pytest.mark.parametrize("mapping", [0, 1])
+def test_background_texture_sphere_and_screen_mappings(mapping):
+    from hwtool.preview.frame import TextureImage
+    pixels = np.zeros((2, 2, 4), dtype=np.float32)
+    pixels[0, :] = (0, 0, 1, 1)  # top row blue: up (sphere) / top of the window (screen)
+    pixels[1, :] = (0, 1, 0, 1)  # bottom row green
+    frame = Frame([])
+    frame.environment.background_texture = (TextureImage(pixels), mapping)
+    image = render(frame, Camera(eye=(0.0, 0.0, 0.0), fov_y=90.0), 8, 8).image
+    assert tuple(image[0, 4]) == (0, 0, 255) and tuple(image[7, 4]) == (0, 255, 0)
