@@ -97,3 +97,17 @@ def test_unknown_record_fixture_keeps_the_record_and_its_children(fixtures_dir):
     assert unknown.payload == bytes.fromhex("0000000148656c6c6f00ff")
     assert unknown.children[0].children[0].name == "still known"
     assert after.name == "after it"
+
+
+def test_format_doc_lists_every_enum_value_and_flag_bit(fixtures_dir):
+    import enum
+
+    from hwtool.model import Flags, enums
+    doc = (fixtures_dir.parent / "docs" / "hwb-format.md").read_text(encoding="utf-8")
+    for name in dir(enums):
+        e = getattr(enums, name)
+        if isinstance(e, type) and issubclass(e, enum.IntEnum) and e is not enum.IntEnum:
+            line = f"- {name}: " + ", ".join(f"{m.name.lower()}={m.value}" for m in e)
+            assert line in doc, name
+    for flag in Flags:
+        assert f"| {flag.value.bit_length() - 1} | 0x{flag.value:04x} | {flag.name} |" in doc
