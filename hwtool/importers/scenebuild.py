@@ -537,7 +537,7 @@ class _Builder:
                                f"vertex colors of mesh '{mesh.name}' dropped: a HoloWeb stream carries "
                                f"colors or texture coordinates, and it is textured", where)
             if tex_index and prim.texcoords is not None:
-                prim = self._fit_texcoords(prim, mesh.name, where)
+                prim = self._fit_texcoords(prim, self.src.textures[tex], mesh.name, where)
             node = hw.geom(bake_linear(prim, linear), name, self.src.materials, self.options,
                            mat_index, tex_index)
             for g in reversed(self._attribute_groups(prim, name)):
@@ -546,22 +546,30 @@ class _Builder:
             nodes.append(node)
         return nodes
 
-    def _fit_texcoords(self, prim: SourcePrimitive, mesh_name: str, where: str) -> SourcePrimitive:
-        """Texture coordinates moved by whole repeats into the stream's [-1, 1) range (spec 12.13.5).
-
-        A repeating texture looks the same after an integer shift of u or v;
-        what still spans more than two repeats is clamped, with a warning.
-        """
+    def _fit_texcoords(self, prim: SourcePrimitive, texture: SourceTexture, mesh_name: str,
+                       where: str) -> SourcePrimitive:
+        """Texture coordinates brought into the stream's [-1, 1) range (spec 12.13.5), per axis
+        as the texture's wrap mode allows without changing the picture: a whole-repeat shift
+        (repeat), an even shift (mirror), or clamping to [0, 1] (clamp: the edge texel either
+        way).  What still does not fit is clamped, with a warning."""
         uv = np.asarray(prim.texcoords, dtype=np.float64)
         if not len(uv) or (uv.min() >= -1.0 and uv.max() < 1.0):
             return prim
-        lo, hi = uv.min(axis=0), uv.max(axis=0)
-        shift = np.where((lo >= -1.0) & (hi < 1.0), 0.0, np.floor(lo) + 1.0)  # lo - shift in [-1, 0)
-        uv = uv - shift
-        if (uv.min() < -1.0 or uv.max() >= 1.0) and mesh_name not in self.uv_clamped:
+        uv = uv.copy()
+        for axis, wrap in enumerate((texture.wrap_s, texture.wrap_t)):
+            lo, hi = uv[:, axis].min(), uv[:, axis].max()
+            if lo >= -1.0 and hi < 1.0:
+                continue
+            if wrap == "clamp":
+                uv[:, axis] = np.clip(uv[:, axis], 0.0, 1.0)
+            elif wrap == "mirror":
+                uv[:, axis] -= 2.0 * np.floor((lo + 1.0) / 2.0)  # lo into [-1, 1)
+            else:
+                uv[:, axis] -= np.floor(lo) + 1.0  # lo into [-1, 0)
+        if (uv.min() < -1.0 or uv.max() >= 1.0 + 1e-12) and mesh_name not in self.uv_clamped:
             self.uv_clamped.add(mesh_name)
             self.diag.warn("HW-W-TEXCOORD-RANGE", f"texture coordinates of mesh '{mesh_name}' span more "
-                           f"than two repeats; clamped to the stream's [-1, 1) range", where)
+                           f"than the stream's [-1, 1) range; clamped", where)
         return dataclasses.replace(prim, texcoords=uv)
 
     def _baked(self, node: SourceNode, out: list, residual: np.ndarray, where: str) -> None:

@@ -14,8 +14,8 @@ import numpy as np
 from ..diagnostics import Diagnostics
 from ..model import (LOD, AvatarCenter, AvatarSoul, Colorer, EnvironmentProximitySphere, Flags, Fog,
                      GenOri, Geom, Group, HRoot, Instance, Light, LightType, Material, Opacator, PPath,
-                     PRPath, Prototype, RPath, Scaler, Scene, Sky, TeleportTarget, Texture, TLoop,
-                     Waveform)
+                     PRPath, Prototype, RPath, Scaler, Scene, Sky, TeleportTarget, Texture, TextureFilter,
+                     TextureWrap, TLoop, Waveform)
 from ..model import quat as _quat
 from ..options import ConvertOptions
 from .scenebuild_source import SourceCamera, SourceLight, SourceMaterial, SourcePrimitive, SourceTexture
@@ -151,8 +151,13 @@ def material(mat: SourceMaterial, index: int) -> Material:
 
 
 def texture(tex: SourceTexture, index: int) -> Texture:
-    """A Texture holding the image file's original bytes (spec 9.1)."""
-    return Texture(name=tex.name, index=index, image=bytes(tex.data))
+    """A Texture holding the image file's original bytes and its sampling (spec 9.1)."""
+    wrap = {"repeat": TextureWrap.REPEAT, "clamp": TextureWrap.CLAMP, "mirror": TextureWrap.MIRROR}
+    filters = {"nearest": TextureFilter.NEAREST, "linear": TextureFilter.LINEAR,
+               "mipmap": TextureFilter.MIPMAP}
+    return Texture(name=tex.name, index=index, image=bytes(tex.data),
+                   wrap_s=wrap.get(tex.wrap_s, TextureWrap.REPEAT), wrap_t=wrap.get(tex.wrap_t, TextureWrap.REPEAT),
+                   filter=filters.get(tex.filter, TextureFilter.MIPMAP))
 
 
 def materials_and_textures(materials: list[SourceMaterial], textures: list[SourceTexture],

@@ -80,12 +80,19 @@ class SourceMaterial:
 
 @dataclasses.dataclass(eq=False)
 class SourceTexture:
-    """An image kept as its original file bytes."""
+    """An image kept as its original file bytes, with how it is sampled.
+
+    `wrap_s`/`wrap_t`: ``repeat``, ``clamp`` or ``mirror``; `filter`:
+    ``nearest``, ``linear`` or ``mipmap`` (the HoloWeb Texture's choices).
+    """
 
     name: str
     data: bytes
     mime_type: str = ""
     uri: str = ""
+    wrap_s: str = "repeat"
+    wrap_t: str = "repeat"
+    filter: str = "mipmap"
 
 
 @dataclasses.dataclass(eq=False)

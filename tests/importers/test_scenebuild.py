@@ -279,3 +279,21 @@ def test_a_clip_of_one_instant_poses_the_node():
     held = next(n for n in iter_nodes(scene.roots) if n.name == "held")
     assert held.transform.translation == pytest.approx((0.0, 200.0, 0.0))
     assert not any(n.KIND == "PPath" for n in iter_nodes(scene.roots))
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "mirror"])
+def test_texcoords_fit_the_stream_as_the_wrap_mode_allows(wrap):
+    from hwtool.importers.scenebuild_source import SourceTexture
+    prim = _cube()
+    prim.material = 0
+    prim.texcoords = np.column_stack([np.linspace(1.2, 2.1, 8), np.linspace(-0.5, 0.5, 8)])
+    texture = SourceTexture("t", b"\x89PNG", wrap_s=wrap, wrap_t=wrap)
+    scene = build_scene(SourceScene(roots=[SourceNode("n", mesh=SourceMesh("m", [prim]))],
+                                    materials=[SourceMaterial(texture=0)], textures=[texture]))
+    got = next(n for n in iter_nodes(scene.roots) if n.KIND == "Geom").geometry.decode().texcoords
+    assert got.min() >= -1.0 and got.max() < 1.0
+    assert np.ptp(got[:, 1]) == pytest.approx(1.0, abs=1e-3)  # v already fits: untouched
+    if wrap == "repeat":  # shifted by a whole repeat only: the spread is kept
+        assert np.ptp(got[:, 0]) == pytest.approx(0.9, abs=1e-3)
+    if wrap == "clamp":
+        assert got[:, 0].min() == pytest.approx(1.0, abs=1e-3)  # u > 1 shows the edge texel
