@@ -156,7 +156,8 @@ def texture(tex: SourceTexture, index: int) -> Texture:
     filters = {"nearest": TextureFilter.NEAREST, "linear": TextureFilter.LINEAR,
                "mipmap": TextureFilter.MIPMAP}
     return Texture(name=tex.name, index=index, image=bytes(tex.data),
-                   wrap_s=wrap.get(tex.wrap_s, TextureWrap.REPEAT), wrap_t=wrap.get(tex.wrap_t, TextureWrap.REPEAT),
+                   wrap_s=wrap.get(tex.wrap_s, TextureWrap.REPEAT),
+                   wrap_t=wrap.get(tex.wrap_t, TextureWrap.REPEAT),
                    filter=filters.get(tex.filter, TextureFilter.MIPMAP))
 
 

@@ -123,7 +123,8 @@ def gltf_world(doc: dict, buffers: list[bytes], clip: int, t: float) -> list[np.
             trs.append(np.array(n["matrix"], float).reshape(4, 4).T)
         else:
             trs.append([np.array(n.get("translation", [0, 0, 0]), float),
-                        np.array(n.get("rotation", [0, 0, 0, 1]), float), np.array(n.get("scale", [1, 1, 1]), float)])
+                        np.array(n.get("rotation", [0, 0, 0, 1]), float),
+                        np.array(n.get("scale", [1, 1, 1]), float)])
     if doc.get("animations"):
         anim_ = doc["animations"][clip]
         for ch in anim_["channels"]:

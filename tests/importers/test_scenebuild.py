@@ -38,7 +38,8 @@ def _cube() -> SourcePrimitive:
 # --- split_matrix -----------------------------------------------------------------
 
 @settings(max_examples=60, deadline=None)
-@given(st.tuples(finite, finite, finite), st.tuples(finite, finite, finite).filter(lambda a: np.linalg.norm(a) > 0.1),
+@given(st.tuples(finite, finite, finite),
+       st.tuples(finite, finite, finite).filter(lambda a: np.linalg.norm(a) > 0.1),
        st.floats(-3, 3), st.tuples(st.floats(0.2, 5), st.floats(0.2, 5), st.floats(0.2, 5)),
        st.booleans())
 def test_split_reconstructs_the_matrix(t, axis, angle, scale, mirror):
