@@ -37,7 +37,8 @@ def test_time_zero_geometry_in_metres(tmp_path):
     verts, objects = parse_obj(path)
     ref = reference.drawn_geoms(scenes.showcase(), 0.0)
     # every drawn Geom at time 0 (the finest LOD, the TLoop's first frame, both instances)
-    assert sorted(objects) == sorted(["spinner", "mover/box_a", "scaled/box_b", "textured", "detail", "frames/frame0", "glow"])
+    assert sorted(objects) == sorted(["spinner", "mover/box_a", "scaled/box_b", "textured", "detail",
+                                      "frames/frame0", "glow"])
     drawn = sum(len(v) for v in ref.values())
     assert stats["objects"] == drawn == 7
     ball = verts[np.unique(objects["spinner"])] * 100.0
@@ -75,7 +76,8 @@ def test_deterministic(tmp_path):
     assert a.read_text().replace("a.mtl", "X") == b.read_text().replace("b.mtl", "X")
 
 
-@pytest.mark.parametrize("fixture", ["khronos/Box/glTF-Binary/Box.glb", "blender-io/02_shared_mesh/02_shared_mesh.gltf"])
+@pytest.mark.parametrize("fixture", ["khronos/Box/glTF-Binary/Box.glb",
+                                     "blender-io/02_shared_mesh/02_shared_mesh.gltf"])
 def test_gltf_to_obj_triangle_counts(tmp_path, fixtures_dir, fixture):
     src = fixtures_dir / "gltf" / fixture
     if not src.exists():
