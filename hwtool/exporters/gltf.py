@@ -35,6 +35,7 @@ The output is deterministic: fixed key order, no timestamps, float32 data.
 
 from __future__ import annotations
 
+import base64
 import json
 import math
 import struct
@@ -60,11 +61,19 @@ FILTER = {0: (9728, 9728), 1: (9729, 9729), 2: (9729, 9987)}   # (mag, min)
 
 
 def write(scene, path, options, diag: Diagnostics) -> dict:
-    """Write `scene` as .glb or .gltf (+ .bin) at `path`; returns statistics for the report."""
+    """Write `scene` as .glb or .gltf (+ .bin) at `path`; returns statistics for the report.
+
+    ``-`` writes a .gltf to standard output with its buffer as a data URI.
+    """
     path = Path(path)
     document, binary, stats = build(scene, diag)
     if path.suffix.lower() == ".glb":
         write_bytes(path, glb_bytes(document, binary))
+    elif str(path) == "-":  # .gltf on stdout: one self-contained document
+        if binary:
+            document["buffers"][0]["uri"] = ("data:application/octet-stream;base64,"
+                                             + base64.b64encode(binary).decode("ascii"))
+        write_bytes(path, json_bytes(document))
     else:
         if binary:
             bin_name = path.with_suffix(".bin").name

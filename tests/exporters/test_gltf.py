@@ -205,3 +205,15 @@ def test_color_and_opacity_animation_as_animation_pointer(showcase_glb):
         rgb = anim.value_at(colorer, anim.alpha(colorer, t))
         a = anim.value_at(opacator, anim.alpha(opacator, t))
         assert value == pytest.approx([*rgb, a], abs=1e-5), t
+
+
+def test_gltf_on_stdout_is_self_contained(fixtures_dir):
+    from click.testing import CliRunner
+
+    from hwtool.cli import main as cli_main
+
+    result = CliRunner().invoke(cli_main, ["convert", str(fixtures_dir / "cg" / "cube.cg"), "-o", "-", "-f", "gltf"])
+    assert result.exit_code == 0, result.output
+    doc = json.loads(result.stdout)
+    assert doc["buffers"][0]["uri"].startswith("data:application/octet-stream;base64,")
+    assert doc["meshes"][0]["primitives"][0]["mode"] == 4
