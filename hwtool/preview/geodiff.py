@@ -32,6 +32,7 @@ SAMPLES = 20000
 CANDIDATES = 12
 SEED = 20261213
 TOLERANCE = 1e-9  # of the diagonal: closer than this is the same point (float rounding)
+ALIGNED = 0.999  # cosine: a nearest face turned further from the sample's is searched again
 
 
 def surface(frame: Frame) -> tuple[np.ndarray, np.ndarray]:
@@ -91,7 +92,10 @@ def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, norm
     centroids, measured exactly (`_exact`).  Then every
     face that could still be closer -- its centroid within the guess plus its
     bounding radius; faces are binned by radius so each bin is one ball query --
-    is measured too, for the points farther than `tolerance`.  `normals`: see `_exact`.
+    is measured too, for the points farther than `tolerance` and, with `normals`,
+    for those whose match is turned more than `ALIGNED` from their own face (at
+    edges, or the other side of a double-sided sheet): as near, the better-aligned
+    face wins (see `_exact`).
     """
     from scipy.spatial import cKDTree
 
@@ -107,27 +111,38 @@ def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, norm
     cand = np.concatenate([owners[near_samples.reshape(len(points), k1)],
                            near_centroids.reshape(len(points), k2)], axis=1)
     distance, face = _exact(points, tri_xyz, cand, normals, face_normals, tolerance)
-    todo = np.flatnonzero(distance > tolerance)
+    align = np.einsum("ij,ij->i", face_normals[face], normals) if normals is not None else None
+    # refine the points that may be off, and those matched to a face turned from theirs (an edge,
+    # the other side of a double-sided sheet)
+    todo = np.flatnonzero((distance > tolerance) | ((align < ALIGNED) if align is not None else False))
     if todo.size == 0:
         return distance, face
     bins = np.floor(np.log2(np.maximum(radius, 1e-300))).astype(np.int64)
     for b in np.unique(bins):
         members = np.flatnonzero(bins == b)
         reach = float(radius[members].max())
-        hits = cKDTree(centroids[members]).query_ball_point(points[todo], distance[todo] + reach)
+        hits = cKDTree(centroids[members]).query_ball_point(points[todo], distance[todo] + tolerance + reach)
         counts = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
         if counts.sum() == 0:
             continue
         owner_point = np.repeat(todo, counts)
         faces = members[np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])]
         d, _ = _exact(points[owner_point], tri_xyz, faces[:, None])
-        order = np.lexsort((d, owner_point))
+        # nearer by more than the tolerance wins; as near, the better-aligned face wins
+        near = np.round(d / tolerance) if tolerance > 0 else d
+        a = np.einsum("ij,ij->i", face_normals[faces], normals[owner_point]) if align is not None \
+            else np.zeros(len(d))
+        order = np.lexsort((-a, near, owner_point))
         first = np.ones(len(order), dtype=bool)
         first[1:] = owner_point[order][1:] != owner_point[order][:-1]
         pick = order[first]
-        better = d[pick] < distance[owner_point[pick]] - tolerance
-        distance[owner_point[pick][better]] = d[pick][better]
-        face[owner_point[pick][better]] = faces[pick][better]
+        who = owner_point[pick]
+        better = d[pick] < distance[who] - tolerance
+        if align is not None:
+            better |= (d[pick] <= distance[who] + tolerance) & (a[pick] > align[who])
+            align[who[better]] = a[pick][better]
+        distance[who[better]] = np.minimum(d[pick][better], distance[who[better]])  # the surface's distance
+        face[who[better]] = faces[pick][better]
     return distance, face
 
 
