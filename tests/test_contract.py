@@ -116,3 +116,22 @@ def test_json_report_has_the_stable_keys(tmp_path, fake_reader, monkeypatch):
     assert doc["issues"]["truncated"] is False
     assert doc["stats"] == {"nodes": 0}
     assert "warning: dropped something [HW-W-TEST] at node /a" in result.stderr
+
+
+def test_closed_stdout_pipe_stops_quietly(tmp_path):
+    """`hwtool inspect big.hwb | head` must not end in a traceback or 'internal error'."""
+    import subprocess
+    import sys
+
+    from hwtool.api import write_scene
+    from hwtool.model import Group, HRoot, Scene
+
+    big = tmp_path / "big.hwb"
+    write_scene(Scene([HRoot(name="r", children=[Group(name=f"g{i}") for i in range(20000)])]), big)
+    child = subprocess.Popen([sys.executable, "-m", "hwtool", "inspect", str(big)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    child.stdout.readline()
+    child.stdout.close()  # the reader goes away, as `head` does
+    stderr = child.stderr.read().decode()
+    assert child.wait(timeout=60) == ExitCode.IO
+    assert stderr == ""

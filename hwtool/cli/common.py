@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 import sys
 import traceback
 
@@ -58,6 +59,11 @@ def run(func):
             fail(exc)
         except (click.exceptions.Exit, click.ClickException, click.Abort, SystemExit):
             raise
+        except BrokenPipeError:
+            # The reader of our stdout went away (`hwtool inspect big.hwb | head`):
+            # nothing more can be said there; stop quietly with the I/O code.
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            sys.exit(int(ExitCode.IO))
         except KeyboardInterrupt:
             click.echo("error: interrupted", err=True)
             sys.exit(130)
