@@ -85,11 +85,19 @@ class GenOri:
         return (self.scale * x, self.scale * y, self.scale * z)
 
     def apply_points(self, points):
-        """Transform an (N, 3) array of points (numpy), float64 result."""
+        """Transform an (N, 3) array of points (numpy), float64 result.
+
+        Written as three broadcast multiply-adds rather than ``pts @ M.T``: a
+        3-column matmul goes through BLAS threading, which under load was 5-30x
+        slower than this on half a million points.
+        """
         import numpy as np
         m = self.to_matrix()
-        pts = np.asarray(points, dtype=np.float64)
-        return pts @ m[:3, :3].T + m[:3, 3]
+        pts = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        out = pts[:, 0:1] * m[:3, 0] + pts[:, 1:2] * m[:3, 1]
+        out += pts[:, 2:3] * m[:3, 2]
+        out += m[:3, 3]
+        return out
 
     def compose(self, inner: "GenOri") -> "GenOri":
         """The transform doing `inner` first, then self: ``a.compose(b).apply(p) == a.apply(b.apply(p))``.
