@@ -39,15 +39,19 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 
 import numpy as np
 
 from ..diagnostics import Diagnostics
+from ..errors import LimitError
 from ..model import (ATTRIBUTE_OPERATORS, LOD, TRANSFORM_OPERATORS, AvatarSoul, Collision, Flags,
                      EnvironmentProximitySphere, GenOri, Geom, Group, HRoot, Instance, Light,
                      Material, Prototype, TeleportTarget, Texture, TLoop, children_of)
 from ..model import animation as anim
 
+MAX_EXPORT_DEPTH = 1000  # levels; the walk is recursive (about 4 frames a level), deeper scenes fail
+                         # with a LimitError instead of a RecursionError
 ASPECT_KINDS_SILENT = ("Sky", "Fog", "Clip", "Fade", "BackgroundRamp", "BackgroundTexture")
 
 
@@ -109,6 +113,15 @@ class ExportTree:
 
 def export_tree(scene, diag: Diagnostics) -> ExportTree:
     """Map `scene` to an `ExportTree` by the rules in the module docstring."""
+    limit = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(limit, 5 * MAX_EXPORT_DEPTH + 500))
+    try:
+        return _export_tree(scene, diag)
+    finally:
+        sys.setrecursionlimit(limit)
+
+
+def _export_tree(scene, diag: Diagnostics) -> ExportTree:
     builder = _Builder(diag)
     roots = [r for r in scene.roots if isinstance(r, HRoot)]
     if len(roots) == 1:
@@ -204,6 +217,10 @@ class _Builder:
                           source=node)
 
     def group(self, group, ancestors: list, where: str) -> ExportNode:
+        if len(ancestors) > MAX_EXPORT_DEPTH:
+            raise LimitError(f"the scene is deeper than {MAX_EXPORT_DEPTH} levels; interchange formats "
+                             "are written by a recursive walk", code="HW-E-LIMIT-DEPTH",
+                             where=".../" + "/".join(a.name or type(a).KIND for a in ancestors[-4:]))
         out = ExportNode(group.name, group.transform, source=group)
         kids = list(children_of(group))
         first = kids[0] if kids else None
@@ -304,8 +321,13 @@ class _Builder:
                 return True
         return False
 
-    def mesh_geoms(self, group, ancestors: list):
-        """(Geom, ancestors) of a group that is only a mesh (Geoms, each maybe under attribute groups)."""
+    def mesh_geoms(self, group, ancestors: list, depth: int = 0):
+        """(Geom, ancestors) of a group that is only a mesh (Geoms, each maybe under attribute groups).
+
+        Importers nest at most a primitive group and two attribute wrappers; deeper is not a mesh.
+        """
+        if depth > 3:
+            return None
         found = []
         kids = list(children_of(group))
         if kids and isinstance(kids[0], ATTRIBUTE_OPERATORS):
@@ -316,7 +338,7 @@ class _Builder:
             if isinstance(k, Geom):
                 found.append((k, ancestors))
             elif isinstance(k, Group) and k.transform.is_identity():
-                sub = self.mesh_geoms(k, ancestors + [k])
+                sub = self.mesh_geoms(k, ancestors + [k], depth + 1)
                 if sub is None:
                     return None
                 found.extend(sub)
@@ -328,6 +350,10 @@ class _Builder:
         """The Prototype's content under an Instance node; Geoms-only prototypes share one mesh."""
         proto = inst.prototype
         if not isinstance(proto, Prototype):
+            return
+        if any(a is proto for a in ancestors):
+            self.diag.warn("HW-W-EXPORT-INSTANCE-CYCLE", f"instance '{inst.name}' is inside its own prototype "
+                           f"'{proto.name}'; not expanded", where)
             return
         if inst.children:
             self.diag.warn("HW-W-EXPORT-INSTANCE-ARGUMENTS",

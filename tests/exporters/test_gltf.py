@@ -217,3 +217,23 @@ def test_gltf_on_stdout_is_self_contained(fixtures_dir):
     doc = json.loads(result.stdout)
     assert doc["buffers"][0]["uri"].startswith("data:application/octet-stream;base64,")
     assert doc["meshes"][0]["primitives"][0]["mode"] == 4
+
+
+def test_hostile_structure_fails_cleanly(tmp_path):
+    """A prototype that instances itself is not expanded; a scene too deep is one LimitError."""
+    from hwtool.errors import LimitError
+    from hwtool.model import Group, HRoot, Instance, Prototype, Scene
+
+    p, t, n = scenes.box()
+    proto = Prototype(name="loop", children=[scenes.geom(p, t, normals=n, name="box")])
+    proto.children.append(Group(name="inner", children=[Instance(name="again", prototype=proto)]))
+    diag = Diagnostics(echo=False)
+    gltf.write(Scene([HRoot(children=[proto, Instance(name="use", prototype=proto)])]), tmp_path / "a.glb",
+               None, diag)
+    assert any(i.code == "HW-W-EXPORT-INSTANCE-CYCLE" for i in diag.issues)
+    deep = Group(name="leaf")
+    for k in range(2000):
+        deep = Group(name=f"g{k}", children=[deep])
+    with pytest.raises(LimitError):
+        gltf.write(Scene([HRoot(children=[deep])]), tmp_path / "b.glb", None, Diagnostics(echo=False))
+    assert not (tmp_path / "b.glb").exists()
