@@ -35,7 +35,7 @@ from .quantize import (EncodeError, quantize_colors, quantize_normals, quantize_
 
 TABLE_POSITION, TABLE_COLOR, TABLE_NORMAL = 0, 1, 2
 NORMAL_ABS_EXTRA = 6   # sextant + octant bits of an absolute normal
-RETABLE_BLOCK = 4096   # sent vertices per block where a table may be re-chosen
+RETABLE_BLOCK = 16384  # sent vertices per block where a table may be re-chosen
 
 
 @dataclass
@@ -223,8 +223,8 @@ def _encode_normals(normals, nverts, normal_bits):
 
 
 def _block_starts(count: int) -> list[int]:
-    """Where a table may change: every 4096 sent vertices (at most 32 blocks)."""
-    block = max(RETABLE_BLOCK, -(-count // 32))
+    """Where a table may change: every RETABLE_BLOCK sent vertices (at most 16 blocks)."""
+    block = max(RETABLE_BLOCK, -(-count // 16))
     return list(range(0, count, block))
 
 

@@ -64,6 +64,9 @@ def length_limited_code(weights, limit: int = MAX_TAG_BITS) -> list[int]:
         return [0]
     if n > (1 << limit):
         raise ValueError(f"{n} symbols do not fit codes of {limit} bits")
+    lengths = _huffman_lengths(w)
+    if max(lengths) <= limit:          # the unconstrained optimum already fits
+        return lengths
     order = sorted(range(n), key=lambda i: (w[i], i))
     leaves = [(w[i], (i,)) for i in order]
     current = list(leaves)
@@ -75,6 +78,23 @@ def length_limited_code(weights, limit: int = MAX_TAG_BITS) -> list[int]:
     for _, members in current[:2 * n - 2]:
         for i in members:
             lengths[i] += 1
+    return lengths
+
+
+def _huffman_lengths(w: list[float]) -> list[int]:
+    """Code lengths of an (unlimited) Huffman code, ties broken by symbol order."""
+    import heapq
+    heap = [(x, i, (i,)) for i, x in enumerate(w)]
+    heapq.heapify(heap)
+    lengths = [0] * len(w)
+    tie = len(w)
+    while len(heap) > 1:
+        a = heapq.heappop(heap)
+        b = heapq.heappop(heap)
+        for i in a[2] + b[2]:
+            lengths[i] += 1
+        heapq.heappush(heap, (a[0] + b[0], tie, a[2] + b[2]))
+        tie += 1
     return lengths
 
 
@@ -191,6 +211,20 @@ def _cost_under(table: Table, groups, group_counts, k, extra_abs_bits):
     return int((cost.min(axis=1) * group_counts)[live].sum())
 
 
+def _retag(table: Table, groups, group_counts, k, extra_abs_bits):
+    """Cost of the groups with `table`'s tokens but tags re-derived for their counts."""
+    absolute = np.array([t.absolute for t in table.tokens])
+    n = np.array([t.n for t in table.tokens], dtype=np.int64)
+    need = np.where(absolute[None, :], groups[:, 1:2], groups[:, 0:1])
+    admissible = (need >= 0) & (n[None, :] >= need)
+    body = k * n + extra_abs_bits * absolute
+    cost = np.where(admissible, (np.array(table.tag_lengths) + body)[None, :], 1 << 40)
+    choice = np.argmin(cost, axis=1)
+    counts = np.bincount(choice, weights=group_counts, minlength=len(table.tokens)).astype(np.int64)
+    lengths = np.array(_lengths_for(table.tokens, counts.tolist(), k, extra_abs_bits), dtype=np.int64)
+    return int((counts * (lengths + body)).sum()), lengths
+
+
 def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: int,
                   max_n: int, extra_abs_bits: int = 0) -> tuple[Table, np.ndarray]:
     """Token set, tags and per-element token index for one table.
@@ -233,24 +267,33 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     segment_blocks = [[0]]
     _, current, _ = _optimize(groups, hist[0], k, shift, extra_abs_bits)
     for b in range(1, len(bounds) - 1):
-        own_cost, own, _ = _optimize(groups, hist[b], k, shift, extra_abs_bits)
         kept = _cost_under(current, groups, hist[b], k, extra_abs_bits)
+        if kept is not None:
+            # cheap test first: the same tokens with tags re-derived for this block
+            retagged, _ = _retag(current, groups, hist[b], k, extra_abs_bits)
+            if kept - retagged <= SET_TABLE_BITS * len(current.tokens):
+                segment_blocks[-1].append(b)
+                continue
+        own_cost, own, _ = _optimize(groups, hist[b], k, shift, extra_abs_bits)
         if kept is None or own_cost + SET_TABLE_BITS * len(own.tokens) < kept:
             segment_blocks.append([b])
             current = own
         else:
             segment_blocks[-1].append(b)
-    # merge neighbours back where one table for both is cheaper after all
-    merged = [segment_blocks[0]]
-    for blocks in segment_blocks[1:]:
-        a = _optimize(groups, hist[merged[-1]].sum(axis=0), k, shift, extra_abs_bits)
-        b = _optimize(groups, hist[blocks].sum(axis=0), k, shift, extra_abs_bits)
-        both = _optimize(groups, hist[merged[-1] + blocks].sum(axis=0), k, shift, extra_abs_bits)
-        if both[0] <= a[0] + b[0] + SET_TABLE_BITS * len(b[1].tokens):
-            merged[-1] = merged[-1] + blocks
-        else:
-            merged.append(blocks)
-    segment_blocks = merged
+    if len(segment_blocks) > 1:
+        # merge neighbours back where one table for both is cheaper after all
+        merged = [segment_blocks[0]]
+        last = _optimize(groups, hist[merged[-1]].sum(axis=0), k, shift, extra_abs_bits)
+        for blocks in segment_blocks[1:]:
+            b = _optimize(groups, hist[blocks].sum(axis=0), k, shift, extra_abs_bits)
+            both = _optimize(groups, hist[merged[-1] + blocks].sum(axis=0), k, shift, extra_abs_bits)
+            if both[0] <= last[0] + b[0] + SET_TABLE_BITS * len(b[1].tokens):
+                merged[-1] = merged[-1] + blocks
+                last = both
+            else:
+                merged.append(blocks)
+                last = b
+        segment_blocks = merged
     segments = []
     tok = np.zeros(need_rel.size, dtype=np.int64)
     offset = 0

@@ -216,6 +216,7 @@ def two_scales():
 def test_tables_are_re_chosen_mid_stream_where_it_pays(monkeypatch):
     import hwtool.compress.encoder as encoder_module
     pos, tris = two_scales()
+    monkeypatch.setattr(encoder_module, "RETABLE_BLOCK", 4096)
     em, _, _ = check_round_trip(pos, tris)
     assert em.stats["table_segments"]["position"] >= 2
     monkeypatch.setattr(encoder_module, "RETABLE_BLOCK", 1 << 30)      # one table for everything

@@ -151,7 +151,9 @@ def test_lines_and_points(java3d, tmp_path):
     assert [tuple(jv[i]) for i in jp] == [tuple(q[i]) for i in pts]
 
 
-def test_tables_re_chosen_mid_stream(java3d, tmp_path):
+def test_tables_re_chosen_mid_stream(java3d, tmp_path, monkeypatch):
+    import hwtool.compress.encoder as encoder_module
+    monkeypatch.setattr(encoder_module, "RETABLE_BLOCK", 4096)
     fine = trimesh.creation.icosphere(5)
     coarse = trimesh.creation.icosphere(3)
     pos = np.concatenate([np.asarray(fine.vertices) * 0.05, np.asarray(coarse.vertices) * 3.0 + 4.0])
