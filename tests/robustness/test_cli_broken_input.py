@@ -1,0 +1,105 @@
+"""`hwtool convert` and `hwtool inspect` on broken input of every format (CONTRACT.md).
+
+Each must exit 1 (3/4 where that is the right meaning), print exactly one
+stderr line ``error: ... [HW-E-...]`` with no traceback, and leave nothing
+in the output folder: no out.hwb, no temporary file.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+from .harness import FIXTURES, ROOT
+from .seeds import mesh_seeds
+
+FUZZ = FIXTURES / "fuzz"
+
+
+def _cut(rel: str, fraction: float = 0.5) -> tuple[str, bytes]:
+    data = (FIXTURES / rel).read_bytes()
+    return Path(rel).name, data[: int(len(data) * fraction)]
+
+
+def _append(rel: str, text: str) -> tuple[str, bytes]:
+    return Path(rel).name, (FIXTURES / rel).read_bytes() + text.encode()
+
+
+def broken_inputs() -> dict[str, tuple[str, bytes]]:
+    """label -> (file name, bytes): mutations every reader must reject."""
+    meshes = mesh_seeds()
+    return {
+        "hwb truncated": _cut("scenes/large_universe.hwb"),
+        "hwt truncated": _cut("scenes/every_kind.hwt", 0.3),
+        "cg truncated": _cut("cg/quad.cg"),
+        "glb truncated": _cut("gltf/khronos/Box/glTF-Binary/Box.glb"),
+        "gltf truncated": _cut("gltf/khronos/Triangle/glTF-Embedded/Triangle.gltf"),
+        "obj index out of range": _append("obj/assimp/testmixed/testmixed.obj", "\nf 1 2 99999999\n"),
+        "usda syntax error": _append("usd/tinyusdz/models/translated-cube.usda", '\ndef Mesh "x" {{{\n'),
+        "usdc truncated": _cut("usd/tinyusdz/models/translated-cube.usdc"),
+        "usdz truncated": _cut("usd/tinyusdz/models/cube.usdz"),
+        "ply truncated": ("cube.ply", meshes["cube_binary.ply"][:200]),
+        "stl vertex nan": ("cube.stl", meshes["cube_ascii.stl"].replace(b"vertex -1", b"vertex nan", 1)),
+        "off index out of range": ("cube.off", meshes["cube.off"].replace(b"3 0 1 3", b"3 0 1 99", 1)),
+    }
+
+
+def _hwtool(*args: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    return subprocess.run([sys.executable, "-m", "hwtool", *args], cwd=cwd, capture_output=True,
+                          text=True, timeout=300, env=env)
+
+
+def _assert_one_error_line(proc: subprocess.CompletedProcess, what: str) -> None:
+    lines = proc.stderr.splitlines()
+    assert proc.returncode in (1, 3, 4), (what, proc.returncode, proc.stderr[-2000:])
+    assert "Traceback" not in proc.stderr, (what, proc.stderr[-2000:])
+    assert len(lines) == 1, (what, proc.stderr[-2000:])
+    assert lines[0].startswith("error: ") and re.search(r"\[HW-E-[A-Z0-9-]+\]", lines[0]), (what, lines)
+
+
+def _run_both(label: str, name: str, data: bytes, tmp: Path) -> list[tuple[str, subprocess.CompletedProcess]]:
+    src = tmp / label.replace(" ", "_") / "in"
+    out = tmp / label.replace(" ", "_") / "out"
+    src.mkdir(parents=True)
+    out.mkdir()
+    bad = src / name
+    bad.write_bytes(data)
+    convert = _hwtool("convert", str(bad), "-o", str(out / "out.hwb"), cwd=out)
+    leftovers = sorted(p.name for p in out.iterdir())
+    inspect = _hwtool("inspect", str(bad), cwd=out)
+    return [(f"{label}: convert (left {leftovers})", convert, leftovers), (f"{label}: inspect", inspect, [])]
+
+
+def test_broken_input_exits_with_one_error_line_and_no_output(tmp_path):
+    inputs = broken_inputs()
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = list(pool.map(lambda item: _run_both(item[0], *item[1], tmp_path), inputs.items()))
+    failures = []
+    for pair in runs:
+        for what, proc, leftovers in pair:
+            try:
+                _assert_one_error_line(proc, what)
+                assert leftovers == [], f"{what}: the output folder is not empty"
+            except AssertionError as exc:
+                failures.append(str(exc)[:600])
+    assert not failures, "\n".join(failures)
+
+
+@pytest.mark.skipif(not FUZZ.is_dir(), reason="no fuzz corpus")
+def test_fuzz_corpus_inputs_that_are_rejected_say_so_in_one_line(tmp_path):
+    """Every committed finding through `inspect` at once: one error line per rejected file."""
+    from .test_replay import KNOWN_HANG_FILES
+    files = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md"
+                   and p.name not in KNOWN_HANG_FILES)
+    proc = _hwtool("inspect", "--tree-limit", "0", *map(str, files), cwd=tmp_path)
+    assert "Traceback" not in proc.stderr and "internal error" not in proc.stderr, proc.stderr[-2000:]
+    for line in proc.stderr.splitlines():
+        assert line.startswith(("error: ", "warning: ")) and "[HW-" in line, line
+    assert proc.returncode in (0, 1, 3, 4), proc.stderr[-2000:]

@@ -1,0 +1,61 @@
+"""The contract's promise over every reader, uniformly (CONTRACT.md "Hostile and broken input").
+
+Every truncation, bit flip, inserted or deleted byte, trailing byte and
+format-aware hostile edit (seeds.py, hostile.py) of sampled fixtures of every
+registered input type is either decoded -- and then decodes its geometry,
+writes .hwb, re-reads and re-writes it to the same bytes, and reads the same
+way a second time -- or rejected with an HwError that has a stable code and
+exit code 1, 3 or 4 and prints as one line.  Nothing else may escape, no case
+may overrun its time bound (a hang) or the worker's address-space cap (a
+blow-up), and no reader may print behind hwtool's back.
+
+Deeper local runs: ``HWTOOL_FUZZ_CASES=400 HWTOOL_FUZZ_FIXTURES=6 pytest tests/robustness``.
+"""
+
+from __future__ import annotations
+
+import collections
+import os
+import re
+
+import pytest
+
+from .harness import findings
+from .seeds import all_cases
+
+# Findings left to the owning area (reported, see the robustness report).  Hangs
+# cost a whole time bound each, so they run only with HWTOOL_FUZZ_KNOWN=1.
+KNOWN_HANGS = {
+    # 200,000/100,000 triangles over 8 vertices: meshbuilder's restart search scans
+    # every triangle of a vertex and their neighbours, O(T^3) for a high-valence
+    # vertex (2,000 copies of one triangle take ~50 s to encode)
+    r"obj:.*:face with 200000 corners": "meshbuilder: high-valence vertices make the walk cubic",
+    r"usda:.*:usda append face of 100000 corners": "meshbuilder: high-valence vertices make the walk cubic",
+}
+RUN_KNOWN = os.environ.get("HWTOOL_FUZZ_KNOWN") == "1"
+CASES = {kind: [c for c in cases if RUN_KNOWN or not any(re.fullmatch(p, c.id) for p in KNOWN_HANGS)]
+         for kind, cases in all_cases().items()}
+
+# Findings left to the owning area; the sweep still runs them so a fix shows up as a pass.
+KNOWN = {
+    **KNOWN_HANGS,
+    # scenebuild.split_matrix gets an infinite matrix (unit scale 1e308 * 100):
+    # numpy's SVD raises LinAlgError instead of a FormatError at the node.
+    r"usda:.*:usda metersPerUnit=1e308": "scenebuild: non-finite node matrix -> LinAlgError",
+}
+
+
+def _known(case_id: str) -> str | None:
+    return next((why for pattern, why in KNOWN.items() if re.fullmatch(pattern, case_id)), None)
+
+
+@pytest.mark.parametrize("kind", sorted(CASES))
+def test_every_mutation_is_decoded_or_cleanly_rejected(worker_pool, kind):
+    cases = worker_pool.run(CASES[kind])
+    outcomes = collections.Counter(c.result.get("outcome") for c in cases)
+    bad = [c for c in findings(cases) if not _known(c.id)]
+    assert not bad, f"{len(bad)} of {len(cases)} {kind} cases broke the contract ({dict(outcomes)}):\n" + \
+        "\n".join(c.describe() for c in bad[:20])
+    # the sweep reaches both sides: some mutations decode, most are rejected
+    assert outcomes["rejected"] > len(cases) // 4, dict(outcomes)
+    assert outcomes["decoded"] >= 1, dict(outcomes)
