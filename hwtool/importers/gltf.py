@@ -339,7 +339,12 @@ def node_matrix(raw: dict, where: str) -> np.ndarray:
     if t.shape != (3,) or r.shape != (4,) or s.shape != (3,) or not (
             np.all(np.isfinite(t)) and np.all(np.isfinite(r)) and np.all(np.isfinite(s))):
         raise FormatError("node translation/rotation/scale malformed", code="HW-E-GLTF-SCHEMA", where=where)
-    return trs_matrices(t[None], r[None], s[None])[0]
+    with np.errstate(all="ignore"):  # huge finite values overflow: checked below, not printed
+        m = trs_matrices(t[None], r[None], s[None])[0]
+    if not np.all(np.isfinite(m)):
+        raise FormatError("node translation/rotation/scale overflow its matrix", code="HW-E-GLTF-SCHEMA",
+                          where=where)
+    return m
 
 
 def uv_transform(ext: dict) -> np.ndarray:
