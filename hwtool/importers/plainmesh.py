@@ -75,7 +75,12 @@ def read(path: Path, options, diag: Diagnostics) -> Scene:
 
 
 def _load(path: Path, kind: str):
+    import logging
+
     import trimesh
+    # trimesh logs what it skips ("unable to convert colors!"); with no handler Python's
+    # last-resort handler would print it to stderr beside hwtool's own one-line messages
+    logging.getLogger("trimesh").addHandler(logging.NullHandler())
     try:
         with open(path, "rb") as handle:
             mesh = trimesh.load(handle, file_type=kind, process=False, force=None)

@@ -49,7 +49,7 @@ import numpy as np
 from pxr import Tf, Usd, UsdGeom, UsdLux, UsdShade  # this module is imported only to read USD
 
 from ..diagnostics import Diagnostics
-from ..errors import HwError, LimitError
+from ..errors import FormatError, HwError, LimitError
 from .scenebuild import build_scene, matrix_to_trs
 from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMesh, SourceNode,
                                 SourceScene)
@@ -275,10 +275,14 @@ class _UsdReader:
             return None
         firsts = [float(t.times[0]) for t in self.tracks] + [float(b.times[0]) for b in self.baked]
         t0 = start if start is not None else min(firsts)
-        for b in self.baked:
-            b.times = (np.asarray(b.times, dtype=np.float64) - t0) / tcps
-        for t in self.tracks:  # samples before the start keep shaping the curve; none is played
-            t.times = (np.asarray(t.times, dtype=np.float64) - t0) / tcps
+        with np.errstate(over="ignore", invalid="ignore"):  # time codes near 1e308: checked below
+            for b in self.baked:
+                b.times = (np.asarray(b.times, dtype=np.float64) - t0) / tcps
+            for t in self.tracks:  # samples before the start keep shaping the curve; none is played
+                t.times = (np.asarray(t.times, dtype=np.float64) - t0) / tcps
+        if not all(np.isfinite(x.times).all() for x in [*self.baked, *self.tracks]):
+            raise FormatError("time samples span more seconds than a float64 holds",
+                              code="HW-E-USD-TIME")
         if start is not None and end is not None and end > start:
             return (end - start) / tcps
         return None
