@@ -234,6 +234,7 @@ def test_lod_levels_coarsest_first_with_decreasing_distances():
     group = next(n for n in iter_nodes(scene.roots) if children_of(n) and children_of(n)[0] is lod)
     assert [c.name for c in group.children[1:]] == ["coarse", "fine"]
     assert list(lod.distances) == sorted(lod.distances, reverse=True)
+    assert len(lod.distances) == len(group.children) - 1  # one per level, as validation wants
     assert anim.lod_child(lod.distances, 1.0, len(group.children)) == 2          # near: fine
     assert anim.lod_child(lod.distances, lod.distances[1] * 1.01, len(group.children)) == 1
     assert anim.lod_child(lod.distances, lod.distances[0] * 2, len(group.children)) == 0
