@@ -79,6 +79,8 @@ def input_format(path: Path) -> Format:
         raise HwIOError("no such file", code="HW-E-IO-MISSING", file=str(path))
     if path.is_dir():
         raise HwIOError("is a directory, not a file", code="HW-E-IO-MISSING", file=str(path))
+    if not path.is_file():  # a device or a pipe: reading it may never end (/dev/zero)
+        raise HwIOError("is not a regular file", code="HW-E-IO-MISSING", file=str(path))
     fmt = _sniff(path)
     ext_fmt = _by_extension(path)
     # Magic wins, except where two registered formats share it (e.g. text formats).
