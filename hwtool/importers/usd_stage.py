@@ -62,7 +62,11 @@ def pxr_diagnostics(diag: Diagnostics, context: str = ""):
                 yield
             finally:
                 for w in trap.GetWarnings():
-                    text = " ".join(str(w.commentary).split())
+                    try:
+                        commentary = str(w.commentary)
+                    except UnicodeDecodeError:  # pxr quotes corrupt names byte for byte
+                        commentary = "a warning whose text is not UTF-8 (corrupt names in the file?)"
+                    text = " ".join(commentary.split())
                     text = re.sub(r" \(instantiating stage on stage @[^)]*\)", "", text)
                     text = re.sub(r" <0x[0-9a-f]+>", "", text)
                     if text in seen:
