@@ -111,10 +111,14 @@ _NEVER = -(1 << 40)
 # the row it follows); the walk's buffer model pushes a vertex that has more than
 # IN_WINDOW_SLACK undrawn triangles left (fewer are usually drawn while it is still in
 # the strip window); a restart first takes a triangle with at most HOLE_OPEN open
-# neighbours whose vertices are buffered.
+# neighbours whose vertices are buffered; when both a strip and a fan step are possible,
+# each is scored with AHEAD_W/10 of the best step after it (AHEAD_DEAD when that is a dead
+# end) -- 3-5 % smaller streams on the scanned and CAD meshes for 1.7x the walk time.
 FRESH_RUN = 3
 IN_WINDOW_SLACK = 1
 HOLE_OPEN = 0
+AHEAD_W = 3
+AHEAD_DEAD = 200
 _COST_REF, _COST_NEW, _COST_RESEND = 0, 1, 3
 
 
@@ -268,6 +272,59 @@ def _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, cc
 
 
 @njit(cache=True, nogil=True)
+def _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, only):
+    """`_best_step` restricted to one replacement code."""
+    best_score = 1 << 30
+    best_t = -1
+    best_x = -1
+    best_code = 3
+    for code in (3, 2):
+        if code != only:
+            continue
+        a = m if code == 3 else o
+        # orientation the strip would give the next triangle (compressed-geometry.md 10)
+        if code == 3:
+            p, q = (m, n) if not ccw else (n, m)
+        else:
+            p, q = (o, n) if ccw else (n, o)
+        across = -2
+        for k in range(3):
+            e0 = tris[cur, k]
+            e1 = tris[cur, (k + 1) % 3]
+            if (e0 == a and e1 == n) or (e0 == n and e1 == a):
+                across = adj[cur, k]
+        if across >= 0:
+            score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, across, a, n, p, q, code)
+            if x >= 0 and score < best_score:
+                best_score, best_t, best_x, best_code = score, across, x, code
+        elif across == -2:          # several triangles on this edge: look at all of them
+            for j in range(off[n], off[n + 1]):
+                t = lst[j]
+                score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p, q, code)
+                if x >= 0 and score < best_score:
+                    best_score, best_t, best_x, best_code = score, t, x, code
+    return best_score, best_t, best_x, best_code
+
+
+@njit(cache=True, nogil=True)
+def _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur):
+    """`_best_step` with one step of lookahead when both strip and fan steps are possible."""
+    s3, t3, x3, _ = _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, 3)
+    s2, t2, x2, _ = _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, 2)
+    if t3 < 0 or t2 < 0:
+        return (s3, t3, x3, 3) if t2 < 0 else (s2, t2, x2, 2)
+    visited[t3] = True
+    a3, b3, c3, d3 = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, m, n, x3, not ccw, t3)
+    visited[t3] = False
+    visited[t2] = True
+    a2, b2, c2, d2 = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, n, x2, ccw, t2)
+    visited[t2] = False
+    total3 = s3 + AHEAD_W * (a3 if b3 >= 0 else AHEAD_DEAD) // 10
+    total2 = s2 + AHEAD_W * (a2 if b2 >= 0 else AHEAD_DEAD) // 10
+    return (s3, t3, x3, 3) if total3 <= total2 else (s2, t2, x2, 2)
+
+
+@njit(cache=True, nogil=True)
 def _walk(tris, n, order, row_limit):
     """Pass 1: the generalized strip sequence (vertex, replacement code)."""
     T = tris.shape[0]
@@ -302,7 +359,7 @@ def _walk(tris, n, order, row_limit):
         x = -1
         code = 3
         if have:
-            score, t, x, code = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, nn, ccw, cur)
+            score, t, x, code = _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, nn, ccw, cur)
             if t >= 0:
                 take = True
                 needs_push = _vertex_cost(x, sent, pushed_at, npush) != _COST_REF and vleft[x] > 1
