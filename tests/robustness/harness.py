@@ -44,7 +44,8 @@ class Case:
     name: str                       # file name of the input passed to read_scene
     fixture: Path | None = None     # the original main file (its folder is copied)
     target: str | None = None       # relative path (in the folder) of the file replaced by data
-    special: str | None = None      # "directory": the input is a directory named `name`
+    special: str | None = None      # the input named `name` is a "directory", a "device"
+    #                                 (a symlink to /dev/zero) or a "fifo" instead of a file
     result: dict = field(default_factory=dict)
 
     def describe(self) -> str:
@@ -121,9 +122,15 @@ class _Worker:
 
     def _materialize(self, case: Case) -> tuple[Path, callable]:
         """Write the case to disk; returns its path and a function undoing the change."""
-        if case.special == "directory":
+        if case.special:
             path = self.scratch / "special" / case.name
-            path.mkdir(parents=True, exist_ok=True)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            if case.special == "directory":
+                path.mkdir()
+            elif case.special == "device":
+                path.symlink_to("/dev/zero")
+            else:
+                os.mkfifo(path)
             return path, lambda: shutil.rmtree(self.scratch / "special")
         folder = _folder_of(case.fixture) if case.fixture else None
         if folder is None:

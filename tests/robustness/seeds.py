@@ -5,9 +5,9 @@ every registered input format (the smallest one, plus seeded picks below a
 size cap), and small plain meshes written here (the fixtures hold only one
 3 MB PLY).  Knobs, for deeper local runs:
 
-- ``HWTOOL_FUZZ_CASES`` (default 48): byte mutations per seed file; with a
+- ``HWTOOL_FUZZ_CASES`` (default 96): byte mutations per seed file; with a
   budget at least the file's size every truncation is tried.
-- ``HWTOOL_FUZZ_FIXTURES`` (default 2): seed fixtures per file type.
+- ``HWTOOL_FUZZ_FIXTURES`` (default 3): seed fixtures per file type.
 - ``HWTOOL_FUZZ_MAX_BYTES`` (default 16 KiB): largest fixture picked.
 - ``HWTOOL_FUZZ_SEED`` (default 1996): the random seed of every choice.
 """
@@ -27,8 +27,8 @@ from .harness import FIXTURES, Case
 from .hostile import hostile
 from .mutations import generic, sidecar
 
-CASES = int(os.environ.get("HWTOOL_FUZZ_CASES", "48"))
-PER_TYPE = int(os.environ.get("HWTOOL_FUZZ_FIXTURES", "2"))
+CASES = int(os.environ.get("HWTOOL_FUZZ_CASES", "96"))
+PER_TYPE = int(os.environ.get("HWTOOL_FUZZ_FIXTURES", "3"))
 MAX_BYTES = int(os.environ.get("HWTOOL_FUZZ_MAX_BYTES", str(16 << 10)))
 SEED = int(os.environ.get("HWTOOL_FUZZ_SEED", "1996"))
 SKIP_DIRS = {"fuzz"}
@@ -134,14 +134,17 @@ def cases_for_file(kind: str, name: str, data: bytes, fixture: Path | None, targ
 
 
 def uniform_cases(kind: str, extension: str, magics: tuple[bytes, ...]) -> list[Case]:
-    """The same broken inputs for every format: empty, one byte, a directory, garbage after the magic."""
+    """The same broken inputs for every format: empty, one byte, garbage (after the magic too),
+    and a directory, a device or a pipe named like an input."""
     rng = _rng(kind, "uniform")
     name = f"broken{extension}"
     out = [Case(f"{kind}:{name}:empty", kind, b"", name),
            Case(f"{kind}:{name}:one byte", kind, b"\x00", name),
            Case(f"{kind}:{name}:text garbage", kind, b"lorem ipsum { [ ( \"\n" * 3, name),
            Case(f"{kind}:{name}:binary garbage", kind, bytes(rng.randrange(256) for _ in range(512)), name),
-           Case(f"{kind}:{name}:directory", kind, None, name, special="directory")]
+           Case(f"{kind}:{name}:directory", kind, None, name, special="directory"),
+           Case(f"{kind}:{name}:symlink to /dev/zero", kind, None, name, special="device"),
+           Case(f"{kind}:{name}:fifo", kind, None, name, special="fifo")]
     for magic in magics:
         for label, tail in (("zeros", bytes(64)), ("ones", b"\xff" * 64),
                             ("garbage", bytes(rng.randrange(256) for _ in range(256)))):

@@ -11,15 +11,17 @@ from __future__ import annotations
 import pytest
 
 from .harness import FIXTURES, Case, findings
-from .test_sweep import RUN_KNOWN, _known
+from .test_sweep import RUN_KNOWN, _known, stray_output
 
 FUZZ = FIXTURES / "fuzz"
 FILES = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md") if FUZZ.is_dir() else []
 
 # corpus files whose bug is left to its owner (see test_sweep.KNOWN); hangs run only
 # with HWTOOL_FUZZ_KNOWN=1, since each costs a whole time bound
-KNOWN_FILES = {"meters_per_unit_1e308_linalgerror.usda": "scenebuild: non-finite node matrix -> LinAlgError"}
-KNOWN_HANG_FILES = {"same_triangle_2000_times_encoder_cubic.obj": "meshbuilder: high-valence vertices, cubic walk"}
+KNOWN_FILES = {"meters_per_unit_1e308_linalgerror.usda": "scenebuild: non-finite node matrix -> LinAlgError",
+               "node_scale_1e308_matrix_overflow.gltf": "scenebuild: numpy warnings on overflowing matrices"}
+KNOWN_HANG_FILES = {"same_triangle_2000_times_encoder_cubic.obj": "meshbuilder: high-valence vertices, cubic walk",
+                    "crate_word_0x80000000_segfault.usdc": "usd-core's crate reader segfaults"}
 
 
 @pytest.mark.skipif(not FILES, reason="no fuzz corpus")
@@ -29,3 +31,5 @@ def test_every_corpus_input_is_decoded_or_cleanly_rejected(worker_pool):
     worker_pool.run(cases)
     bad = [c for c in findings(cases) if c.name not in {**KNOWN_FILES, **KNOWN_HANG_FILES} and not _known(c.id)]
     assert not bad, "\n".join(c.describe() for c in bad)
+    stray = stray_output(cases)
+    assert not stray, "\n".join(stray)

@@ -42,11 +42,27 @@ KNOWN = {
     # scenebuild.split_matrix gets an infinite matrix (unit scale 1e308 * 100):
     # numpy's SVD raises LinAlgError instead of a FormatError at the node.
     r"usda:.*:usda metersPerUnit=1e308": "scenebuild: non-finite node matrix -> LinAlgError",
+    # usd-core's crate reader dereferences a corrupt table of contents: the process segfaults
+    r"usdc:translated-cube\.usdc:word@103=>0x80000000": "pxr crate reader segfault",
 }
+
+
+# Output on fd 2 that is not hwtool's, left to its owner: numpy warnings from
+# scenebuild on overflowing matrices and from inspect's bounds on infinite
+# transforms, and a message pxr's Python bindings print themselves for one
+# corrupt crate value.
+KNOWN_STRAY = re.compile(r"(scenebuild|cli/inspect)\.py:\d+: RuntimeWarning|numpy/linalg/.*RuntimeWarning"
+                         r"|TypeError: No to_python \(by-value\) converter")
 
 
 def _known(case_id: str) -> str | None:
     return next((why for pattern, why in KNOWN.items() if re.fullmatch(pattern, case_id)), None)
+
+
+def stray_output(cases) -> list[str]:
+    """Cases that printed to stderr behind hwtool's back (breaks the one-line error rule)."""
+    return [f"{c.id}: {c.result['stderr'][:300]!r}" for c in cases
+            if c.result.get("stderr") and not KNOWN_STRAY.search(c.result["stderr"])]
 
 
 @pytest.mark.parametrize("kind", sorted(CASES))
@@ -56,6 +72,8 @@ def test_every_mutation_is_decoded_or_cleanly_rejected(worker_pool, kind):
     bad = [c for c in findings(cases) if not _known(c.id)]
     assert not bad, f"{len(bad)} of {len(cases)} {kind} cases broke the contract ({dict(outcomes)}):\n" + \
         "\n".join(c.describe() for c in bad[:20])
+    stray = stray_output(cases)
+    assert not stray, "\n".join(stray[:20])
     # the sweep reaches both sides: some mutations decode, most are rejected
     assert outcomes["rejected"] > len(cases) // 4, dict(outcomes)
     assert outcomes["decoded"] >= 1, dict(outcomes)
