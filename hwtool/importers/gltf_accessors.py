@@ -55,7 +55,8 @@ def read_accessor(asset, index, *, normalize: bool = True, where: str = "") -> n
     if acc.get("sparse") is not None:
         out = _sparse(asset, acc["sparse"], out, dtype, width, here)
     if dtype.kind == "f":
-        result = out.astype(np.float64)
+        with np.errstate(invalid="ignore"):  # a signaling NaN warns on the cast; rejected below
+            result = out.astype(np.float64)
         if not np.all(np.isfinite(result)):
             raise FormatError("accessor holds NaN or infinite values", code="HW-E-GLTF-ACCESSOR-VALUE",
                               where=here)
