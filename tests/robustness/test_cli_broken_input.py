@@ -95,9 +95,9 @@ def test_broken_input_exits_with_one_error_line_and_no_output(tmp_path):
 @pytest.mark.skipif(not FUZZ.is_dir(), reason="no fuzz corpus")
 def test_fuzz_corpus_inputs_that_are_rejected_say_so_in_one_line(tmp_path):
     """Every committed finding through `inspect` at once: one error line per rejected file."""
-    from .test_replay import KNOWN_FILES, KNOWN_HANG_FILES
+    from .test_replay import KNOWN_FILES, KNOWN_FATAL_FILES
     files = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md"
-                   and p.name not in {**KNOWN_FILES, **KNOWN_HANG_FILES})
+                   and p.name not in {**KNOWN_FILES, **KNOWN_FATAL_FILES})
     proc = _hwtool("inspect", "--tree-limit", "0", *map(str, files), cwd=tmp_path)
     assert "Traceback" not in proc.stderr and "internal error" not in proc.stderr, proc.stderr[-2000:]
     for line in proc.stderr.splitlines():

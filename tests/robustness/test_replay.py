@@ -16,20 +16,25 @@ from .test_sweep import RUN_KNOWN, _known, stray_output
 FUZZ = FIXTURES / "fuzz"
 FILES = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md") if FUZZ.is_dir() else []
 
-# corpus files whose bug is left to its owner (see test_sweep.KNOWN); hangs run only
-# with HWTOOL_FUZZ_KNOWN=1, since each costs a whole time bound
+# corpus files whose bug is left to its owner (see test_sweep.KNOWN); hangs and
+# crashes run only with HWTOOL_FUZZ_KNOWN=1 (a hang costs a whole time bound)
+UNREGISTERED = "USD importer: an attribute of a corrupt type name reads as Sdf UnregisteredValue -> TypeError"
 KNOWN_FILES = {"meters_per_unit_1e308_linalgerror.usda": "scenebuild: non-finite node matrix -> LinAlgError",
-               "node_scale_1e308_matrix_overflow.gltf": "scenebuild: numpy warnings on overflowing matrices"}
-KNOWN_HANG_FILES = {"same_triangle_2000_times_encoder_cubic.obj": "meshbuilder: high-valence vertices, cubic walk",
-                    "crate_word_0x80000000_segfault.usdc": "usd-core's crate reader segfaults"}
+               "node_scale_1e308_matrix_overflow.gltf": "scenebuild: numpy warnings on overflowing matrices",
+               "unregistered_value_face_counts_typeerror.usda": UNREGISTERED,
+               "unregistered_value_clipping_range_typeerror.usda": UNREGISTERED,
+               "unregistered_value_cube_size_typeerror.usda": UNREGISTERED}
+KNOWN_FATAL_FILES = {"same_triangle_2000_times_encoder_cubic.obj": "meshbuilder: high-valence vertices, cubic walk",
+                     "crate_word_0x80000000_segfault.usdc": "usd-core's crate reader segfaults",
+                     "crate_flip_bit_709_segfault.usdc": "usd-core's crate reader segfaults"}
 
 
 @pytest.mark.skipif(not FILES, reason="no fuzz corpus")
 def test_every_corpus_input_is_decoded_or_cleanly_rejected(worker_pool):
     cases = [Case(id=f"replay:{p.relative_to(FUZZ)}", format=p.parent.name, data=p.read_bytes(), name=p.name)
-             for p in FILES if RUN_KNOWN or p.name not in KNOWN_HANG_FILES]
+             for p in FILES if RUN_KNOWN or p.name not in KNOWN_FATAL_FILES]
     worker_pool.run(cases)
-    bad = [c for c in findings(cases) if c.name not in {**KNOWN_FILES, **KNOWN_HANG_FILES} and not _known(c.id)]
+    bad = [c for c in findings(cases) if c.name not in {**KNOWN_FILES, **KNOWN_FATAL_FILES} and not _known(c.id)]
     assert not bad, "\n".join(c.describe() for c in bad)
     stray = stray_output(cases)
     assert not stray, "\n".join(stray)
