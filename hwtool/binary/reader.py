@@ -13,7 +13,8 @@ from __future__ import annotations
 import zlib
 from pathlib import Path
 
-from ..errors import FormatError, HwError, HwIOError, LimitError, UnsupportedError, ValidationError, at_byte
+from ..errors import FormatError, HwError, LimitError, UnsupportedError, ValidationError, at_byte
+from ..inputfile import read_input_bytes
 from ..model.scene import Scene
 from ..options import Limits
 from . import layout
@@ -147,15 +148,7 @@ def _resolve_references(nodes: list, parents: list[int], ctx: DecodeContext) -> 
 def read_file(path: Path, options=None, diag=None) -> Scene:
     """Registry reader (hwtool.formats)."""
     limits = getattr(options, "limits", None)
-    try:
-        data = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise HwIOError("no such file", code="HW-E-IO-MISSING", file=str(path)) from None
-    except PermissionError:
-        raise HwIOError("permission denied", code="HW-E-IO-PERMISSION", file=str(path)) from None
-    except OSError as exc:
-        raise HwIOError(f"cannot read: {exc.strerror or exc}", code="HW-E-IO-READ",
-                        file=str(path)) from None
+    data = read_input_bytes(path)
     try:
         return from_bytes(data, limits)
     except HwError as exc:

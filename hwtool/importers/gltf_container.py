@@ -22,7 +22,8 @@ from pathlib import Path
 from urllib.parse import unquote
 
 from ..diagnostics import Diagnostics
-from ..errors import FormatError, HwIOError, at_byte, at_line
+from ..errors import FormatError, at_byte, at_line
+from ..inputfile import read_input_bytes
 from ..options import ConvertOptions
 
 GLB_MAGIC = b"glTF"
@@ -43,12 +44,7 @@ class Asset:
 
 def open_asset(path: Path, options: ConvertOptions, diag: Diagnostics) -> Asset:
     """Read `path` (.gltf or .glb) with its buffers; raises FormatError/HwIOError."""
-    try:
-        data = path.read_bytes()
-    except FileNotFoundError:
-        raise HwIOError("no such file", code="HW-E-IO-MISSING", file=str(path)) from None
-    except PermissionError:
-        raise HwIOError("permission denied", code="HW-E-IO-PERMISSION", file=str(path)) from None
+    data = read_input_bytes(path)
     bin_chunk = None
     if data[:4] == GLB_MAGIC:
         text, bin_chunk = _split_glb(data, diag)

@@ -15,7 +15,8 @@ import re
 from pathlib import Path
 from typing import Any
 
-from ..errors import FormatError, HwError, HwIOError, LimitError, at_line
+from ..errors import FormatError, HwError, LimitError, at_line
+from ..inputfile import read_input_bytes
 from ..model.fields import CType, fields_of
 from ..options import Limits
 from ..binary.structure import UnknownNode, check_references, gc_paused, has_children, preorder
@@ -455,15 +456,7 @@ def from_text(text: str, limits: Limits | None = None):
 def read_file(path: Path, options=None, diag=None):
     """Registry reader (hwtool.formats)."""
     limits = getattr(options, "limits", None)
-    try:
-        raw = Path(path).read_bytes()
-    except FileNotFoundError:
-        raise HwIOError("no such file", code="HW-E-IO-MISSING", file=str(path)) from None
-    except PermissionError:
-        raise HwIOError("permission denied", code="HW-E-IO-PERMISSION", file=str(path)) from None
-    except OSError as exc:
-        raise HwIOError(f"cannot read: {exc.strerror or exc}", code="HW-E-IO-READ",
-                        file=str(path)) from None
+    raw = read_input_bytes(path)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
