@@ -56,7 +56,7 @@ from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMe
 from .scenebuild_tracks import Track, align_quaternions
 from .usd_material import MaterialTable
 from .usd_mesh import MeshReader
-from .usd_stage import ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
+from .usd_stage import attr_value, ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
 
 MAX_SAMPLES = 4000  # time samples per animated prim
 MAX_FRAMES = 1000  # baked frames per deforming mesh
@@ -293,7 +293,7 @@ class _UsdReader:
         pi = UsdGeom.PointInstancer(prim)
         targets = pi.GetPrototypesRel().GetTargets()
         protos = [self._template(self.stage.GetPrimAtPath(t)) for t in targets]
-        indices = np.asarray(pi.GetProtoIndicesAttr().Get(self.rest_time) or [], dtype=np.int64)
+        indices = np.asarray(attr_value(pi.GetProtoIndicesAttr(), self.rest_time) or [], dtype=np.int64)
         if not len(indices):
             return
         xforms = pi.ComputeInstanceTransformsAtTime(self.rest_time, self.rest_time)
@@ -377,7 +377,7 @@ class _UsdReader:
         api = UsdLux.LightAPI(prim)
 
         def get(attr, default):
-            v = attr.Get(self.rest_time) if attr else None
+            v = attr_value(attr, self.rest_time) if attr else None
             return default if v is None else v
 
         color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0)), dtype=np.float64)
@@ -421,16 +421,16 @@ class _UsdReader:
         t = self.rest_time
 
         def get(attr, default):
-            v = attr.Get(t) if attr else None
+            v = attr_value(attr, t) if attr else None
             return default if v is None else float(v)
 
         focal = get(cam.GetFocalLengthAttr(), 50.0)
         h_ap = get(cam.GetHorizontalApertureAttr(), 20.955)
         v_ap = get(cam.GetVerticalApertureAttr(), 15.2908)
-        near, far = cam.GetClippingRangeAttr().Get(t) or (1.0, 1000000.0)
+        near, far = attr_value(cam.GetClippingRangeAttr(), t) or (1.0, 1000000.0)
         out = SourceCamera(name=prim.GetName(), znear=float(near), zfar=float(far),
                            aspect=h_ap / v_ap if v_ap > 0 else None)
-        if cam.GetProjectionAttr().Get(t) == UsdGeom.Tokens.orthographic:
+        if attr_value(cam.GetProjectionAttr(), t) == UsdGeom.Tokens.orthographic:
             out.kind = "orthographic"
             out.xmag, out.ymag = h_ap / 20.0, v_ap / 20.0  # apertures are tenths of a unit
         else:

@@ -26,6 +26,7 @@ from pxr import Ar, UsdGeom, UsdShade
 
 from ..diagnostics import Diagnostics
 from .scenebuild_source import SourceMaterial, SourceTexture
+from .usd_stage import attr_value
 
 
 class MaterialTable:
@@ -100,7 +101,7 @@ class MaterialTable:
             inp = shader.GetInput(input_name)
             if not inp:
                 return default
-            v = inp.Get(self.time)
+            v = attr_value(inp.GetAttr(), self.time)
             return default if v is None else v
 
         diffuse = tuple(float(c) for c in value("diffuseColor", (0.18, 0.18, 0.18)))
@@ -136,10 +137,11 @@ class MaterialTable:
             return None, None
         fallback = None
         fb = tex.GetInput("fallback")
-        if fb and fb.Get() is not None:
-            fallback = tuple(float(c) for c in list(fb.Get())[:3])
+        fb_value = attr_value(fb.GetAttr()) if fb else None
+        if fb_value is not None:
+            fallback = tuple(float(c) for c in list(fb_value)[:3])
         file_input = tex.GetInput("file")
-        asset = file_input.Get(self.time) if file_input else None
+        asset = attr_value(file_input.GetAttr(), self.time) if file_input else None
         if asset is None or not asset.path:
             return None, fallback
         resolved = asset.resolvedPath

@@ -29,6 +29,7 @@ from ..errors import LimitError
 from .polygons import repair_normals, triangulate
 from .scenebuild_source import SourcePrimitive
 from .scenebuild_tracks import Track
+from .usd_stage import attr_value
 
 GPRIM_SECTIONS = 32  # segments around cylinders, cones, capsules and spheres
 
@@ -120,9 +121,9 @@ class MeshReader:
     def mesh(self, prim, time, with_tracks: bool = True) -> list:
         mesh = UsdGeom.Mesh(prim)
         where = str(prim.GetPath())
-        points = _array(mesh.GetPointsAttr().Get(time), 3)
-        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get(time) or [], dtype=np.int64)
-        indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get(time) or [], dtype=np.int64)
+        points = _array(attr_value(mesh.GetPointsAttr(), time), 3)
+        counts = np.asarray(attr_value(mesh.GetFaceVertexCountsAttr(), time) or [], dtype=np.int64)
+        indices = np.asarray(attr_value(mesh.GetFaceVertexIndicesAttr(), time) or [], dtype=np.int64)
         if max(len(indices), 0 if points is None else len(points)) > self.max_vertices:
             raise LimitError(f"mesh has more than {self.max_vertices} points or corners",
                              code="HW-E-LIMIT-VERTICES", where=where)
@@ -140,12 +141,12 @@ class MeshReader:
             self.diag.warn("HW-W-USD-TOPOLOGY", "mesh has non-finite points; mesh skipped",
                            where=where)
             return []
-        scheme = mesh.GetSubdivisionSchemeAttr().Get()
+        scheme = attr_value(mesh.GetSubdivisionSchemeAttr())
         if scheme and scheme != "none" and not self.subdiv_seen:
             self.subdiv_seen = True
             self.diag.info("HW-I-USD-SUBDIV", f"subdivision surfaces ({scheme}) are imported as "
                            "their control cage", where=where)
-        left = mesh.GetOrientationAttr().Get() == "leftHanded"
+        left = attr_value(mesh.GetOrientationAttr()) == "leftHanded"
         if left:  # reverse each face's corners: starts stay, the rest is mirrored
             order = _reversed_corners(counts)
             indices = indices[order]
@@ -160,7 +161,7 @@ class MeshReader:
 
         normals_v, normals_i = _primvar(prim, "normals", time, 3)
         if normals_v is None:
-            normals_v = _array(mesh.GetNormalsAttr().Get(time), 3)
+            normals_v = _array(attr_value(mesh.GetNormalsAttr(), time), 3)
             normals_i = mesh.GetNormalsInterpolation()
         n_c = corners(normals_v, normals_i) if normals_v is not None else None
         colors_v, colors_i = _primvar(prim, "displayColor", time, 3)
@@ -226,9 +227,9 @@ class MeshReader:
         out = []
         covered = np.zeros(n_faces, dtype=bool)
         for subset in subsets:
-            if subset.GetElementTypeAttr().Get() != UsdGeom.Tokens.face:
+            if attr_value(subset.GetElementTypeAttr()) != UsdGeom.Tokens.face:
                 continue
-            ids = np.asarray(subset.GetIndicesAttr().Get() or [], dtype=np.int64)
+            ids = np.asarray(attr_value(subset.GetIndicesAttr()) or [], dtype=np.int64)
             ids = ids[(ids >= 0) & (ids < n_faces)]
             mask = np.zeros(n_faces, dtype=bool)
             mask[ids] = True
@@ -241,7 +242,7 @@ class MeshReader:
 
     # -- Points, BasisCurves --------------------------------------------------------------------
     def points(self, prim, time) -> list:
-        pts = _array(UsdGeom.Points(prim).GetPointsAttr().Get(time), 3)
+        pts = _array(attr_value(UsdGeom.Points(prim).GetPointsAttr(), time), 3)
         if pts is None:
             return []
         colors = self._vertex_colors(prim, time, len(pts))
@@ -250,14 +251,14 @@ class MeshReader:
 
     def curves(self, prim, time) -> list:
         curves = UsdGeom.BasisCurves(prim)
-        pts = _array(curves.GetPointsAttr().Get(time), 3)
-        counts = np.asarray(curves.GetCurveVertexCountsAttr().Get(time) or [], dtype=np.int64)
+        pts = _array(attr_value(curves.GetPointsAttr(), time), 3)
+        counts = np.asarray(attr_value(curves.GetCurveVertexCountsAttr(), time) or [], dtype=np.int64)
         if pts is None or not len(counts) or counts.sum() > len(pts) or np.any(counts < 0):
             return []
-        if curves.GetTypeAttr().Get() != "linear":
+        if attr_value(curves.GetTypeAttr()) != "linear":
             self.diag.warn("HW-W-USD-CURVES", "cubic curves drawn as lines through their control "
                            "points", where=str(prim.GetPath()))
-        periodic = curves.GetWrapAttr().Get() == "periodic"
+        periodic = attr_value(curves.GetWrapAttr()) == "periodic"
         segments = []
         start = 0
         for n in counts:
@@ -294,23 +295,23 @@ def _tessellate(prim, time):
     import trimesh
     kind = prim.GetTypeName()
     if kind == "Cube":
-        size = float(UsdGeom.Cube(prim).GetSizeAttr().Get(time) or 2.0)
+        size = float(attr_value(UsdGeom.Cube(prim).GetSizeAttr(), time) or 2.0)
         mesh = trimesh.creation.box(extents=(size, size, size))
         mesh = mesh.copy()
         mesh.unmerge_vertices()  # hard edges: one normal per face corner
         normals = np.repeat(mesh.face_normals, 3, axis=0)
         return np.asarray(mesh.vertices), np.asarray(mesh.faces, dtype=np.int64), normals
     if kind == "Sphere":
-        radius = float(UsdGeom.Sphere(prim).GetRadiusAttr().Get(time) or 1.0)
+        radius = float(attr_value(UsdGeom.Sphere(prim).GetRadiusAttr(), time) or 1.0)
         mesh = trimesh.creation.uv_sphere(radius=radius, count=(GPRIM_SECTIONS // 2, GPRIM_SECTIONS))
         return np.asarray(mesh.vertices), np.asarray(mesh.faces, np.int64), np.asarray(mesh.vertex_normals)
     schema = {"Cylinder": UsdGeom.Cylinder, "Cone": UsdGeom.Cone, "Capsule": UsdGeom.Capsule}.get(kind)
     if schema is None:
         return None
     g = schema(prim)
-    radius = float(g.GetRadiusAttr().Get(time) or 1.0)
-    height = float(g.GetHeightAttr().Get(time) or 2.0)
-    axis = str(g.GetAxisAttr().Get() or "Z")
+    radius = float(attr_value(g.GetRadiusAttr(), time) or 1.0)
+    height = float(attr_value(g.GetHeightAttr(), time) or 2.0)
+    axis = str(attr_value(g.GetAxisAttr()) or "Z")
     if kind == "Cylinder":
         mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=GPRIM_SECTIONS)
     elif kind == "Cone":

@@ -26,6 +26,23 @@ _BENIGN = ("MaterialBindingAPI", "has deprecated version")
 _LOCATION = re.compile(r":(\d+):(\d+):\s*")
 
 
+def attr_value(attr, time=None):
+    """An attribute's value at `time` (default: its default value), refusing corrupt ones.
+
+    A value authored under a type name USD does not know reads back as
+    `Sdf.UnregisteredValue` whatever the schema declares, and would escape
+    later as a TypeError from int() or unpacking: refuse it here, at the
+    attribute, with its path.
+    """
+    from pxr import Sdf
+
+    value = attr.Get() if time is None else attr.Get(time)
+    if isinstance(value, Sdf.UnregisteredValue):
+        raise FormatError(f"a value of an unknown type where {attr.GetTypeName()} is expected",
+                          code="HW-E-USD-TYPE", where=str(attr.GetPath()))
+    return value
+
+
 def tf_message(exc: BaseException) -> tuple[str, str | None]:
     """(first meaningful line of a Tf error, line:column if it names one)."""
     texts = []
