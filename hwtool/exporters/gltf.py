@@ -46,7 +46,7 @@ import numpy as np
 from ..atomic import write_bytes
 from ..diagnostics import Diagnostics
 from ..model import LightType
-from .meshdata import as_png, image_mime, mesh_data
+from .meshdata import as_png, image_mime, mesh_data, sampled_texcoords
 from .scenetree import (ExportNode, ExportTree, base_color_at, export_tree, keyframe_times, operator_keys,
                         sample_node, visibility_keys)
 
@@ -238,7 +238,7 @@ class _Writer:
         if data.normals is not None:
             attributes["NORMAL"] = self.accessor(_unit_f32(data.normals), "VEC3", target=ARRAY_BUFFER)
         if data.texcoords is not None and prim.texture is not None:
-            uv = data.texcoords.copy()
+            uv = sampled_texcoords(data, prim.texture).copy()
             uv[:, 1] = 1.0 - uv[:, 1]
             attributes["TEXCOORD_0"] = self.accessor(uv, "VEC2", target=ARRAY_BUFFER)
         if data.colors is not None:

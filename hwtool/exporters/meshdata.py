@@ -55,6 +55,14 @@ def mesh_data(geom: Geom) -> MeshData:
     return data
 
 
+def sampled_texcoords(data: MeshData, texture) -> np.ndarray | None:
+    """The texture coordinates that are sampled: the stream's times the Texture's
+    (scale_s, scale_t) (spec 9.1, hwtool's texture matrix); unscaled without a Texture."""
+    if data.texcoords is None or texture is None:
+        return data.texcoords
+    return data.texcoords * np.array([texture.scale_s, texture.scale_t], dtype=np.float64)
+
+
 def image_mime(data: bytes) -> str:
     """The MIME type of an image file from its magic bytes ('' when unknown)."""
     if data[:8] == b"\x89PNG\r\n\x1a\n":

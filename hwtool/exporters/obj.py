@@ -31,7 +31,7 @@ import numpy as np
 from ..atomic import write_bytes, write_text
 from ..diagnostics import Diagnostics
 from ..model import Geom
-from .meshdata import image_mime, mesh_data
+from .meshdata import image_mime, mesh_data, sampled_texcoords
 from .scenetree import ExportNode, export_tree, visibility_keys
 
 
@@ -124,7 +124,7 @@ class _ObjWriter:
         has_vt = data.texcoords is not None
         has_vn = data.normals is not None
         if has_vt:
-            for t in data.texcoords:
+            for t in sampled_texcoords(data, prim.texture):
                 write(f"vt {_fmt(t)}\n")
         if has_vn:
             rot = world[:3, :3] / np.cbrt(max(abs(np.linalg.det(world[:3, :3])), 1e-300))

@@ -44,7 +44,7 @@ from ..atomic import write_bytes
 from ..diagnostics import Diagnostics
 from ..errors import HwIOError
 from ..model import LightType
-from .meshdata import image_mime, mesh_data
+from .meshdata import image_mime, mesh_data, sampled_texcoords
 from .scenetree import (ExportNode, base_color_at, export_tree, keyframe_times, operator_keys, sample_node,
                         visibility_keys)
 
@@ -306,7 +306,7 @@ class _UsdWriter:
                 gprim.CreateDisplayOpacityPrimvar(UsdGeom.Tokens.constant).Set([float(geom.opacity)])
         if data.texcoords is not None and per_vertex:
             api.CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex).Set(
-                Vt.Vec2fArray.FromNumpy(np.asarray(data.texcoords, np.float32)))
+                Vt.Vec2fArray.FromNumpy(np.asarray(sampled_texcoords(data, prim.texture), np.float32)))
         material = self.material(prim, data)
         if material is not None:
             UsdShade.MaterialBindingAPI.Apply(gprim.GetPrim()).Bind(material)

@@ -72,6 +72,8 @@ _EYE3 = np.eye(3)
 MAX_LIGHTS = 8             # spec 8.4: lights 0..7
 POSITION_TOLERANCE = 2e-4  # animation: fraction of the scene's bounding-box diagonal
 ROTATION_TOLERANCE = 0.1   # animation: degrees
+TEXCOORD_BITS = 12         # texture coordinate precision per repeat: 1/4096
+MAX_TEXCOORD_SCALE = 2.0 ** 15  # Texture scale_s/scale_t: past this, texture coordinates are clamped
 
 
 # --------------------------------------------------------------------------- transforms
@@ -275,12 +277,14 @@ class _Builder:
         self.dropped_extras = 0
         self.colors_dropped: set[str] = set()
         self.uv_clamped: set[str] = set()
+        self.tex_scale: list[tuple[float, float]] = []
 
     # -- entry
     def build(self):
         self.diagonal = max(self._estimate_bounds(), 1e-9)
+        self.tex_scale = self._texcoord_scales()
         appearance, self.mat_index, self.tex_index = hw.materials_and_textures(
-            self.src.materials, self.src.textures, self.diag)
+            self.src.materials, self.src.textures, self.diag, self.tex_scale)
         content: list = []
         self._walk([_Frame(n, content, np.eye(3), 1.0, n.path or f"/{n.name or i}")
                     for i, n in reversed(list(enumerate(self.src.roots)))])
@@ -537,39 +541,62 @@ class _Builder:
                                f"vertex colors of mesh '{mesh.name}' dropped: a HoloWeb stream carries "
                                f"colors or texture coordinates, and it is textured", where)
             if tex_index and prim.texcoords is not None:
-                prim = self._fit_texcoords(prim, self.src.textures[tex], mesh.name, where)
+                prim = self._fit_texcoords(prim, tex, mesh.name, where)
             node = hw.geom(bake_linear(prim, linear), name, self.src.materials, self.options,
-                           mat_index, tex_index)
+                           mat_index, tex_index, self._texcoord_bits(tex if tex_index else None))
             for g in reversed(self._attribute_groups(prim, name)):
                 g.children.append(node)
                 node = g
             nodes.append(node)
         return nodes
 
-    def _fit_texcoords(self, prim: SourcePrimitive, texture: SourceTexture, mesh_name: str,
-                       where: str) -> SourcePrimitive:
-        """Texture coordinates brought into the stream's [-1, 1) range (spec 12.13.5), per axis
-        as the texture's wrap mode allows without changing the picture: a whole-repeat shift
-        (repeat), an even shift (mirror), or clamping to [0, 1] (clamp: the edge texel either
-        way).  What still does not fit is clamped, with a warning."""
-        uv = np.asarray(prim.texcoords, dtype=np.float64)
-        if not len(uv) or (uv.min() >= -1.0 and uv.max() < 1.0):
-            return prim
-        uv = uv.copy()
-        for axis, wrap in enumerate((texture.wrap_s, texture.wrap_t)):
-            lo, hi = uv[:, axis].min(), uv[:, axis].max()
-            if lo >= -1.0 and hi < 1.0:
+    def _texcoord_scales(self) -> list[tuple[float, float]]:
+        """Per source texture, the (s, t) scale of its Texture: the largest that any primitive
+        drawn with it needs (`_stream_texcoords`).  The stream holds the coordinates divided
+        by it and the Texture multiplies them back (spec 9.1, 13's texture matrix)."""
+        need = np.ones((len(self.src.textures), 2))
+        seen, stack = set(), list(self.src.roots)
+        while stack and len(seen) <= self.options.limits.max_nodes:  # the walk reports the limit
+            node = stack.pop()
+            if id(node) in seen:
                 continue
-            if wrap == "clamp":
-                uv[:, axis] = np.clip(uv[:, axis], 0.0, 1.0)
-            elif wrap == "mirror":
-                uv[:, axis] -= 2.0 * np.floor((lo + 1.0) / 2.0)  # lo into [-1, 1)
-            else:
-                uv[:, axis] -= np.floor(lo) + 1.0  # lo into [-1, 0)
-        if (uv.min() < -1.0 or uv.max() >= 1.0 + 1e-12) and mesh_name not in self.uv_clamped:
+            seen.add(id(node))
+            stack += [*node.children, *node.lod_levels]
+            meshes = [node.mesh] if node.mesh is not None else []
+            meshes += node.baked.frames if node.baked is not None else []
+            for prim in (p for m in meshes for p in m.primitives if p.texcoords is not None):
+                tex = self._source_texture(prim)
+                if tex is not None and len(prim.texcoords):
+                    need[tex] = np.maximum(need[tex], _stream_texcoords(prim.texcoords,
+                                                                        self.src.textures[tex])[1])
+        return [(float(s), float(t)) for s, t in need]
+
+    def _source_texture(self, prim: SourcePrimitive) -> int | None:
+        """The index into SourceScene.textures of the texture `prim` is drawn with, if any."""
+        mat = prim.material if prim.material is not None and prim.material < len(self.src.materials) else None
+        tex = self.src.materials[mat].texture if mat is not None else None
+        return tex if tex is not None and 0 <= tex < len(self.src.textures) else None
+
+    def _texcoord_bits(self, tex: int | None) -> int:
+        """Stream bits per unit that keep TEXCOORD_BITS per repeat under the texture's scale."""
+        if tex is None:
+            return TEXCOORD_BITS
+        return int(min(15, TEXCOORD_BITS + math.log2(max(self.tex_scale[tex]))))
+
+    def _fit_texcoords(self, prim: SourcePrimitive, tex: int, mesh_name: str,
+                       where: str) -> SourcePrimitive:
+        """Texture coordinates for the stream: `_stream_texcoords` divided by the texture's
+        scale.  Non-finite values (set to 0) and what still does not fit (clamped) are
+        warned about."""
+        uv, _ = _stream_texcoords(prim.texcoords, self.src.textures[tex])
+        uv /= np.asarray(self.tex_scale[tex])
+        finite = np.isfinite(uv)
+        if (not finite.all() or uv[finite].min(initial=0.0) < -1.0 or uv[finite].max(initial=0.0) >= 1.0) \
+                and mesh_name not in self.uv_clamped:
             self.uv_clamped.add(mesh_name)
-            self.diag.warn("HW-W-TEXCOORD-RANGE", f"texture coordinates of mesh '{mesh_name}' span more "
-                           f"than the stream's [-1, 1) range; clamped", where)
+            self.diag.warn("HW-W-TEXCOORD-RANGE", f"texture coordinates of mesh '{mesh_name}' are not finite "
+                           f"or span more than {MAX_TEXCOORD_SCALE:g} repeats; clamped", where)
+        uv = np.clip(np.where(finite, uv, 0.0), -1.0, 1.0)
         return dataclasses.replace(prim, texcoords=uv)
 
     def _baked(self, node: SourceNode, out: list, residual: np.ndarray, where: str) -> None:
@@ -655,6 +682,45 @@ class _Builder:
         center = 0.5 * (lo + hi)
         radius = max(float(np.linalg.norm(hi - lo)), 100.0)  # the box's circumsphere, doubled
         return [hw.environment(center, radius, aspects, content)]
+
+
+def _stream_texcoords(texcoords: np.ndarray, texture: SourceTexture) -> tuple[np.ndarray, np.ndarray]:
+    """Texture coordinates for the stream before scaling, and the power-of-two scale per
+    axis that brings them into its [-1, 1) (spec 12.13.5).  The source's values are kept;
+    only an axis that would need more than MAX_TEXCOORD_SCALE is first moved toward 0 as
+    the wrap mode allows without changing the picture: a whole-repeat shift centering it
+    (repeat), an even shift (mirror), or clamping to [0, 1] (clamp: the edge texel either
+    way).  Non-finite values are not measured (the caller replaces them)."""
+    uv = np.array(texcoords, dtype=np.float64)
+    need = np.ones(2)
+    for axis, wrap in enumerate((texture.wrap_s, texture.wrap_t)):
+        finite = uv[:, axis][np.isfinite(uv[:, axis])]
+        if not len(finite):
+            continue
+        lo, hi = finite.min(), finite.max()
+        scale = _power_of_two_scale(lo, hi)
+        if scale is None:
+            if wrap == "clamp":
+                uv[:, axis] = np.clip(uv[:, axis], 0.0, 1.0)
+            elif wrap == "mirror":
+                uv[:, axis] -= 2.0 * np.floor((lo + hi) / 4.0 + 0.5)
+            else:
+                uv[:, axis] -= np.floor((lo + hi) / 2.0 + 0.5)
+            finite = uv[:, axis][np.isfinite(uv[:, axis])]
+            scale = _power_of_two_scale(finite.min(), finite.max()) or MAX_TEXCOORD_SCALE
+        need[axis] = scale
+    return uv, need
+
+
+def _power_of_two_scale(lo: float, hi: float) -> float | None:
+    """The smallest power of two s (1 .. MAX_TEXCOORD_SCALE) with [lo, hi] inside [-s, s);
+    None when there is none."""
+    s = 1.0
+    while lo < -s or hi >= s:
+        if s >= MAX_TEXCOORD_SCALE:
+            return None
+        s *= 2.0
+    return s
 
 
 def _posed(matrix: np.ndarray, tracks: list[Track], t: float) -> np.ndarray:

@@ -97,8 +97,9 @@ def lod(name: str, distances: list[float]) -> LOD:
 
 
 def geom(prim: SourcePrimitive, name: str, materials: list[SourceMaterial], options: ConvertOptions,
-         material_index: int, texture_index: int) -> Geom:
-    """Encode one primitive through the codec (spec 12) into a Geom with its base color."""
+         material_index: int, texture_index: int, texcoord_bits: int = 12) -> Geom:
+    """Encode one primitive through the codec (spec 12) into a Geom with its base color;
+    `texcoord_bits`: bits per unit of the stream's texture coordinates."""
     from ..compress.geom import make_geom
     color, opacity = (1.0, 1.0, 1.0), 1.0
     mat = materials[prim.material] if prim.material is not None and prim.material < len(materials) else None
@@ -121,7 +122,7 @@ def geom(prim: SourcePrimitive, name: str, materials: list[SourceMaterial], opti
                      color=color, opacity=opacity, material_index=material_index,
                      texture_index=texture_index if texcoords is not None else 0,
                      position_bits=options.position_bits, normal_bits=options.normal_bits,
-                     color_bits=options.color_bits)
+                     color_bits=options.color_bits, texcoord_bits=texcoord_bits)
 
 
 def material(mat: SourceMaterial, index: int) -> Material:
@@ -150,20 +151,24 @@ def material(mat: SourceMaterial, index: int) -> Material:
                     specular=tuple(float(v) for v in spec), emissive=emissive, shininess=shininess)
 
 
-def texture(tex: SourceTexture, index: int) -> Texture:
-    """A Texture holding the image file's original bytes and its sampling (spec 9.1)."""
+def texture(tex: SourceTexture, index: int, scale: tuple[float, float] = (1.0, 1.0)) -> Texture:
+    """A Texture holding the image file's original bytes, its sampling and the scale of
+    its stream texture coordinates (spec 9.1)."""
     wrap = {"repeat": TextureWrap.REPEAT, "clamp": TextureWrap.CLAMP, "mirror": TextureWrap.MIRROR}
     filters = {"nearest": TextureFilter.NEAREST, "linear": TextureFilter.LINEAR,
                "mipmap": TextureFilter.MIPMAP}
     return Texture(name=tex.name, index=index, image=bytes(tex.data),
                    wrap_s=wrap.get(tex.wrap_s, TextureWrap.REPEAT),
                    wrap_t=wrap.get(tex.wrap_t, TextureWrap.REPEAT),
-                   filter=filters.get(tex.filter, TextureFilter.MIPMAP))
+                   filter=filters.get(tex.filter, TextureFilter.MIPMAP),
+                   scale_s=float(scale[0]), scale_t=float(scale[1]))
 
 
 def materials_and_textures(materials: list[SourceMaterial], textures: list[SourceTexture],
-                           diag: Diagnostics) -> tuple[list, list[int], list[int]]:
-    """Material and Texture nodes (indices 1..255) and the index of each source item (0 = none)."""
+                           diag: Diagnostics, texture_scales: list[tuple[float, float]] | None = None
+                           ) -> tuple[list, list[int], list[int]]:
+    """Material and Texture nodes (indices 1..255) and the index of each source item (0 = none);
+    `texture_scales` (per texture) are the Textures' texture coordinate scales."""
     nodes, mat_index, tex_index = [], [], []
     for i, tex in enumerate(textures):
         if i >= MAX_INDEX:
@@ -171,7 +176,7 @@ def materials_and_textures(materials: list[SourceMaterial], textures: list[Sourc
                       f"indices are 8-bit (1-{MAX_INDEX})")
             tex_index.append(0)
             continue
-        nodes.append(texture(tex, i + 1))
+        nodes.append(texture(tex, i + 1, texture_scales[i] if texture_scales else (1.0, 1.0)))
         tex_index.append(i + 1)
     for i, mat in enumerate(materials):
         if i >= MAX_INDEX:

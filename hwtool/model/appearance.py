@@ -24,6 +24,10 @@ class Texture(Located):
     exactly one of them is given.  Texture coordinates come from the
     geometry stream (tex mode); (0, 0) is the image's lower left corner.
     The texture color multiplies the lit base color (OpenGL MODULATE).
+    Stream texture coordinates are multiplied by (`scale_s`, `scale_t`)
+    before sampling (a scaling texture matrix, as OpenGL's, spec 13): the
+    stream holds only [-1, 1) (spec 12.13.5), so coordinates that span more
+    are stored divided by a power of two and this scale restores them.
     """
 
     KIND = "Texture"
@@ -35,6 +39,8 @@ class Texture(Located):
     wrap_s: TextureWrap = component(CType.ENUM, TextureWrap.REPEAT, enum=TextureWrap, spec="(wrap u)")
     wrap_t: TextureWrap = component(CType.ENUM, TextureWrap.REPEAT, enum=TextureWrap, spec="(wrap v)")
     filter: TextureFilter = component(CType.ENUM, TextureFilter.MIPMAP, enum=TextureFilter, spec="(filter)")
+    scale_s: float = component(CType.F32, 1.0, spec="(texture coordinate scale u)")
+    scale_t: float = component(CType.F32, 1.0, spec="(texture coordinate scale v)")
 
 
 @dataclasses.dataclass(eq=False, repr=False)

@@ -81,6 +81,7 @@ ISSUES: dict[str, tuple[Severity, str]] = {
     "HW-E-TEXTURE-UNRESOLVED": (E, "a texture index that names no Texture in scope"),
     "HW-E-TEXTURE-SOURCE": (E, "a Texture needs exactly one of uri and image"),
     "HW-W-TEXTURE-IMAGE": (W, "an embedded texture image that is no PNG/JPEG file"),
+    "HW-E-TEXTURE-SCALE": (E, "a Texture whose texture coordinate scale is not positive and finite"),
     "HW-W-SHININESS": (W, "a shininess outside 0..128"),
     "HW-W-TEXCOORDS-MISSING": (W, "a Geom with a texture index whose geometry has no texture coordinates"),
     # spheres, links, Java (spec 8.8-8.10, 10.1)

@@ -244,6 +244,10 @@ def _texture(check, t, parent) -> None:
         check.report("HW-E-TEXTURE-SOURCE", "give either uri or image" if t.uri else "neither uri nor image", t)
     if t.image and not t.image.startswith(IMAGE_MAGIC[:2]):
         check.report("HW-W-TEXTURE-IMAGE", "the embedded image is no PNG or JPEG file", t)
+    for what in ("scale_s", "scale_t"):
+        value = getattr(t, what)
+        if not (math.isfinite(value) and value > 0.0):
+            check.report("HW-E-TEXTURE-SCALE", f"{what} {value!r} is not a positive finite number", t)
 
 
 def _material(check, m, parent) -> None:

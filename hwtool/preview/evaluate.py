@@ -320,9 +320,13 @@ class Evaluator:
             from ..compress.geom import decode_geom
             decoded = self._decoded[id(geom)] = decode_geom(geom)
         color, opacity = self._appearance(geom, ctx)
+        texcoords = decoded.texcoords
+        tex_node = self._lookup(ctx, "texture", int(geom.texture_index)) if geom.texture_index else None
+        if texcoords is not None and tex_node is not None:  # the Texture's coordinate scale (spec 9.1)
+            texcoords = texcoords * np.array([tex_node.scale_s, tex_node.scale_t], dtype=np.float64)
         mesh = Mesh(positions=decoded.positions, triangles=decoded.triangles, lines=decoded.lines,
                     points=decoded.points, normals=decoded.normals, colors=decoded.colors,
-                    texcoords=decoded.texcoords, color=color, opacity=opacity,
+                    texcoords=texcoords, color=color, opacity=opacity,
                     surface=self._surface(ctx, int(geom.material_index)),
                     texture=self._texture(ctx, int(geom.texture_index), out), name=ctx.path)
         out.frame.meshes.append(self._place(mesh, m, offset))

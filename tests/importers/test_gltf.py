@@ -446,12 +446,9 @@ def test_texture_transform_and_v_flip(tmp_path):
     assert texture.image == png
     geom = next(n for n in iter_nodes(scene.roots) if n.KIND == "Geom")
     assert geom.texture_index == texture.index
-    got = geom.geometry.decode().texcoords
+    got = geom.geometry.decode().texcoords * (texture.scale_s, texture.scale_t)  # what is sampled
     want = np.array([[0.25, 1.0], [1.25, 1.0], [0.25, 0.5]])  # u' = 2u + 0.25, v' = 1 - 2v
-    assert np.ptp(got, 0) == pytest.approx(np.ptp(want, 0), abs=1e-3)  # moved by whole repeats only
-    for row in got:  # each decoded coordinate is a wanted one, up to whole repeats
-        offset = (row - want + 0.5) % 1.0 - 0.5
-        assert np.abs(offset).max(axis=1).min() < 1e-3
+    np.testing.assert_allclose(got, want, atol=2.0 ** -12)  # kept, not shifted
 
 
 def test_every_truncation_of_a_glb_fails_cleanly(tmp_path):

@@ -283,19 +283,67 @@ def test_a_clip_of_one_instant_poses_the_node():
     assert not any(n.KIND == "PPath" for n in iter_nodes(scene.roots))
 
 
-@pytest.mark.parametrize("wrap", ["repeat", "clamp", "mirror"])
-def test_texcoords_fit_the_stream_as_the_wrap_mode_allows(wrap):
+def _textured_scene(texcoords: list[np.ndarray], wrap: str = "repeat"):
+    """One cube mesh per texcoords array, all drawn with one texture; the scene and warnings."""
     from hwtool.importers.scenebuild_source import SourceTexture
-    prim = _cube()
-    prim.material = 0
-    prim.texcoords = np.column_stack([np.linspace(1.2, 2.1, 8), np.linspace(-0.5, 0.5, 8)])
-    texture = SourceTexture("t", b"\x89PNG", wrap_s=wrap, wrap_t=wrap)
-    scene = build_scene(SourceScene(roots=[SourceNode("n", mesh=SourceMesh("m", [prim]))],
-                                    materials=[SourceMaterial(texture=0)], textures=[texture]))
-    got = next(n for n in iter_nodes(scene.roots) if n.KIND == "Geom").geometry.decode().texcoords
-    assert got.min() >= -1.0 and got.max() < 1.0
-    assert np.ptp(got[:, 1]) == pytest.approx(1.0, abs=1e-3)  # v already fits: untouched
-    if wrap == "repeat":  # shifted by a whole repeat only: the spread is kept
-        assert np.ptp(got[:, 0]) == pytest.approx(0.9, abs=1e-3)
-    if wrap == "clamp":
-        assert got[:, 0].min() == pytest.approx(1.0, abs=1e-3)  # u > 1 shows the edge texel
+    nodes = []
+    for i, uv in enumerate(texcoords):
+        prim = _cube()
+        prim.material, prim.texcoords = 0, uv
+        nodes.append(SourceNode(f"n{i}", mesh=SourceMesh(f"m{i}", [prim])))
+    diag = Diagnostics(echo=False)
+    scene = build_scene(SourceScene(roots=nodes, materials=[SourceMaterial(texture=0)],
+                                    textures=[SourceTexture("t", b"\x89PNG", wrap_s=wrap, wrap_t=wrap)]),
+                        diag=diag)
+    return scene, {i.code for i in diag.warnings}
+
+
+def _sampled_by_source_vertex(scene, mesh_name: str) -> np.ndarray:
+    """The Geom's decoded texture coordinates times the Texture's scale, in _cube's vertex order."""
+    from hwtool.compress.geom import decode_geom
+    texture = next(n for n in iter_nodes(scene.roots) if n.KIND == "Texture")
+    geom = next(n for n in iter_nodes(scene.roots) if n.KIND == "Geom" and n.name == mesh_name)
+    decoded = decode_geom(geom)
+    corner = np.rint((decoded.positions - decoded.positions.min(0)) / np.ptp(decoded.positions, 0))
+    order = np.lexsort((corner[:, 2], corner[:, 1], corner[:, 0]))  # _cube's x-major order
+    assert len(order) == 8
+    return decoded.texcoords[order] * (texture.scale_s, texture.scale_t)
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "mirror"])
+def test_texcoords_beyond_the_stream_range_are_kept_by_the_texture_scale(wrap):
+    """UVs spanning 0..6 (Khronos BoxTextured, tiling floors): stored divided by a power of
+    two, the Texture's scale multiplies them back; shared by a mesh with 0..1 UVs."""
+    corners = _cube().positions
+    wide = np.column_stack([6.0 * corners[:, 0] - 0.25 * corners[:, 2], 5.5 * corners[:, 1] + 0.125])
+    narrow = corners[:, :2] * 0.75
+    scene, warnings = _textured_scene([wide, narrow], wrap)
+    assert "HW-W-TEXCOORD-RANGE" not in warnings
+    texture = next(n for n in iter_nodes(scene.roots) if n.KIND == "Texture")
+    assert (texture.scale_s, texture.scale_t) == (8.0, 8.0)
+    for name, want in (("m0", wide), ("m1", narrow)):
+        np.testing.assert_allclose(_sampled_by_source_vertex(scene, name), want, atol=2.0 ** -12)
+    assert not [i for i in validate(scene) if i.severity is Severity.ERROR]
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "clamp", "mirror"])
+def test_texcoords_past_the_largest_scale_move_as_the_wrap_mode_allows(wrap):
+    corners = _cube().positions
+    far = np.column_stack([40000.0 + 0.9 * corners[:, 0], 0.5 * corners[:, 1]])
+    scene, warnings = _textured_scene([far], wrap)
+    assert "HW-W-TEXCOORD-RANGE" not in warnings
+    got = _sampled_by_source_vertex(scene, "m0")
+    np.testing.assert_allclose(got[:, 1], far[:, 1], atol=2.0 ** -12)  # v fits: untouched
+    if wrap == "clamp":  # u > 1 shows the edge texel
+        np.testing.assert_allclose(got[:, 0], 1.0, atol=2.0 ** -12)
+    else:  # shifted by whole repeats (repeat) or an even number of them (mirror)
+        period = 2.0 if wrap == "mirror" else 1.0
+        offset = far[:, 0] - got[:, 0]
+        assert np.abs(offset - period * np.rint(offset / period)).max() < 2.0 ** -12
+        assert np.abs(got[:, 0]).max() < 2.0
+
+
+def test_texcoords_spanning_more_than_the_largest_scale_are_clamped_with_a_warning():
+    corners = _cube().positions
+    _, warnings = _textured_scene([np.column_stack([7.0e4 * corners[:, 0], corners[:, 1]])])
+    assert "HW-W-TEXCOORD-RANGE" in warnings

@@ -127,6 +127,7 @@ CASES = {
     "HW-E-TEXTURE-UNRESOLVED": lambda: one_root(M.Geom(texture_index=4)),
     "HW-E-TEXTURE-SOURCE": lambda: one_root(M.Texture(index=1)),
     "HW-W-TEXTURE-IMAGE": lambda: one_root(M.Texture(index=1, image=b"GIF89a")),
+    "HW-E-TEXTURE-SCALE": lambda: one_root(M.Texture(index=1, uri="t.png", scale_t=0.0)),
     "HW-W-SHININESS": lambda: one_root(M.Material(shininess=300)),
     "HW-E-RADIUS": lambda: one_root(M.ProximitySphere(radius=0)),
     "HW-E-LINK-URI": lambda: one_root(M.Link()),

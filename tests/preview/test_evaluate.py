@@ -206,3 +206,21 @@ def test_hostile_text_is_cut_and_rendered_at_bounded_size():
     pixels = frame.textures[frame.meshes[0].texture].pixels
     assert max(pixels.shape[:2]) <= MAX_MASK_PIXELS + 4
     assert [i.code for i in diag.warnings] == ["HW-W-TEXT-LONG"]
+
+
+def test_texture_scale_multiplies_the_stream_texture_coordinates():
+    """A Texture's scale_s/scale_t (hwtool's texture matrix, spec 9.1) reach the rasterizer."""
+    import io
+    from PIL import Image
+
+    from hwtool.model import Texture
+
+    buffer = io.BytesIO()
+    Image.new("RGB", (2, 2), (255, 255, 255)).save(buffer, format="PNG")
+    uv = np.array([[-0.5, -0.25], [0.5, -0.25], [0.5, 0.75], [-0.5, 0.75]])
+    q = geom(quad_arrays(), name="q", texcoords=uv, texture_index=1)
+    for scale, want in (((1.0, 1.0), uv), ((8.0, 2.0), uv * (8.0, 2.0))):
+        tex = Texture(name="t", index=1, image=buffer.getvalue(), scale_s=scale[0], scale_t=scale[1])
+        mesh = _mesh(Evaluator(world(tex, q)).frame(0.0), "q")
+        assert mesh.texture >= 0
+        assert np.allclose(np.sort(mesh.texcoords, axis=0), np.sort(want, axis=0), atol=2.0 ** -11)

@@ -269,3 +269,39 @@ def test_msft_lod_round_trip(tmp_path):
     assert lods(a)[0][0][1] > lods(a)[0][1][1]
     _compare_static(a, b)
     _check_validator(again)
+
+
+def _texcoords_by_vertex(g: Gltf) -> tuple[np.ndarray, np.ndarray]:
+    """Every textured vertex as (world position / diagonal, normal) and its TEXCOORD_0."""
+    keys, uvs = [], []
+    world = g.world_matrices(0.0, None)
+    diagonal = _diagonal(g)
+    for i, node in enumerate(g.json["nodes"]):
+        for p in g.json["meshes"][node["mesh"]]["primitives"] if "mesh" in node else []:
+            attributes = p["attributes"]
+            if "TEXCOORD_0" not in attributes:
+                continue
+            pos = g.accessor(attributes["POSITION"]) @ world[i][:3, :3].T + world[i][:3, 3]
+            normal = g.accessor(attributes["NORMAL"]) @ world[i][:3, :3].T
+            normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+            keys.append(np.hstack([pos / diagonal, normal]))
+            uvs.append(g.accessor(attributes["TEXCOORD_0"]))
+    return np.concatenate(keys), np.concatenate(uvs)
+
+
+def test_texture_coordinates_beyond_the_stream_range_survive(tmp_path):
+    """BoxTextured's UVs run 0..6: glTF -> .hwb -> glTF gives the same UVs, not shifted or
+    clamped, within the stream's 12 bits per repeat (the Texture's scale restores them)."""
+    from scipy.spatial import cKDTree
+
+    source = _fixture("khronos/BoxTextured/glTF/BoxTextured.gltf")
+    hwb, out, diag = tmp_path / "box.hwb", tmp_path / "box.glb", Diagnostics(echo=False)
+    convert(source, hwb, ConvertOptions(), diag)
+    assert "HW-W-TEXCOORD-RANGE" not in {i.code for i in diag.warnings}
+    convert(hwb, out, ConvertOptions(), Diagnostics(echo=False))
+    src_keys, src_uv = _texcoords_by_vertex(Gltf(source))
+    out_keys, out_uv = _texcoords_by_vertex(Gltf(out))
+    assert np.ptp(src_uv, axis=0).max() > 2.0  # the case: more than the stream's [-1, 1) holds
+    distance, nearest = cKDTree(out_keys).query(src_keys)
+    assert distance.max() < 1e-2
+    np.testing.assert_allclose(out_uv[nearest], src_uv, atol=2.0 ** -12)
