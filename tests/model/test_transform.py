@@ -31,7 +31,10 @@ def test_order_is_scale_then_rotation_then_translation():
 @settings(max_examples=200)
 @given(gen_oris, gen_oris, st.tuples(finite, finite, finite))
 def test_compose_applies_inner_first(a, b, p):
-    assert close(a.compose(b).apply(p), a.apply(b.apply(p)), 1e-4)
+    # the composed quaternion is rounded to float32 (spec 4.2), an error of a few
+    # 1e-8 radians: allow it at the size of the point it rotates
+    tol = 1e-4 + 1e-7 * a.scale * float(np.linalg.norm(b.apply(p)))
+    assert np.allclose(a.compose(b).apply(p), a.apply(b.apply(p)), atol=tol, rtol=1e-4)
     assert close((a @ b).to_matrix(), a.to_matrix() @ b.to_matrix(), 1e-4)
 
 
