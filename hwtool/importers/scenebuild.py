@@ -59,7 +59,7 @@ import math
 import numpy as np
 
 from ..diagnostics import Diagnostics
-from ..errors import LimitError
+from ..errors import FormatError, LimitError
 from ..options import ConvertOptions
 from . import scenebuild_nodes as hw
 from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMaterial,  # noqa: F401
@@ -262,9 +262,12 @@ class _Builder:
         self.src = source
         self.options = options
         self.diag = diag
+        self.unit_cm = 100.0 * float(source.meters_per_unit)
+        if not (math.isfinite(self.unit_cm) and self.unit_cm > 0):
+            raise FormatError(f"a unit of {source.meters_per_unit!r} metres is not a usable length scale",
+                              code="HW-E-UNITS")
         self.conv = conversion_matrix(source.meters_per_unit, source.up_axis)
         self.conv_inv = np.linalg.inv(self.conv)
-        self.unit_cm = 100.0 * float(source.meters_per_unit)
         self.conv_rot = self.conv[:3, :3] / self.unit_cm
         self.clip_length = source.clip_length if source.clip_length else _longest_track(source)
         self.mesh_uses: list[tuple[list, _Slot, SourceMesh, np.ndarray, str]] = []
@@ -298,27 +301,30 @@ class _Builder:
     def _estimate_bounds(self) -> float:
         """Bounding box of the rest-pose scene in vworld units; returns its diagonal."""
         lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
-        stack = [(n, self.conv) for n in self.src.roots]
-        while stack:
-            node, parent = stack.pop()
-            world = parent @ np.asarray(node.matrix, dtype=np.float64)
-            meshes = [node.mesh] if node.mesh is not None else []
-            if node.baked is not None and node.baked.frames:
-                meshes.append(node.baked.frames[0])
-            placements = [world @ np.asarray(m, dtype=np.float64) for m in node.instances] or [world]
-            for mesh in meshes:
-                for prim in mesh.primitives:
-                    p = np.asarray(prim.positions, dtype=np.float64)
-                    if not len(p):
-                        continue
-                    corners = np.array(np.meshgrid(*np.array([p.min(0), p.max(0)]).T)).reshape(3, -1).T
-                    for place in placements:
-                        wp = corners @ place[:3, :3].T + place[:3, 3]
-                        lo, hi = np.minimum(lo, wp.min(0)), np.maximum(hi, wp.max(0))
-            if not meshes:
-                lo, hi = np.minimum(lo, world[:3, 3]), np.maximum(hi, world[:3, 3])
-            stack.extend((c, world) for c in node.children + node.lod_levels)
-        if not np.all(np.isfinite(lo)):
+        # overflowing matrices are refused per node later (_local); here they just
+        # drop out of the estimate without numpy warnings on stderr
+        with np.errstate(over="ignore", invalid="ignore"):
+            stack = [(n, self.conv) for n in self.src.roots]
+            while stack:
+                node, parent = stack.pop()
+                world = parent @ np.asarray(node.matrix, dtype=np.float64)
+                meshes = [node.mesh] if node.mesh is not None else []
+                if node.baked is not None and node.baked.frames:
+                    meshes.append(node.baked.frames[0])
+                placements = [world @ np.asarray(m, dtype=np.float64) for m in node.instances] or [world]
+                for mesh in meshes:
+                    for prim in mesh.primitives:
+                        p = np.asarray(prim.positions, dtype=np.float64)
+                        if not len(p):
+                            continue
+                        corners = np.array(np.meshgrid(*np.array([p.min(0), p.max(0)]).T)).reshape(3, -1).T
+                        for place in placements:
+                            wp = corners @ place[:3, :3].T + place[:3, 3]
+                            lo, hi = np.minimum(lo, wp.min(0)), np.maximum(hi, wp.max(0))
+                if not meshes:
+                    lo, hi = np.minimum(lo, world[:3, 3]), np.maximum(hi, world[:3, 3])
+                stack.extend((c, world) for c in node.children + node.lod_levels)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             return 100.0
         self.bounds = (lo, hi)
         return float(np.linalg.norm(hi - lo))
@@ -352,9 +358,7 @@ class _Builder:
         if xform_tracks and self.clip_length <= 0:  # a clip of one instant: its pose, held
             matrix = _posed(matrix, xform_tracks, 0.0)
             xform_tracks = []
-        local = self.conv @ matrix @ self.conv_inv
-        local[:3, :] = frame.residual @ local[:3, :]
-        split = split_matrix(local)
+        split = split_matrix(self._local(matrix, frame.residual, frame.where))
         if xform_tracks:
             group, inner = self._animated_group(node, xform_tracks, frame, split)
         else:
@@ -379,12 +383,21 @@ class _Builder:
             stack.append(_Frame(child, inner.children, residual, world_scale,
                                 child.path or f"{frame.where}/{child.name or i}"))
 
+    def _local(self, matrix, residual: np.ndarray, where: str) -> np.ndarray:
+        """A source matrix in centimetres and +Y up, with the parent's baked residual applied;
+        one that overflows (a scale near 1e308 times the unit) is refused at the node."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            local = self.conv @ np.asarray(matrix, dtype=np.float64) @ self.conv_inv
+            local[:3, :] = residual @ local[:3, :]
+        if not np.isfinite(local).all():
+            raise FormatError("the node's transform overflows (not finite in centimetres)",
+                              code="HW-E-TRANSFORM-RANGE", where=where)
+        return local
+
     def _instances(self, node: SourceNode, out: list, residual: np.ndarray, where: str) -> None:
         """One placed use of the node's mesh per instance matrix (EXT_mesh_gpu_instancing)."""
         for k, extra in enumerate(node.instances):
-            m = self.conv @ np.asarray(extra, dtype=np.float64) @ self.conv_inv
-            m[:3, :] = residual @ m[:3, :]
-            s = split_matrix(m)
+            s = split_matrix(self._local(extra, residual, f"{where} instance {k}"))
             if s.has_residual:
                 self._warn_residual(s, node, f"{where} instance {k}")
             holder = hw.group(f"{node.name}#{k}", hw.gen_ori(s.translation, s.rotation, s.scale))

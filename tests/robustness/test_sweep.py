@@ -39,19 +39,15 @@ CASES = {kind: [c for c in cases if RUN_KNOWN or not any(re.fullmatch(p, c.id) f
 # Findings left to the owning area; the sweep still runs them so a fix shows up as a pass.
 KNOWN = {
     **KNOWN_HANGS,
-    # scenebuild.split_matrix gets an infinite matrix (unit scale 1e308 * 100):
-    # numpy's SVD raises LinAlgError instead of a FormatError at the node.
-    r"usda:.*:usda metersPerUnit=1e308": "scenebuild: non-finite node matrix -> LinAlgError",
     # usd-core's crate reader dereferences a corrupt table of contents: the process segfaults
     r"usdc:translated-cube\.usdc:word@103=>0x80000000": "pxr crate reader segfault",
 }
 
 
 # Output on fd 2 that is not hwtool's, left to its owner: numpy warnings from
-# scenebuild on overflowing matrices and from inspect's bounds on infinite
-# transforms, and a message pxr's Python bindings print themselves for one
-# corrupt crate value.
-KNOWN_STRAY = re.compile(r"(scenebuild|cli/inspect)\.py:\d+: RuntimeWarning|numpy/linalg/.*RuntimeWarning"
+# inspect's bounds on infinite transforms, and a message pxr's Python bindings
+# print themselves for one corrupt crate value.
+KNOWN_STRAY = re.compile(r"cli/inspect\.py:\d+: RuntimeWarning"
                          r"|TypeError: No to_python \(by-value\) converter")
 
 
