@@ -120,6 +120,11 @@ HOLE_OPEN = 0
 AHEAD_W = 3
 AHEAD_DEAD = 200
 _COST_REF, _COST_NEW, _COST_RESEND = 0, 1, 3
+# Pass 2 pushes a vertex only when its next use is at most PUSH_REACH output vertices
+# later: a push that waits longer rarely survives 16 newer pushes, and while it waits it
+# pushes out vertices needed sooner (measured: 45-70 all save 1-2 % of vertex commands
+# on the benchmark meshes against no limit; 35 and 110 save less).
+PUSH_REACH = 55
 
 
 @njit(cache=True, nogil=True)
@@ -530,7 +535,7 @@ def _assign_buffer(vertex, n):
     for i in range(L - 1, -1, -1):
         nxt[i] = last[vertex[i]]
         last[vertex[i]] = i
-    allow = nxt >= 0
+    allow = (nxt >= 0) & (nxt - np.arange(L) <= PUSH_REACH)
     is_ref = np.zeros(L, np.bool_)
     ref_index = np.zeros(L, np.int32)
     push = np.zeros(L, np.bool_)

@@ -89,3 +89,19 @@ def test_sequence_buffer_for_points():
     twice = list(range(6, 30)) * 2                 # 24 pushes in between evict 0: sent again
     is_ref, idx, push = sequence_buffer(np.array([0, 0] + twice + [0]), 40)
     assert is_ref[1] and not is_ref[-1]
+
+
+def test_push_only_when_next_use_is_within_reach():
+    from hwtool.compress.meshbuilder import PUSH_REACH
+    m = trimesh.creation.icosphere(4)
+    vertex, code, is_ref, ref_index, push = build_mesh(np.asarray(m.faces), len(m.vertices),
+                                                       np.asarray(m.vertices))
+    nxt = {}
+    far_pushes = 0
+    for i in range(len(vertex) - 1, -1, -1):
+        j = nxt.get(int(vertex[i]))
+        if push[i]:
+            assert j is not None and is_ref[j]
+            far_pushes += j - i > PUSH_REACH
+        nxt[int(vertex[i])] = i
+    assert far_pushes == 0 and push.sum() > 0
