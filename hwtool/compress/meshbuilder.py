@@ -43,7 +43,7 @@ def drop_degenerate(triangles: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | None = None,
-               row_limit: int = 12):
+               row_limit: int = 13):
     """Generalized mesh of `triangles` (T,3) over `n_vertices` vertices.
 
     Returns ``(vertex, code, is_ref, ref_index, push)``, one entry per output
@@ -51,6 +51,9 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
     buffer reference, the reference index (0 = newest push) and the push bit
     of a sent vertex.  `positions` (optional) chooses where the walk starts
     (at one end of the longest axis), which makes the rows sweep the mesh.
+    `row_limit` is the most pushes a row makes before the next row starts
+    (measured with PUSH_REACH: 13 sends 0.1-3 % fewer vertices than 12 on 8
+    of the 9 benchmark meshes, bunny +0.1 %; 14 is worse everywhere).
     """
     tris = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
     if tris.shape[0] == 0:
