@@ -135,3 +135,19 @@ def test_closed_stdout_pipe_stops_quietly(tmp_path):
     stderr = child.stderr.read().decode()
     assert child.wait(timeout=60) == ExitCode.IO
     assert stderr == ""
+
+
+def test_obj_unit_option_scales_the_import(tmp_path):
+    """--obj-meters-per-unit: an OBJ in centimetres comes in 100x smaller than in metres."""
+    source = tmp_path / "tri.obj"
+    source.write_text("v 0 0 0\nv 100 0 0\nv 0 100 0\nf 1 2 3\n")
+    sizes = {}
+    for unit in ("1", "0.01"):
+        out = tmp_path / f"tri_{unit}.hwb"
+        assert invoke("convert", source, "-o", out, "--obj-meters-per-unit", unit).exit_code == 0
+        result = invoke("inspect", out, "--json")
+        bounds = json.loads(result.stdout)["bounds"]
+        sizes[unit] = bounds["max"][0] - bounds["min"][0]
+    assert sizes["1"] == pytest.approx(10000.0, rel=1e-3)   # 100 m in cm
+    assert sizes["0.01"] == pytest.approx(100.0, rel=1e-3)  # 100 cm
+    assert invoke("convert", source, "-o", tmp_path / "x.hwb", "--obj-meters-per-unit", "0").exit_code == 2

@@ -43,13 +43,15 @@ def _fractions(ctx, param, value):
               help="Build LOD chains: fractions of triangles kept per level, e.g. 1,0.5,0.25,0.1.")
 @click.option("--lod-error", type=click.FloatRange(min=0, min_open=True), default=None,
               help="Build LOD levels by maximum geometric error instead (fraction of bounding-box diagonal).")
+@click.option("--obj-meters-per-unit", type=click.FloatRange(min=0, min_open=True), default=1.0,
+              show_default=True, help="Length of one OBJ unit in metres (OBJ has no units), read and written.")
 @click.option("--allow-external", is_flag=True, help="Let referenced files resolve outside the input's folder.")
 @click.option("--json", "as_json", is_flag=True, help="Print a JSON report on stdout.")
 @click.option("--report", "report_path", type=click.Path(path_type=Path, dir_okay=False), default=None,
               help="Also write the JSON report to this file.")
 @run
 def command(source, target, format_name, position_bits, normal_bits, color_bits, animation, loop,
-            bake_fps, bake, lod, lod_error, allow_external, as_json, report_path):
+            bake_fps, bake, lod, lod_error, obj_meters_per_unit, allow_external, as_json, report_path):
     """Convert SOURCE to the format of the output's extension.
 
     \b
@@ -67,7 +69,7 @@ def command(source, target, format_name, position_bits, normal_bits, color_bits,
     options = ConvertOptions(position_bits=position_bits, normal_bits=normal_bits,
                              color_bits=color_bits, allow_external=allow_external,
                              animation=animation, loop=loop, bake_fps=bake_fps, bake=bake,
-                             lod=lod, lod_error=lod_error)
+                             lod=lod, lod_error=lod_error, obj_meters_per_unit=obj_meters_per_unit)
     diag = Diagnostics()
     report = Report("convert")
     report.input, report.output = str(source), str(target)
