@@ -74,6 +74,34 @@ def image_mime(data: bytes) -> str:
     return ""
 
 
+class ImageFiles:
+    """Texture images written beside an exported file (OBJ, USD): one file per Texture.
+
+    An embedded image gets a name from the output's stem and its type, once
+    per Texture however many meshes use it; a referenced one keeps its URI.
+    The files are written by the exporter, next to its own output.
+    """
+
+    def __init__(self, path, prefix: str = ""):
+        self.path = path
+        self.prefix = prefix  # e.g. "./" for USD asset paths
+        self.names: dict[int, str] = {}
+        self.files: list[tuple[object, bytes]] = []
+
+    def name(self, tex) -> str:
+        if id(tex) in self.names:
+            return self.names[id(tex)]
+        data = bytes(tex.image)
+        if not data:
+            self.names[id(tex)] = tex.uri
+            return tex.uri
+        ext = {"image/png": "png", "image/jpeg": "jpg", "image/gif": "gif"}.get(image_mime(data), "bin")
+        name = f"{self.path.stem}_{len(self.names)}.{ext}"
+        self.files.append((self.path.with_name(name), data))
+        self.names[id(tex)] = f"{self.prefix}{name}"
+        return self.names[id(tex)]
+
+
 def as_png(data: bytes) -> bytes:
     """Re-encode an image the target format cannot carry (e.g. GIF) as PNG, deterministically."""
     import io

@@ -31,7 +31,7 @@ import numpy as np
 from ..atomic import write_bytes, write_text
 from ..diagnostics import Diagnostics
 from ..model import Geom
-from .meshdata import image_mime, mesh_data, sampled_texcoords
+from .meshdata import ImageFiles, mesh_data, sampled_texcoords
 from .scenetree import ExportNode, export_tree, visibility_keys
 
 
@@ -83,8 +83,7 @@ class _ObjWriter:
         self.mtl = io.StringIO()
         self.counts = {"v": 0, "vt": 0, "vn": 0}
         self.materials: dict = {}
-        self.images: dict = {}
-        self.files: list[tuple[Path, bytes]] = []
+        self.images = ImageFiles(self.path)
         self.stats = {"objects": 0, "vertices": 0, "triangles": 0, "lines": 0, "points": 0, "materials": 0}
         self.out.write("# written by hwtool: HoloWeb geometry at time 0\n")
         self.out.write(f"mtllib {self.path.with_suffix('.mtl').name}\n")
@@ -179,7 +178,7 @@ class _ObjWriter:
         m.write(f"d {_number(geom.opacity)}\n")
         m.write("illum 2\n" if mat is not None and any(mat.specular) else "illum 1\n")
         if tex is not None:
-            image = self.image(tex)
+            image = self.images.name(tex)
             if image:
                 m.write(f"map_Kd {image}\n")
         m.write("\n")
@@ -187,21 +186,8 @@ class _ObjWriter:
         self.stats["materials"] += 1
         return name
 
-    def image(self, tex) -> str:
-        if id(tex) in self.images:
-            return self.images[id(tex)]
-        data = bytes(tex.image)
-        if not data:
-            self.images[id(tex)] = tex.uri
-            return tex.uri
-        ext = {"image/png": "png", "image/jpeg": "jpg", "image/gif": "gif"}.get(image_mime(data), "bin")
-        name = f"{self.path.stem}_{len(self.images)}.{ext}"
-        self.files.append((self.path.with_name(name), data))
-        self.images[id(tex)] = name
-        return name
-
     def finish(self) -> dict:
-        for target, data in self.files:
+        for target, data in self.images.files:
             write_bytes(target, data)
         if self.mtl.getvalue():
             write_text(self.path.with_suffix(".mtl"), "# written by hwtool\n" + self.mtl.getvalue())

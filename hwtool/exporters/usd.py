@@ -44,7 +44,7 @@ from ..atomic import write_bytes
 from ..diagnostics import Diagnostics
 from ..errors import HwIOError
 from ..model import LightType
-from .meshdata import image_mime, mesh_data, sampled_texcoords
+from .meshdata import ImageFiles, mesh_data, sampled_texcoords
 from .scenetree import (ExportNode, base_color_at, export_tree, keyframe_times, operator_keys, sample_node,
                         visibility_keys)
 
@@ -76,7 +76,7 @@ def write(scene, path, options, diag: Diagnostics) -> dict:
         stage.SetStartTimeCode(0.0)
         stage.SetEndTimeCode(tree.clip_length * TIME_CODES_PER_SECOND)
     layer = stage.GetRootLayer()
-    for target, data in writer.files:
+    for target, data in writer.images.files:
         write_bytes(target, data)
     if path.suffix.lower() == ".usda":
         text = layer.ExportToString()
@@ -127,9 +127,8 @@ class _UsdWriter:
         self.diag = diag
         self.length = clip_length
         self.root = None
-        self.files: list[tuple[Path, bytes]] = []
         self.materials: dict = {}
-        self.images: dict = {}
+        self.images = ImageFiles(path, prefix="./")
         self.prototypes: dict = {}
         self.prototype_names: set[str] = set()
         self.material_names: set[str] = set()
@@ -340,7 +339,7 @@ class _UsdWriter:
         shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*map(float, diffuse)))
         shader.CreateInput("opacity", Sdf.ValueTypeNames.Float).Set(float(geom.opacity))
         if tex is not None:
-            file_name = self.image(tex)
+            file_name = self.images.name(tex)
             if file_name:
                 reader = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("stReader"))
                 reader.CreateIdAttr("UsdPrimvarReader_float2")
@@ -358,20 +357,6 @@ class _UsdWriter:
         self.stats["materials"] += 1
         return material
 
-    def image(self, tex) -> str:
-        if id(tex) in self.images:
-            return self.images[id(tex)]
-        data = bytes(tex.image)
-        if not data:
-            self.images[id(tex)] = tex.uri
-            return tex.uri
-        ext = {"image/png": "png", "image/jpeg": "jpg", "image/gif": "gif"}.get(image_mime(data), "bin")
-        name = f"{self.path.stem}_{len(self.images)}.{ext}"
-        self.files.append((self.path.with_name(name), data))
-        self.images[id(tex)] = f"./{name}"
-        return self.images[id(tex)]
-
-    # -- lights and cameras
     def light(self, node: ExportNode, prim_path, own: bool = True) -> None:
         from pxr import Gf, UsdGeom, UsdLux
 
