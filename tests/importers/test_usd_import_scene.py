@@ -11,32 +11,11 @@ import numpy as np
 import pytest
 
 from hwtool import api
-from hwtool.diagnostics import Diagnostics
 from hwtool.model.flags import Flags
 from hwtool.model.node import children_of
-from hwtool.options import ConvertOptions
 
+from .scene_helpers import kinds, read, walk
 from .test_usd_import import CATALOG_TRIANGLES, USD, usd_files
-
-pytest.importorskip("hwtool.compress.geom", reason="codec encoder (make_geom) not available yet")
-
-
-def read(path: Path, **options):
-    diag = Diagnostics(echo=False)
-    return api.read_scene(path, ConvertOptions(**options), diag), diag
-
-
-def walk(scene):
-    stack = list(reversed(scene.roots))
-    while stack:
-        node = stack.pop()
-        yield node
-        stack.extend(reversed(children_of(node)))
-
-
-def kinds(scene, kind):
-    return [n for n in walk(scene) if type(n).__name__ == kind]
-
 
 def named(scene, name):
     return next(n for n in walk(scene) if n.name == name)
