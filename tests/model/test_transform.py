@@ -35,14 +35,19 @@ def test_compose_applies_inner_first(a, b, p):
     # 1e-8 radians: allow it at the size of the point it rotates
     tol = 1e-4 + 1e-7 * a.scale * float(np.linalg.norm(b.apply(p)))
     assert np.allclose(a.compose(b).apply(p), a.apply(b.apply(p)), atol=tol, rtol=1e-4)
-    assert close((a @ b).to_matrix(), a.to_matrix() @ b.to_matrix(), 1e-4)
+    product = a.to_matrix() @ b.to_matrix()
+    assert np.allclose((a @ b).to_matrix(), product, rtol=1e-4,
+                       atol=1e-4 + 1e-6 * float(np.abs(product).max()))
 
 
 @settings(max_examples=200)
 @given(gen_oris, st.tuples(finite, finite, finite))
 def test_inverse_undoes(g, p):
-    assert close(g.inverse().apply(g.apply(p)), p, 1e-4)
-    assert close(g.compose(g.inverse()).to_matrix(), np.eye(4), 1e-5)
+    # undoing divides by the scale: float32 quaternion rounding grows with |g(p)| / scale
+    reach = float(np.linalg.norm(g.apply(p))) / g.scale + float(np.linalg.norm(g.translation)) / g.scale
+    assert np.allclose(g.inverse().apply(g.apply(p)), p, rtol=1e-4, atol=1e-4 + 1e-6 * reach)
+    assert np.allclose(g.compose(g.inverse()).to_matrix(), np.eye(4), rtol=1e-5,
+                       atol=1e-5 + 1e-6 * float(np.linalg.norm(g.translation)))
 
 
 @settings(max_examples=200)
