@@ -178,16 +178,18 @@ class Animator:
                                  f"lower --bake-fps or use --no-bake", code="HW-E-LIMIT-FRAMES",
                                  where=f"/nodes/{index}")
             times = np.linspace(0.0, self.clip_length, max(count, 2))
+        weights = None
+        if index in self.weight_tracks and moving:
+            weights = evaluate(self.weight_tracks[index], times)
+        jm = None
+        if joints is not None:
+            world = self._world_at(times if moving else None, joints)
+            jm = np.stack([world[j] @ ibm[k] for k, j in enumerate(joints)], axis=1)  # (T, J, 4, 4)
         frames = []
-        for t in times:
-            weights = default_w
-            if index in self.weight_tracks and moving:
-                weights = evaluate(self.weight_tracks[index], np.array([t]))[0]
-            jm = None
-            if joints is not None:
-                world = self._world_at(t if moving else None)
-                jm = np.stack([world[j] @ ibm[k] for k, j in enumerate(joints)])
-            prims = [pose(p, d, weights, jm) for p, d in zip(mesh.primitives, deforms)]
+        for f in range(len(times)):
+            w = default_w if weights is None else weights[f]
+            m = None if jm is None else jm[f]
+            prims = [pose(p, d, w, m) for p, d in zip(mesh.primitives, deforms)]
             frames.append(SourceMesh(name=mesh.name, primitives=prims, extras=mesh.extras))
         if skin is not None:
             holder = SourceNode(name=f"{label}#skinned", path=f"/nodes/{index}")
@@ -228,23 +230,33 @@ class Animator:
                 n = self.reader.parents[n]
         return False
 
-    def _world_at(self, t: float | None) -> dict[int, np.ndarray]:
-        """World matrices of all nodes at time t (None: the rest pose), parents before children."""
+    def _world_at(self, times: np.ndarray | None, joints) -> dict[int, np.ndarray]:
+        """(T, 4, 4) world matrices at `times` (None: the rest pose, T = 1) of the
+        joints and their ancestors, all times at once, parents before children."""
         from .scenebuild import trs_matrices
         if not hasattr(self, "_rest"):
             self._prepare_pose()
-        local = dict(self._rest)
-        if t is not None:
-            for i, parts in self._rest_trs.items():
-                parts = dict(parts)
-                for track in self.node_tracks[i]:
-                    parts[track.path] = evaluate(track, np.array([t]))[0]
-                local[i] = trs_matrices(parts["translation"][None], parts["rotation"][None],
-                                        parts["scale"][None])[0]
+        need: set[int] = set()
+        for j in joints:
+            while j not in need:
+                need.add(j)
+                if j not in self.reader.parents:
+                    break
+                j = self.reader.parents[j]
+        count = 1 if times is None else len(times)
         world: dict[int, np.ndarray] = {}
         for i in self._order:
+            if i not in need:
+                continue
+            if times is not None and i in self._rest_trs:
+                parts = {k: np.broadcast_to(v, (count, len(v))) for k, v in self._rest_trs[i].items()}
+                for track in self.node_tracks[i]:
+                    parts[track.path] = evaluate(track, times)
+                local = trs_matrices(parts["translation"], parts["rotation"], parts["scale"])
+            else:
+                local = np.broadcast_to(self._rest[i], (count, 4, 4))
             parent = self.reader.parents.get(i)
-            world[i] = local[i] if parent is None else world[parent] @ local[i]
+            world[i] = local if parent is None else world[parent] @ local
         return world
 
     def _prepare_pose(self) -> None:
