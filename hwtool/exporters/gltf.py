@@ -24,6 +24,9 @@ The node tree comes from `scenetree.export_tree` (see its rules).  Mapping:
 - LOD: MSFT_lod on the node showing the finest level, the coarser levels as
   extra nodes outside the scene tree, with MSFT_screencoverage extras at
   the reference 60 degree field of view (`docs/export-mapping.md`);
+- instancing: a Prototype's mesh is written once and shared; many still,
+  unnamed uses of it under one node become one EXT_mesh_gpu_instancing node
+  (`gpu_instancing.py`, Prototype/Instance of spec 9.1);
 - lights: KHR_lights_punctual (directional, point, spot); ambient lights
   and switched-off lights have no equivalent and are dropped with a warning;
 - cameras: TeleportTargets (and AvatarSouls) as perspective cameras, 60
@@ -46,6 +49,7 @@ import numpy as np
 from ..atomic import write_bytes
 from ..diagnostics import Diagnostics
 from ..model import LightType
+from .gpu_instancing import fold_gpu_instances
 from .meshdata import as_png, image_mime, mesh_data, sampled_texcoords
 from .scenetree import (ExportNode, ExportTree, base_color_at, export_tree, keyframe_times, operator_keys,
                         sample_node, visibility_keys)
@@ -101,7 +105,9 @@ def glb_bytes(document: dict, binary: bytes) -> bytes:
 def build(scene, diag: Diagnostics) -> tuple[dict, bytes, dict]:
     """The glTF JSON document, its binary buffer and statistics."""
     tree = export_tree(scene, diag)
+    instances = fold_gpu_instances(tree)
     writer = _Writer(tree, diag)
+    writer.stats["gpu_instances"] = instances
     return writer.run()
 
 
@@ -125,7 +131,8 @@ class _Writer:
         self.samplers_anim: list = []
         self.animated_materials: list = []
         self.stats = {"nodes": 0, "meshes": 0, "primitives": 0, "triangles": 0, "materials": 0,
-                      "textures": 0, "lights": 0, "cameras": 0, "animated_nodes": 0, "lod_nodes": 0}
+                      "textures": 0, "lights": 0, "cameras": 0, "animated_nodes": 0, "lod_nodes": 0,
+                      "instanced_nodes": 0, "gpu_instances": 0}
 
     # -- buffers
     def view(self, data: bytes, target: int | None = None, stride: int | None = None) -> int:
@@ -171,6 +178,9 @@ class _Writer:
             self.used_extensions.add("KHR_lights_punctual")
         if self.used_extensions:
             self.doc["extensionsUsed"] = sorted(self.used_extensions)
+        if "EXT_mesh_gpu_instancing" in self.used_extensions:
+            # no fallback: a viewer without it would draw one copy at the node
+            self.doc["extensionsRequired"] = ["EXT_mesh_gpu_instancing"]
         if self.buffer:
             self.buffer.extend(b"\0" * (-len(self.buffer) % 4))
             self.doc["buffers"] = [{"byteLength": len(self.buffer)}]
@@ -194,6 +204,8 @@ class _Writer:
             mesh = self.mesh(node)
             if mesh is not None:
                 out["mesh"] = mesh
+                if node.instances:
+                    out.setdefault("extensions", {})["EXT_mesh_gpu_instancing"] = self.instancing(node)
         if node.light is not None:
             light = self.light(node)
             if light is not None:
@@ -210,6 +222,22 @@ class _Writer:
             self.used_extensions.add("MSFT_lod")
             self.stats["lod_nodes"] += 1
         return index
+
+    def instancing(self, node: ExportNode) -> dict:
+        """EXT_mesh_gpu_instancing attributes: float TRANSLATION (m), ROTATION, SCALE per instance."""
+        placed = [g.normalized() for g in node.instances]
+        translation = np.array([g.translation for g in placed], dtype=np.float64) * CM_TO_M
+        rotation = np.array([g.rotation for g in placed], dtype=np.float64)
+        rotation /= np.linalg.norm(rotation, axis=1, keepdims=True)
+        scale = np.array([[g.scale] * 3 for g in placed], dtype=np.float64)
+        attributes = {"TRANSLATION": self.accessor(translation, "VEC3")}
+        if np.any(rotation != (0.0, 0.0, 0.0, 1.0)):
+            attributes["ROTATION"] = self.accessor(rotation, "VEC4")
+        if np.any(scale != 1.0):
+            attributes["SCALE"] = self.accessor(scale, "VEC3")
+        self.used_extensions.add("EXT_mesh_gpu_instancing")
+        self.stats["instanced_nodes"] += 1
+        return {"attributes": attributes}
 
     # -- meshes
     def mesh(self, node: ExportNode) -> int | None:

@@ -78,6 +78,7 @@ class ExportNode:
     lod_levels: list["ExportNode"] = dataclasses.field(default_factory=list)  # coarser, finest first
     lod_distances: tuple = ()      # the LOD operator's distances (spec 7.13)
     switch: tuple | None = None    # TLoop frame: (operator, child index, parent's child count)
+    instances: list[GenOri] = dataclasses.field(default_factory=list)  # GPU instances (gpu_instancing.py)
     children: list["ExportNode"] = dataclasses.field(default_factory=list)
     source: object = None
 

@@ -161,16 +161,29 @@ class Gltf:
              + (-2 * u3 + 3 * u2) * vk1 + td * (u3 - u2) * ak1)
         return _fix(v, path)
 
+    def instance_matrices(self, i: int) -> list[np.ndarray]:
+        """EXT_mesh_gpu_instancing: one TRS matrix per instance of node i (identity without it)."""
+        ext = self.json["nodes"][i].get("extensions", {}).get("EXT_mesh_gpu_instancing")
+        if ext is None:
+            return [np.eye(4)]
+        attrs = {k: self.accessor(v) for k, v in ext["attributes"].items()}
+        count = len(next(iter(attrs.values())))
+        t = attrs.get("TRANSLATION", np.zeros((count, 3)))
+        r = attrs.get("ROTATION", np.tile([0.0, 0.0, 0.0, 1.0], (count, 1)))
+        s = attrs.get("SCALE", np.ones((count, 3)))
+        return [trs_matrix(t[k], r[k], s[k]) for k in range(count)]
+
     def mesh_world_positions(self, t: float = 0.0) -> list[tuple[int, int, np.ndarray]]:
-        """(node, primitive index, world positions) for every drawn primitive at time t."""
+        """(node, primitive index, world positions) for every drawn primitive (and GPU instance) at time t."""
         out = []
         for i, world in sorted(self.world_matrices(t).items()):
             node = self.json["nodes"][i]
             if "mesh" not in node:
                 continue
-            for k, prim in enumerate(self.json["meshes"][node["mesh"]]["primitives"]):
-                p = self.accessor(prim["attributes"]["POSITION"])
-                out.append((i, k, p @ world[:3, :3].T + world[:3, 3]))
+            for placed in (world @ m for m in self.instance_matrices(i)):
+                for k, prim in enumerate(self.json["meshes"][node["mesh"]]["primitives"]):
+                    p = self.accessor(prim["attributes"]["POSITION"])
+                    out.append((i, k, p @ placed[:3, :3].T + placed[:3, 3]))
         return out
 
 

@@ -126,3 +126,34 @@ def showcase() -> Scene:
         proto, spinner, mover, scaled, textured, lod, frames, glow, lights,
         TeleportTarget(name="camera", transform=view), AvatarSoul(name="camera", transform=view)])
     return Scene([root])
+
+
+def forest() -> Scene:
+    """One Prototype drawn by many still Instances (GPU instancing) beside uses that must stay nodes."""
+    bp, bt, bn = box(4.0)
+    proto = Prototype(name="tree", children=[geom(bp, bt, normals=bn, name="trunk", color=(0.4, 0.3, 0.1))])
+    rng = np.random.default_rng(7)
+
+    def placed(k):
+        axis = rng.normal(size=3)
+        return Instance(name="tree", prototype=proto, transform=GenOri.from_axis_angle(
+            axis / np.linalg.norm(axis), float(rng.uniform(0, 3)),
+            translation=tuple(rng.uniform(-50, 50, 3)), scale=float(rng.uniform(0.5, 2.0))))
+
+    walk = PPath(name="walk", forward_time=2.0, points=((0.0, 0.0, 0.0, 0.0), (1.0, 30.0, 0.0, 0.0)))
+    grove = Group(name="grove", flags=Flags.ELE_ANI_PRESENT | Flags.ELE_ANI_XFORM,
+                  transform=GenOri(translation=(0.0, 0.0, -200.0), scale=1.5),
+                  children=[walk] + [placed(k) for k in range(6)])
+    sp, st, sn = sphere(5.0, 6, 8)
+    park = Group(name="park", transform=GenOri(translation=(150.0, 0.0, 0.0)),
+                 children=[geom(sp, st, normals=sn, name="fountain"), placed(0), placed(1), placed(2)])
+    named = Group(name="named", transform=GenOri(translation=(-150.0, 0.0, 0.0)), children=[
+        Instance(name="oak_a", prototype=proto, transform=GenOri(translation=(10.0, 0.0, 0.0))),
+        Instance(name="oak_b", prototype=proto, transform=GenOri(translation=(-10.0, 0.0, 0.0)))])
+    single = Group(name="single", transform=GenOri(translation=(0.0, 100.0, 0.0)), children=[placed(0)])
+    sway = RPath(name="sway", forward_time=1.0, points=((0.0, 0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.6, 0.0, 0.8)))
+    swaying = Group(name="swaying", transform=GenOri(translation=(0.0, -100.0, 0.0)), children=[
+        Group(name="swaying#0", flags=Flags.ELE_ANI_PRESENT | Flags.ELE_ANI_XFORM, children=[sway, placed(0)]),
+        placed(1)])
+    root = HRoot(name="forest", children=[proto, grove, park, named, single, swaying])
+    return Scene([root])
