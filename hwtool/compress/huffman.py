@@ -56,46 +56,10 @@ def length_limited_code(weights, limit: int = MAX_TAG_BITS) -> list[int]:
 
     One symbol gets length 0 (a table with a single token, SET_TABLE address 1).
     """
-    w = [float(x) for x in weights]
-    n = len(w)
-    if n == 0:
-        return []
-    if n == 1:
-        return [0]
-    if n > (1 << limit):
-        raise ValueError(f"{n} symbols do not fit codes of {limit} bits")
-    lengths = _huffman_lengths(w)
-    if max(lengths) <= limit:          # the unconstrained optimum already fits
-        return lengths
-    order = sorted(range(n), key=lambda i: (w[i], i))
-    leaves = [(w[i], (i,)) for i in order]
-    current = list(leaves)
-    for _ in range(limit - 1):
-        packages = [(current[k][0] + current[k + 1][0], current[k][1] + current[k + 1][1])
-                    for k in range(0, len(current) - 1, 2)]
-        current = sorted(leaves + packages, key=lambda item: item[0])
-    lengths = [0] * n
-    for _, members in current[:2 * n - 2]:
-        for i in members:
-            lengths[i] += 1
-    return lengths
-
-
-def _huffman_lengths(w: list[float]) -> list[int]:
-    """Code lengths of an (unlimited) Huffman code, ties broken by symbol order."""
-    import heapq
-    heap = [(x, i, (i,)) for i, x in enumerate(w)]
-    heapq.heapify(heap)
-    lengths = [0] * len(w)
-    tie = len(w)
-    while len(heap) > 1:
-        a = heapq.heappop(heap)
-        b = heapq.heappop(heap)
-        for i in a[2] + b[2]:
-            lengths[i] += 1
-        heapq.heappush(heap, (a[0] + b[0], tie, a[2] + b[2]))
-        tie += 1
-    return lengths
+    w = np.asarray([int(x) for x in weights], dtype=np.int64)
+    if w.shape[0] > (1 << limit):
+        raise ValueError(f"{w.shape[0]} symbols do not fit codes of {limit} bits")
+    return _code_lengths(w, np.int64(limit)).tolist()
 
 
 def canonical_tags(lengths: list[int]) -> list[int]:
@@ -112,23 +76,6 @@ def canonical_tags(lengths: list[int]) -> list[int]:
     return tags
 
 
-def _min_tag(token: Token, k: int, extra_abs_bits: int) -> int:
-    """Shortest tag that leaves no spare header bits (compressed-geometry.md section 4)."""
-    body = k * token.n + (extra_abs_bits if token.absolute else 0)
-    return max(0, MAX_TAG_BITS - body)
-
-
-def _lengths_for(tokens, counts, k, extra_abs_bits):
-    used = [i for i, c in enumerate(counts) if c > 0]
-    lengths = [0] * len(tokens)
-    if not used:
-        return lengths
-    code = length_limited_code([counts[i] for i in used])
-    for i, length in zip(used, code):
-        lengths[i] = max(length, _min_tag(tokens[i], k, extra_abs_bits))
-    return lengths
-
-
 def _group(need_rel, need_abs):
     """Elements grouped by (need_rel, need_abs): (groups (G,2), group index per element)."""
     key = (need_rel + 1) * 128 + (need_abs + 1)
@@ -140,89 +87,50 @@ def _group(need_rel, need_abs):
     return groups, lookup[key]
 
 
-def _optimize(groups, group_counts, k, shift, extra_abs_bits):
-    """(cost in bits, table, token index per group) for the groups with a non-zero count."""
-    live = group_counts > 0
-    g_rel, g_abs = groups[:, 0], groups[:, 1]
-    candidates = sorted({Token(False, int(r), shift) for r in g_rel[live] if r >= 0}
-                        | {Token(True, int(a), shift) for a in g_abs[live] if a >= 0},
-                        key=lambda t: (t.absolute, t.n))
+class _Search:
+    """The token search over one table's groups (G, 2) of (need_rel, need_abs); results
+    memoized by the group counts, since the segment logic asks for the same counts again."""
 
-    def evaluate(tokens):
-        """(cost, lengths, group -> token, counts) after a few assign/re-code rounds."""
-        absolute = np.array([t.absolute for t in tokens])
-        n = np.array([t.n for t in tokens], dtype=np.int64)
-        need = np.where(absolute[None, :], g_abs[:, None], g_rel[:, None])
-        admissible = (need >= 0) & (n[None, :] >= need)
-        if not (admissible.any(axis=1) | ~live).all():
-            return None
-        body = k * n + extra_abs_bits * absolute
-        lengths = np.zeros(len(tokens), dtype=np.int64)
-        best = None
-        for _ in range(4):
-            cost = np.where(admissible, (lengths + body)[None, :], 1 << 40)
-            choice = np.argmin(cost, axis=1)
-            counts = np.bincount(choice, weights=group_counts, minlength=len(tokens)).astype(np.int64)
-            new_lengths = np.array(_lengths_for(tokens, counts.tolist(), k, extra_abs_bits), dtype=np.int64)
-            real = int((counts * (new_lengths + body)).sum())
-            if best is not None and real >= best[0]:
-                break
-            best = (real, new_lengths.tolist(), choice, counts.tolist())
-            lengths = new_lengths
-        return best
+    def __init__(self, groups, k: int, shift: int, extra_abs_bits: int):
+        self.g_rel = np.ascontiguousarray(groups[:, 0], dtype=np.int64)
+        self.g_abs = np.ascontiguousarray(groups[:, 1], dtype=np.int64)
+        self.k, self.shift, self.extra = np.int64(k), shift, np.int64(extra_abs_bits)
+        self.memo: dict[bytes, tuple] = {}
 
-    current = list(candidates)
-    result = evaluate(current)
-    improved = True
-    while improved and len(current) > 1:
-        improved = False
-        best_trial = None
-        for j in range(len(current)):
-            trial = current[:j] + current[j + 1:]
-            r = evaluate(trial)
-            if r is not None and r[0] < result[0] and (best_trial is None or r[0] < best_trial[1][0]):
-                best_trial = (trial, r)
-        if best_trial is not None:
-            current, result = best_trial
-            improved = True
-    cost, lengths, choice, counts = result
-    keep = [j for j in range(len(current)) if counts[j] > 0]
-    remap = np.full(len(current), -1, dtype=np.int64)
-    remap[keep] = np.arange(len(keep))
-    tokens = [current[j] for j in keep]
-    lengths = [lengths[j] for j in keep]
-    if len(tokens) == 1:
-        lengths = [max(0, _min_tag(tokens[0], k, extra_abs_bits))]
-    table = Table(tokens, lengths, canonical_tags(lengths))
-    return cost, table, np.where(live, remap[choice], -1)
+    def optimize(self, counts):
+        """(cost in bits, table, token index per group, -1 where the count is 0)."""
+        counts = np.ascontiguousarray(counts, dtype=np.int64)
+        key = counts.tobytes()
+        if key not in self.memo:
+            cost, tok_abs, tok_n, active, lengths, choice, used = _optimize_kernel(
+                self.g_rel, self.g_abs, counts, self.k, self.extra)
+            if cost < 0:
+                raise ValueError("an element fits no token (need_rel and need_abs both -1)")
+            keep = active & (used > 0)
+            remap = np.cumsum(keep) - 1
+            tokens = [Token(bool(a), int(n), self.shift) for a, n in zip(tok_abs[keep], tok_n[keep])]
+            tag_lengths = lengths[keep].tolist()
+            table = Table(tokens, tag_lengths, canonical_tags(tag_lengths))
+            self.memo[key] = (int(cost), table, np.where(choice >= 0, remap[np.maximum(choice, 0)], -1))
+        return self.memo[key]
 
+    def _table_arrays(self, table: Table):
+        return (np.array([t.absolute for t in table.tokens], dtype=np.int64),
+                np.array([t.n for t in table.tokens], dtype=np.int64),
+                np.array(table.tag_lengths, dtype=np.int64))
 
-def _cost_under(table: Table, groups, group_counts, k, extra_abs_bits):
-    """Bits of the groups coded with an existing table, or None if some group does not fit."""
-    absolute = np.array([t.absolute for t in table.tokens])
-    n = np.array([t.n for t in table.tokens], dtype=np.int64)
-    need = np.where(absolute[None, :], groups[:, 1:2], groups[:, 0:1])
-    admissible = (need >= 0) & (n[None, :] >= need)
-    live = group_counts > 0
-    if not (admissible.any(axis=1) | ~live).all():
-        return None
-    cost = np.where(admissible, (np.array(table.tag_lengths) + k * n + extra_abs_bits * absolute)[None, :],
-                    1 << 40)
-    return int((cost.min(axis=1) * group_counts)[live].sum())
+    def cost_under(self, table: Table, counts):
+        """Bits of the groups coded with an existing table, or None if some group does not fit."""
+        tok_abs, tok_n, lengths = self._table_arrays(table)
+        cost = _cost_under_kernel(tok_abs, tok_n, lengths, self.g_rel, self.g_abs,
+                                  np.ascontiguousarray(counts, dtype=np.int64), self.k, self.extra, False)
+        return None if cost < 0 else int(cost)
 
-
-def _retag(table: Table, groups, group_counts, k, extra_abs_bits):
-    """Cost of the groups with `table`'s tokens but tags re-derived for their counts."""
-    absolute = np.array([t.absolute for t in table.tokens])
-    n = np.array([t.n for t in table.tokens], dtype=np.int64)
-    need = np.where(absolute[None, :], groups[:, 1:2], groups[:, 0:1])
-    admissible = (need >= 0) & (n[None, :] >= need)
-    body = k * n + extra_abs_bits * absolute
-    cost = np.where(admissible, (np.array(table.tag_lengths) + body)[None, :], 1 << 40)
-    choice = np.argmin(cost, axis=1)
-    counts = np.bincount(choice, weights=group_counts, minlength=len(table.tokens)).astype(np.int64)
-    lengths = np.array(_lengths_for(table.tokens, counts.tolist(), k, extra_abs_bits), dtype=np.int64)
-    return int((counts * (lengths + body)).sum()), lengths
+    def retag(self, table: Table, counts) -> int:
+        """Cost of the groups with `table`'s tokens but tags re-derived for their counts."""
+        tok_abs, tok_n, lengths = self._table_arrays(table)
+        return int(_cost_under_kernel(tok_abs, tok_n, lengths, self.g_rel, self.g_abs,
+                                      np.ascontiguousarray(counts, dtype=np.int64), self.k, self.extra, True))
 
 
 def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: int,
@@ -259,22 +167,23 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     if need_rel.size == 0:
         return [], np.zeros(0, dtype=np.int64)
     groups, inverse = _group(need_rel, need_abs)
+    search = _Search(groups, k, shift, extra_abs_bits)
     bounds = [int(s) for s in starts if 0 <= s < need_rel.size] or [0]
     bounds = sorted(set(bounds) | {0}) + [need_rel.size]
-    block_of = np.searchsorted(np.array(bounds[1:]), np.arange(need_rel.size), side="right")
-    hist = np.zeros((len(bounds) - 1, len(groups)), dtype=np.int64)
-    np.add.at(hist, (block_of, inverse), 1)
+    n_blocks, n_groups = len(bounds) - 1, len(groups)
+    block_of = np.repeat(np.arange(n_blocks), np.diff(bounds))
+    hist = np.bincount(block_of * n_groups + inverse,
+                       minlength=n_blocks * n_groups).reshape(n_blocks, n_groups)
     segment_blocks = [[0]]
-    _, current, _ = _optimize(groups, hist[0], k, shift, extra_abs_bits)
-    for b in range(1, len(bounds) - 1):
-        kept = _cost_under(current, groups, hist[b], k, extra_abs_bits)
+    _, current, _ = search.optimize(hist[0])
+    for b in range(1, n_blocks):
+        kept = search.cost_under(current, hist[b])
         if kept is not None:
             # cheap test first: the same tokens with tags re-derived for this block
-            retagged, _ = _retag(current, groups, hist[b], k, extra_abs_bits)
-            if kept - retagged <= SET_TABLE_BITS * len(current.tokens):
+            if kept - search.retag(current, hist[b]) <= SET_TABLE_BITS * len(current.tokens):
                 segment_blocks[-1].append(b)
                 continue
-        own_cost, own, _ = _optimize(groups, hist[b], k, shift, extra_abs_bits)
+        own_cost, own, _ = search.optimize(hist[b])
         if kept is None or own_cost + SET_TABLE_BITS * len(own.tokens) < kept:
             segment_blocks.append([b])
             current = own
@@ -283,10 +192,10 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     if len(segment_blocks) > 1:
         # merge neighbours back where one table for both is cheaper after all
         merged = [segment_blocks[0]]
-        last = _optimize(groups, hist[merged[-1]].sum(axis=0), k, shift, extra_abs_bits)
+        last = search.optimize(hist[merged[-1]].sum(axis=0))
         for blocks in segment_blocks[1:]:
-            b = _optimize(groups, hist[blocks].sum(axis=0), k, shift, extra_abs_bits)
-            both = _optimize(groups, hist[merged[-1] + blocks].sum(axis=0), k, shift, extra_abs_bits)
+            b = search.optimize(hist[blocks].sum(axis=0))
+            both = search.optimize(hist[merged[-1] + blocks].sum(axis=0))
             if both[0] <= last[0] + b[0] + SET_TABLE_BITS * len(b[1].tokens):
                 merged[-1] = merged[-1] + blocks
                 last = both
@@ -298,13 +207,280 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     tok = np.zeros(need_rel.size, dtype=np.int64)
     offset = 0
     for blocks in segment_blocks:
-        counts = hist[blocks].sum(axis=0)
-        _, table, choice = _optimize(groups, counts, k, shift, extra_abs_bits)
+        _, table, choice = search.optimize(hist[blocks].sum(axis=0))
         lo, hi = bounds[blocks[0]], bounds[blocks[-1] + 1]
         tok[lo:hi] = choice[inverse[lo:hi]] + offset
         offset += len(table.tokens)
         segments.append((lo, table))
     return segments, tok
+
+
+# ---------------------------------------------------------------------------------------------
+# numba kernels: the search runs ~10^5 small evaluations per stream; in Python each cost ~0.1 ms
+
+
+@njit(cache=True, nogil=True)
+def _code_lengths(weights, limit):
+    """Huffman lengths (ties by weight, then node creation order); package-merge
+    (Larmore & Hirschberg 1990; ties: leaves before packages) when one exceeds `limit`."""
+    m = weights.shape[0]
+    out = np.zeros(m, np.int64)
+    if m <= 1:
+        return out
+    node_w = np.empty(2 * m, np.int64)
+    alive = np.zeros(2 * m, np.bool_)
+    owner = np.arange(m)
+    node_w[:m] = weights
+    alive[:m] = True
+    nodes = m
+    for _ in range(m - 1):
+        a = -1
+        b = -1
+        for x in range(nodes):
+            if not alive[x]:
+                continue
+            if a < 0 or node_w[x] < node_w[a]:
+                b = a
+                a = x
+            elif b < 0 or node_w[x] < node_w[b]:
+                b = x
+        alive[a] = False
+        alive[b] = False
+        node_w[nodes] = node_w[a] + node_w[b]
+        alive[nodes] = True
+        for i in range(m):
+            if owner[i] == a or owner[i] == b:
+                out[i] += 1
+                owner[i] = nodes
+        nodes += 1
+    if out.max() <= limit:
+        return out
+    order = np.arange(m)
+    for i in range(1, m):              # stable insertion sort by weight (m <= 64)
+        j = i
+        while j > 0 and weights[order[j - 1]] > weights[order[j]]:
+            order[j - 1], order[j] = order[j], order[j - 1]
+            j -= 1
+    leaf_w = weights[order]
+    cap = 2 * m
+    cur_w = np.empty(cap, np.int64)
+    cur_c = np.zeros((cap, m), np.int64)
+    new_w = np.empty(cap, np.int64)
+    new_c = np.zeros((cap, m), np.int64)
+    pk_w = np.empty(m, np.int64)
+    pk_c = np.zeros((m, m), np.int64)
+    for j in range(m):
+        cur_w[j] = leaf_w[j]
+        cur_c[j, order[j]] = 1
+    size = m
+    for _ in range(limit - 1):
+        npk = size // 2
+        for p in range(npk):
+            pk_w[p] = cur_w[2 * p] + cur_w[2 * p + 1]
+            pk_c[p, :] = cur_c[2 * p, :] + cur_c[2 * p + 1, :]
+        i = 0
+        j = 0
+        s = 0
+        while i < m or j < npk:
+            if j >= npk or (i < m and leaf_w[i] <= pk_w[j]):
+                new_w[s] = leaf_w[i]
+                new_c[s, :] = 0
+                new_c[s, order[i]] = 1
+                i += 1
+            else:
+                new_w[s] = pk_w[j]
+                new_c[s, :] = pk_c[j, :]
+                j += 1
+            s += 1
+        cur_w, new_w = new_w, cur_w
+        cur_c, new_c = new_c, cur_c
+        size = s
+    out[:] = 0
+    for r in range(2 * m - 2):
+        out += cur_c[r, :]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _admissible(absolute, n, rel, ab):
+    need = ab if absolute else rel
+    return need >= 0 and n >= need
+
+
+@njit(cache=True, nogil=True)
+def _recode(active, counts, body, lengths_out):
+    """Optimal lengths for the used tokens, lengthened to leave no spare header bits
+    (tag + k*n >= 6, compressed-geometry.md section 4); 0 for unused ones."""
+    C = counts.shape[0]
+    m = 0
+    for t in range(C):
+        if active[t] and counts[t] > 0:
+            m += 1
+    w = np.empty(m, np.int64)
+    m = 0
+    for t in range(C):
+        if active[t] and counts[t] > 0:
+            w[m] = counts[t]
+            m += 1
+    code = _code_lengths(w, MAX_TAG_BITS)
+    m = 0
+    for t in range(C):
+        lengths_out[t] = 0
+        if active[t] and counts[t] > 0:
+            lengths_out[t] = max(code[m], MAX_TAG_BITS - body[t])
+            m += 1
+
+
+@njit(cache=True, nogil=True)
+def _evaluate(active, tok_abs, tok_n, g_rel, g_abs, g_count, k, extra,
+              lengths_out, choice_out, counts_out):
+    """Cost (-1 if some element fits no active token) after up to four rounds of
+    assigning each group its cheapest admissible token and re-deriving the code."""
+    C = tok_abs.shape[0]
+    G = g_rel.shape[0]
+    body = k * tok_n + extra * tok_abs
+    for g in range(G):
+        if g_count[g] == 0:
+            continue
+        ok = False
+        for t in range(C):
+            if active[t] and _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
+                ok = True
+                break
+        if not ok:
+            return -1
+    lengths = np.zeros(C, np.int64)
+    new_lengths = np.zeros(C, np.int64)
+    choice = np.full(G, -1, np.int64)
+    counts = np.zeros(C, np.int64)
+    best = -1
+    for _ in range(4):
+        counts[:] = 0
+        for g in range(G):
+            choice[g] = -1
+            if g_count[g] == 0:
+                continue
+            bc = 0
+            for t in range(C):
+                if active[t] and _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
+                    c = lengths[t] + body[t]
+                    if choice[g] < 0 or c < bc:
+                        bc = c
+                        choice[g] = t
+            counts[choice[g]] += g_count[g]
+        _recode(active, counts, body, new_lengths)
+        real = 0
+        for t in range(C):
+            real += counts[t] * (new_lengths[t] + body[t])
+        if best >= 0 and real >= best:
+            break
+        best = real
+        lengths_out[:] = new_lengths
+        choice_out[:] = choice
+        counts_out[:] = counts
+        lengths[:] = new_lengths
+    return best
+
+
+@njit(cache=True, nogil=True)
+def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
+    """Start with one token per need that occurs (relative by n, then absolute by n),
+    drop the token whose removal saves most until nothing saves.  Returns (cost, token
+    absolute flags, token n, active mask, tag lengths, token per group, count per token)."""
+    G = g_rel.shape[0]
+    rel_seen = np.zeros(128, np.bool_)
+    abs_seen = np.zeros(128, np.bool_)
+    for g in range(G):
+        if g_count[g] > 0:
+            if g_rel[g] >= 0:
+                rel_seen[g_rel[g]] = True
+            if g_abs[g] >= 0:
+                abs_seen[g_abs[g]] = True
+    C = rel_seen.sum() + abs_seen.sum()
+    tok_abs = np.zeros(C, np.int64)
+    tok_n = np.zeros(C, np.int64)
+    c = 0
+    for a in range(2):
+        seen = abs_seen if a else rel_seen
+        for n in range(128):
+            if seen[n]:
+                tok_abs[c] = a
+                tok_n[c] = n
+                c += 1
+    active = np.ones(C, np.bool_)
+    lengths = np.zeros(C, np.int64)
+    choice = np.full(G, -1, np.int64)
+    counts = np.zeros(C, np.int64)
+    t_len = np.zeros(C, np.int64)
+    t_choice = np.full(G, -1, np.int64)
+    t_counts = np.zeros(C, np.int64)
+    b_len = np.zeros(C, np.int64)
+    b_choice = np.full(G, -1, np.int64)
+    b_counts = np.zeros(C, np.int64)
+    cost = _evaluate(active, tok_abs, tok_n, g_rel, g_abs, g_count, k, extra, lengths, choice, counts)
+    if cost < 0:
+        return cost, tok_abs, tok_n, active, lengths, choice, counts
+    n_active = C
+    improved = True
+    while improved and n_active > 1:
+        improved = False
+        best_j = -1
+        best_cost = 0
+        for j in range(C):
+            if not active[j]:
+                continue
+            active[j] = False
+            r = _evaluate(active, tok_abs, tok_n, g_rel, g_abs, g_count, k, extra, t_len, t_choice, t_counts)
+            active[j] = True
+            if r >= 0 and r < cost and (best_j < 0 or r < best_cost):
+                best_j = j
+                best_cost = r
+                b_len[:] = t_len
+                b_choice[:] = t_choice
+                b_counts[:] = t_counts
+        if best_j >= 0:
+            active[best_j] = False
+            n_active -= 1
+            cost = best_cost
+            lengths[:] = b_len
+            choice[:] = b_choice
+            counts[:] = b_counts
+            improved = True
+    return cost, tok_abs, tok_n, active, lengths, choice, counts
+
+
+@njit(cache=True, nogil=True)
+def _cost_under_kernel(tok_abs, tok_n, tag_len, g_rel, g_abs, g_count, k, extra, retag):
+    """Bits of the groups under a table's tokens and tags (-1 if one fits no token); with
+    `retag`, the tags re-derived for these counts after the assignment."""
+    C = tok_abs.shape[0]
+    G = g_rel.shape[0]
+    body = k * tok_n + extra * tok_abs
+    counts = np.zeros(C, np.int64)
+    total = 0
+    for g in range(G):
+        if g_count[g] == 0:
+            continue
+        best = -1
+        bc = 0
+        for t in range(C):
+            if _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
+                c = tag_len[t] + body[t]
+                if best < 0 or c < bc:
+                    bc = c
+                    best = t
+        if best < 0:
+            return -1
+        counts[best] += g_count[g]
+        total += bc * g_count[g]
+    if not retag:
+        return total
+    lengths = np.zeros(C, np.int64)
+    _recode(np.ones(C, np.bool_), counts, body, lengths)
+    total = 0
+    for t in range(C):
+        total += counts[t] * (lengths[t] + body[t])
+    return total
 
 
 def signed_bits(values: np.ndarray) -> np.ndarray:
