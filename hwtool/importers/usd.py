@@ -31,9 +31,11 @@ HoloWeb mapping rules then live in `scenebuild` (docs/import-mapping.md, "USD"):
   becomes LOD levels, one per variant in name order (finest first), each with
   its own subtree.  Other variant sets keep their selection.
 - Units: metersPerUnit and upAxis go to scenebuild (Z-up turned to +Y up);
-  an X-up stage is turned here.  Skinned meshes (UsdSkel) are imported in
-  their rest pose with a warning; invisible prims and guide/proxy purposes are
-  skipped.
+  an X-up stage is turned here.  Skinned meshes (UsdSkel, blend shapes
+  included) are posed by `usd_skel` and, when the skeleton animates, baked into
+  frames at `options.bake_fps` on a ``<mesh>#skinned`` root (a TLoop, spec
+  7.10); ``--no-bake`` keeps the rest pose with a warning.  Invisible prims and
+  guide/proxy purposes are skipped.
 
 pxr errors are caught and re-raised as one-line FormatErrors; its warnings
 become hwtool warnings instead of stderr chatter (`usd_stage`).
@@ -56,6 +58,7 @@ from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMe
 from .scenebuild_tracks import Track, align_quaternions
 from .usd_material import MaterialTable
 from .usd_mesh import MeshReader
+from .usd_skel import SkelPoser, has_skel_binding, pose, time_samples
 from .usd_stage import attr_value, ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
 
 MAX_SAMPLES = 4000  # time samples per animated prim
@@ -87,6 +90,8 @@ class _UsdReader:
         self.containers: set[int] = set()  # nodes whose prim had children (see `_prune`)
         self.tracks: list = []  # every track, times in time codes until `_retime`
         self.baked: list = []  # BakedFrames, times in time codes until `_retime`
+        self.skinned: dict[str, list] = {}  # mesh prim path -> posed frames (`_skel_root`)
+        self.skinned_roots: list = []  # `<mesh>#skinned` holders, stage-space
         self.node_count = 0
         self.warned: set[str] = set()
 
@@ -106,7 +111,7 @@ class _UsdReader:
                 if kids:
                     self.containers.add(id(node))
                 stack.extend((c, node.children) for c in reversed(kids))
-        roots = _prune(roots, self.containers)
+        roots = _prune(roots + self.skinned_roots, self.containers)
         up = self.meta["up_axis"]
         if up == "X":  # turn X-up to Y-up here; scenebuild knows Y and Z
             turn = np.array([[0, -1.0, 0, 0], [1.0, 0, 0, 0], [0, 0, 1.0, 0], [0, 0, 0, 1.0]])  # +X -> +Y
@@ -122,9 +127,6 @@ class _UsdReader:
         """The SourceNode of one prim (None: skipped), without its children (spec 6.4.2)."""
         kind = prim.GetTypeName()
         if kind in _SKIP_TYPES:
-            if kind in ("Skeleton", "SkelAnimation", "BlendShape"):
-                self._once("skel", "HW-W-USD-SKEL", "skeletal and blend-shape animation (UsdSkel) "
-                           "is not baked for USD; meshes are imported in their rest pose", prim)
             return None
         imageable = UsdGeom.Imageable(prim)
         if imageable:
@@ -144,7 +146,13 @@ class _UsdReader:
             node.matrix, node.tracks = self._transform(prim)
         node.mesh = self._geometry(prim)
         if node.mesh is not None and kind == "Mesh":
-            self._deformation(prim, node)
+            if where in self.skinned:
+                self._skinned(prim, node)
+            elif has_skel_binding(prim) and not prim.IsInstanceProxy():
+                self._once("skel", "HW-W-USD-SKEL", "a mesh binds a skeleton outside a SkelRoot (or "
+                           "with nothing to bind); imported in its rest pose", prim)
+            else:
+                self._deformation(prim, node)
         if kind == "PointInstancer":
             self._point_instancer(prim, node)
         elif kind == "Camera":
@@ -152,8 +160,7 @@ class _UsdReader:
         elif prim.HasAPI(UsdLux.LightAPI) or kind.endswith("Light"):
             node.light = self._light(prim)
         elif kind == "SkelRoot":
-            self._once("skel", "HW-W-USD-SKEL", "skeletal and blend-shape animation (UsdSkel) "
-                       "is not baked for USD; meshes are imported in their rest pose", prim)
+            self._skel_root(prim)
         self._variants(prim, node)
         return node
 
@@ -197,6 +204,19 @@ class _UsdReader:
             self.diag.warn("HW-W-USD-DEFORM", "deforming points not baked (--no-bake): rest pose",
                            where)
             return
+        codes = self._bake_codes(samples, where)
+        frames = [SourceMesh(name=f"{prim.GetName()}@{c:g}",
+                             primitives=self.geometry.mesh(prim, Usd.TimeCode(float(c)),
+                                                           with_tracks=False))
+                  for c in codes]
+        node.baked = BakedFrames(times=codes.copy(), frames=frames)
+        node.mesh = None
+        self.baked.append(node.baked)
+        self.diag.info("HW-I-USD-DEFORM", f"deforming points baked to {len(frames)} frames", where)
+
+    def _bake_codes(self, samples, where: str) -> np.ndarray:
+        """Time codes of the baked frames: `options.bake_fps` over the stage's time range (else the
+        samples'), at most MAX_FRAMES."""
         lo, hi = self.meta["start"], self.meta["end"]
         if lo is None or hi is None or hi <= lo:
             lo, hi = float(samples[0]), float(samples[-1])
@@ -206,15 +226,44 @@ class _UsdReader:
             self.diag.warn("HW-W-USD-DEFORM", f"{count} frames at {self.options.bake_fps} fps "
                            f"capped to {MAX_FRAMES}", where)
             count = MAX_FRAMES
-        codes = np.linspace(lo, hi, max(count, 2))
-        frames = [SourceMesh(name=f"{prim.GetName()}@{c:g}",
-                             primitives=self.geometry.mesh(prim, Usd.TimeCode(float(c)),
-                                                           with_tracks=False))
-                  for c in codes]
-        node.baked = BakedFrames(times=codes.copy(), frames=frames)
+        return np.linspace(lo, hi, max(count, 2))
+
+    # -- UsdSkel -------------------------------------------------------------------------------
+    def _skel_root(self, prim) -> None:
+        """Pose every mesh skinned under this SkelRoot (`usd_skel`); `_skinned` uses the frames."""
+        if not self.options.bake:
+            self._once("skel", "HW-W-USD-SKEL", "skinned meshes (UsdSkel) not baked (--no-bake): "
+                       "imported in their rest pose", prim)
+            return
+        with _session_edit(self.stage):
+            SkelPoser.apply_binding_api(prim)
+            for skel_query, target in SkelPoser(self.stage).targets(prim):
+                path = str(target.GetPrim().GetPath())
+                samples = time_samples(skel_query, target)
+                codes = self._bake_codes(samples, path) if len(samples) >= 2 \
+                    else [self.rest_time.GetValue()]
+                frames = pose(skel_query, target, codes)
+                if frames:
+                    self.skinned[path] = frames
+
+    def _skinned(self, prim, node) -> None:
+        """The posed frames of a skinned mesh on a stage-space root `<mesh>#skinned` (spec 7.10)."""
+        where = str(prim.GetPath())
+        frames = self.skinned.pop(where)
+        name = prim.GetName()
+        meshes = [SourceMesh(name=name if len(frames) == 1 else f"{name}@{f.code:g}",
+                             primitives=self.geometry.mesh(prim, Usd.TimeCode(f.code), with_tracks=False,
+                                                           posed=f))
+                  for f in frames]
+        holder = SourceNode(name=f"{name}#skinned", path=where)
+        if len(meshes) > 1:
+            holder.baked = BakedFrames(times=np.array([f.code for f in frames]), frames=meshes)
+            self.baked.append(holder.baked)
+            self.diag.info("HW-I-USD-SKEL", f"skinned mesh baked to {len(meshes)} frames", where)
+        else:
+            holder.mesh = meshes[0]
         node.mesh = None
-        self.baked.append(node.baked)
-        self.diag.info("HW-I-USD-DEFORM", f"deforming points baked to {len(frames)} frames", where)
+        self.skinned_roots.append(holder)
 
     # -- transforms and their animation -------------------------------------------------------
     def _local(self, xformable, time) -> np.ndarray:

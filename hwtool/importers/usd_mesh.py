@@ -118,10 +118,16 @@ class MeshReader:
         return out
 
     # -- Mesh ---------------------------------------------------------------------------------
-    def mesh(self, prim, time, with_tracks: bool = True) -> list:
+    def mesh(self, prim, time, with_tracks: bool = True, posed=None) -> list:
+        """The mesh's primitives at `time`; `posed` (a `usd_skel.PosedFrame`) replaces its points
+        and maps its normals (a skinned pose)."""
         mesh = UsdGeom.Mesh(prim)
         where = str(prim.GetPath())
         points = _array(attr_value(mesh.GetPointsAttr(), time), 3)
+        if posed is not None and points is not None and len(posed.points) == len(points):
+            points = posed.points
+        else:
+            posed = None
         counts = np.asarray(attr_value(mesh.GetFaceVertexCountsAttr(), time) or [], dtype=np.int64)
         indices = np.asarray(attr_value(mesh.GetFaceVertexIndicesAttr(), time) or [], dtype=np.int64)
         if max(len(indices), 0 if points is None else len(points)) > self.max_vertices:
@@ -164,6 +170,9 @@ class MeshReader:
             normals_v = _array(attr_value(mesh.GetNormalsAttr(), time), 3)
             normals_i = mesh.GetNormalsInterpolation()
         n_c = corners(normals_v, normals_i) if normals_v is not None else None
+        if n_c is not None and posed is not None:  # each corner's normal by its point's map
+            n_c = np.einsum("ci,cij->cj", n_c, posed.linear[indices])
+            n_c /= np.maximum(np.linalg.norm(n_c, axis=1, keepdims=True), 1e-30)
         colors_v, colors_i = _primvar(prim, "displayColor", time, 3)
         opac_v, opac_i = _primvar(prim, "displayOpacity", time, 1)
         st_v, st_i = _texcoord_primvar(prim, time)

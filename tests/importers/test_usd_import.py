@@ -80,8 +80,9 @@ def by_name(src, name):
 
 
 def triangle_count(src) -> int:
-    return sum(len(p.triangles) for n in nodes(src) if n.mesh for p in n.mesh.primitives
-               if p.triangles is not None)
+    """Triangles drawn at one time (of baked frames, the first)."""
+    meshes = [n.mesh if n.mesh else n.baked.frames[0] for n in nodes(src) if n.mesh or n.baked]
+    return sum(len(p.triangles) for m in meshes for p in m.primitives if p.triangles is not None)
 
 
 def codes(diag):
@@ -362,9 +363,12 @@ def test_other_variant_sets_keep_their_selection():
     assert not any(n.lod_levels for n in nodes(src))
 
 
-def test_skeletons_are_imported_in_rest_pose_with_a_warning():
+def test_a_skeleton_without_animation_poses_its_mesh_once():
+    """No SkelAnimation: the rest pose, posed once (no frames) on a `#skinned` root; more in test_usd_skel."""
     src, diag = load(USD / "tinyusdz/models/simple-skin-test.usda")
-    assert "HW-W-USD-SKEL" in codes(diag) and triangle_count(src) == 32
+    holder = by_name(src, "Grid#skinned")
+    assert holder.mesh is not None and holder.baked is None
+    assert "HW-W-USD-SKEL" not in codes(diag) and triangle_count(src) == 32
 
 
 @pytest.mark.parametrize("name, content", [

@@ -22,7 +22,8 @@ def named(scene, name):
 
 
 def decoded_triangles(scene) -> int:
-    """Triangles drawn: Geoms outside Prototypes, plus a Prototype's once per Instance."""
+    """Triangles drawn at one time: Geoms outside Prototypes, plus a Prototype's once per Instance;
+    of a TLoop's frames (baked deformation) only the first."""
     from hwtool.compress.geom import decode_geom
 
     def tris(node):
@@ -46,7 +47,10 @@ def _geoms(node):
         if type(n).__name__ == "Geom":
             yield n
         if type(n).__name__ != "Prototype" or n is node:
-            stack.extend(children_of(n))
+            kids = children_of(n)
+            if kids and type(kids[0]).__name__ == "TLoop":
+                kids = kids[1:2]   # one frame shows at a time
+            stack.extend(kids)
 
 
 @pytest.mark.parametrize("path", usd_files(USD), ids=lambda p: str(p.relative_to(USD)))
