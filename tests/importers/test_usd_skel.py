@@ -68,7 +68,7 @@ def test_no_bake_keeps_the_rest_pose_with_a_warning():
 
 def _skinned_stage(tmp_path, *, normals: bool, blend: bool):
     """A two-joint bending bar built with the pxr API (SkelBindingAPI applied, as the schema wants)."""
-    from pxr import Gf, Sdf, Usd, UsdGeom, UsdSkel, Vt
+    from pxr import Gf, Usd, UsdGeom, UsdSkel, Vt
 
     path = tmp_path / "bar.usda"
     stage = Usd.Stage.CreateNew(str(path))
