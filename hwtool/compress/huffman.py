@@ -221,40 +221,60 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
 
 @njit(cache=True, nogil=True)
 def _code_lengths(weights, limit):
-    """Huffman lengths (ties by weight, then node creation order); package-merge
-    (Larmore & Hirschberg 1990; ties: leaves before packages) when one exceeds `limit`."""
+    """Optimal lengths <= `limit` for positive integer weights (allocating form)."""
     m = weights.shape[0]
-    out = np.zeros(m, np.int64)
+    ws = np.zeros((5, 2 * m + 2), np.int64)
+    _code_lengths_into(weights, m, limit, ws)
+    return ws[1, :m].copy()
+
+
+@njit(cache=True, nogil=True)
+def _code_lengths_into(weights, m, limit, ws):
+    """Lengths of weights[:m] into ws[1]: Huffman (ties by weight, then node creation
+    order), package-merge (Larmore & Hirschberg 1990; ties: leaves before packages) when
+    a length exceeds `limit`.  ws rows 2-4 are scratch (node weights, alive, leaf owner)."""
+    out = ws[1]
+    node_w = ws[2]
+    alive = ws[3]
+    owner = ws[4]
+    for i in range(m):
+        out[i] = 0
+        node_w[i] = weights[i]
+        alive[i] = 1
+        owner[i] = i
     if m <= 1:
-        return out
-    node_w = np.empty(2 * m, np.int64)
-    alive = np.zeros(2 * m, np.bool_)
-    owner = np.arange(m)
-    node_w[:m] = weights
-    alive[:m] = True
+        return
     nodes = m
+    longest = 0
     for _ in range(m - 1):
         a = -1
         b = -1
         for x in range(nodes):
-            if not alive[x]:
+            if alive[x] == 0:
                 continue
             if a < 0 or node_w[x] < node_w[a]:
                 b = a
                 a = x
             elif b < 0 or node_w[x] < node_w[b]:
                 b = x
-        alive[a] = False
-        alive[b] = False
+        alive[a] = 0
+        alive[b] = 0
         node_w[nodes] = node_w[a] + node_w[b]
-        alive[nodes] = True
+        alive[nodes] = 1
         for i in range(m):
             if owner[i] == a or owner[i] == b:
                 out[i] += 1
                 owner[i] = nodes
+                if out[i] > longest:
+                    longest = out[i]
         nodes += 1
-    if out.max() <= limit:
-        return out
+    if longest > limit:
+        out[:m] = _package_merge(weights[:m].copy(), limit)
+
+
+@njit(cache=True, nogil=True)
+def _package_merge(weights, limit):
+    m = weights.shape[0]
     order = np.arange(m)
     for i in range(1, m):              # stable insertion sort by weight (m <= 64)
         j = i
@@ -295,7 +315,7 @@ def _code_lengths(weights, limit):
         cur_w, new_w = new_w, cur_w
         cur_c, new_c = new_c, cur_c
         size = s
-    out[:] = 0
+    out = np.zeros(m, np.int64)
     for r in range(2 * m - 2):
         out += cur_c[r, :]
     return out
@@ -308,21 +328,18 @@ def _admissible(absolute, n, rel, ab):
 
 
 @njit(cache=True, nogil=True)
-def _recode(active, counts, body, lengths_out):
+def _recode(active, counts, body, lengths_out, ws):
     """Optimal lengths for the used tokens, lengthened to leave no spare header bits
     (tag + k*n >= 6, compressed-geometry.md section 4); 0 for unused ones."""
     C = counts.shape[0]
-    m = 0
-    for t in range(C):
-        if active[t] and counts[t] > 0:
-            m += 1
-    w = np.empty(m, np.int64)
+    w = ws[0]
     m = 0
     for t in range(C):
         if active[t] and counts[t] > 0:
             w[m] = counts[t]
             m += 1
-    code = _code_lengths(w, MAX_TAG_BITS)
+    _code_lengths_into(w, m, MAX_TAG_BITS, ws)
+    code = ws[1]
     m = 0
     for t in range(C):
         lengths_out[t] = 0
@@ -332,53 +349,55 @@ def _recode(active, counts, body, lengths_out):
 
 
 @njit(cache=True, nogil=True)
-def _evaluate(active, tok_abs, tok_n, g_rel, g_abs, g_count, k, extra,
-              lengths_out, choice_out, counts_out):
+def _evaluate(active, adm, adm_count, body, g_count, ws, lengths_out, choice_out, counts_out):
     """Cost (-1 if some element fits no active token) after up to four rounds of
-    assigning each group its cheapest admissible token and re-deriving the code."""
-    C = tok_abs.shape[0]
-    G = g_rel.shape[0]
-    body = k * tok_n + extra * tok_abs
+    assigning each group its cheapest admissible token and re-deriving the code.
+    adm[g, :adm_count[g]]: group g's admissible tokens in order; ws rows 5-8: scratch
+    for lengths, new lengths, counts and the choice."""
+    G = adm.shape[0]
+    C = body.shape[0]
     for g in range(G):
         if g_count[g] == 0:
             continue
         ok = False
-        for t in range(C):
-            if active[t] and _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
+        for a in range(adm_count[g]):
+            if active[adm[g, a]]:
                 ok = True
                 break
         if not ok:
             return -1
-    lengths = np.zeros(C, np.int64)
-    new_lengths = np.zeros(C, np.int64)
-    choice = np.full(G, -1, np.int64)
-    counts = np.zeros(C, np.int64)
+    lengths = ws[5]
+    new_lengths = ws[6]
+    counts = ws[7]
+    choice = ws[8]
+    lengths[:C] = 0
     best = -1
     for _ in range(4):
-        counts[:] = 0
+        counts[:C] = 0
         for g in range(G):
             choice[g] = -1
             if g_count[g] == 0:
                 continue
             bc = 0
-            for t in range(C):
-                if active[t] and _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
+            for a in range(adm_count[g]):
+                t = adm[g, a]
+                if active[t]:
                     c = lengths[t] + body[t]
                     if choice[g] < 0 or c < bc:
                         bc = c
                         choice[g] = t
             counts[choice[g]] += g_count[g]
-        _recode(active, counts, body, new_lengths)
+        _recode(active, counts[:C], body, new_lengths, ws)
         real = 0
         for t in range(C):
             real += counts[t] * (new_lengths[t] + body[t])
         if best >= 0 and real >= best:
             break
         best = real
-        lengths_out[:] = new_lengths
-        choice_out[:] = choice
-        counts_out[:] = counts
-        lengths[:] = new_lengths
+        lengths_out[:] = new_lengths[:C]
+        choice_out[:] = choice[:G]
+        counts_out[:] = counts[:C]
+        lengths[:C] = new_lengths[:C]
     return best
 
 
@@ -407,6 +426,15 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
                 tok_abs[c] = a
                 tok_n[c] = n
                 c += 1
+    body = k * tok_n + extra * tok_abs
+    adm = np.zeros((G, C), np.int64)
+    adm_count = np.zeros(G, np.int64)
+    for g in range(G):
+        for t in range(C):
+            if _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
+                adm[g, adm_count[g]] = t
+                adm_count[g] += 1
+    ws = np.zeros((9, max(2 * C, G) + 2), np.int64)
     active = np.ones(C, np.bool_)
     lengths = np.zeros(C, np.int64)
     choice = np.full(G, -1, np.int64)
@@ -417,7 +445,7 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
     b_len = np.zeros(C, np.int64)
     b_choice = np.full(G, -1, np.int64)
     b_counts = np.zeros(C, np.int64)
-    cost = _evaluate(active, tok_abs, tok_n, g_rel, g_abs, g_count, k, extra, lengths, choice, counts)
+    cost = _evaluate(active, adm, adm_count, body, g_count, ws, lengths, choice, counts)
     if cost < 0:
         return cost, tok_abs, tok_n, active, lengths, choice, counts
     n_active = C
@@ -430,7 +458,7 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
             if not active[j]:
                 continue
             active[j] = False
-            r = _evaluate(active, tok_abs, tok_n, g_rel, g_abs, g_count, k, extra, t_len, t_choice, t_counts)
+            r = _evaluate(active, adm, adm_count, body, g_count, ws, t_len, t_choice, t_counts)
             active[j] = True
             if r >= 0 and r < cost and (best_j < 0 or r < best_cost):
                 best_j = j
@@ -476,7 +504,7 @@ def _cost_under_kernel(tok_abs, tok_n, tag_len, g_rel, g_abs, g_count, k, extra,
     if not retag:
         return total
     lengths = np.zeros(C, np.int64)
-    _recode(np.ones(C, np.bool_), counts, body, lengths)
+    _recode(np.ones(C, np.bool_), counts, body, lengths, np.zeros((5, 2 * C + 2), np.int64))
     total = 0
     for t in range(C):
         total += counts[t] * (lengths[t] + body[t])
