@@ -18,6 +18,7 @@ from numba import njit
 
 from . import normals as _normals
 from . import tables as _tables
+from .aot import entry
 
 _apply_set_table = njit(cache=True)(_tables.apply_set_table)
 _wrap_relative = njit(cache=True)(_normals.wrap_relative)
@@ -46,6 +47,7 @@ EV_MESHREF = 1
 VF_TEX = 1
 
 
+@entry
 @njit(cache=True)
 def unfold_normals(table, codes):
     """(N, 3) float64 normals of (N, 4) codes (sextant, octant, u, v)."""
@@ -133,12 +135,12 @@ def _entry(tables, table, h6):
     return OK, tables[table, h6, 0], n, tables[table, h6, 2], tables[table, h6, 3]
 
 
-@njit(cache=True)
 def max_events(nbits):
     """No stream of `nbits` bits outputs more vertices (every command has >= 8 bits)."""
     return nbits // 8 + 2
 
 
+@entry
 @njit(cache=True)
 def decode_stream(data, nbits, buffer_type, cap_events):
     """Decode `nbits` bits of `data` (uint8, padded with >= 8 zero bytes).

@@ -1,0 +1,155 @@
+"""Ahead-of-time compiled codec kernels: the same numba code without numba's start-up.
+
+Why: a fresh process pays about 0.6 s before its first cached numba kernel runs
+(numba builds its lowering registries, which imports scipy through numba's BLAS
+check, then links every cached kernel), and a pipeline converting thousands of
+small assets pays it per file.  `pip install` therefore compiles the codec's
+entry kernels once more with numba's own AOT compiler (`numba.pycc`) into the
+optional extension module ``hwtool.compress._aot`` (see setup.py).
+
+- `entry` marks a kernel that Python code calls (it must not be called from
+  other kernels: numba cannot call the wrapper).  The wrapper runs the compiled
+  twin when the argument types match a compiled signature exactly, and the
+  numba dispatcher otherwise: when the extension is missing, when an argument
+  type was never compiled, or when the kernel sources changed since the build
+  (the extension's `manifest()` holds their digest, so an edited kernel is
+  never run stale).
+- The signatures compiled are the ones a workload of real calls produces
+  (`_exercise`: every buffer type and attribute combination through
+  `encode_mesh` and `decode_bytes`), so the list never needs writing by hand.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+EXTENSION = "_aot"
+_ENTRIES: dict[str, "Entry"] = {}
+_loaded: dict | None = None
+
+
+def entry(kernel):
+    """Decorator (above ``@njit``): `kernel` with its ahead-of-time compiled twin."""
+    wrapper = Entry(kernel)
+    _ENTRIES[wrapper.key] = wrapper
+    return wrapper
+
+
+class Entry:
+    """A numba dispatcher that prefers its compiled twins for matching argument types."""
+
+    def __init__(self, kernel):
+        self.kernel = kernel
+        self.py_func = kernel.py_func
+        self.key = f"{kernel.py_func.__module__}.{kernel.py_func.__name__}"
+        self._variants: dict[tuple, object] | None = None
+        functools.update_wrapper(self, kernel.py_func)
+
+    def __call__(self, *args, **kwargs):
+        if self._variants is None:
+            self._variants = _variants(self.key)
+        if self._variants and not kwargs:
+            native = self._variants.get(tuple(_describe(a) for a in args))
+            if native is not None:
+                return native(*args)
+        return self.kernel(*args, **kwargs)
+
+
+def _describe(value) -> str:
+    """The numba type of an argument as `typeof` would give it, as a short string."""
+    if isinstance(value, np.ndarray):
+        layout = "C" if value.flags.c_contiguous else "F" if value.flags.f_contiguous else "A"
+        return f"{value.dtype.name}[{value.ndim}{layout}{'' if value.flags.writeable else 'r'}]"
+    if isinstance(value, (bool, np.bool_)):
+        return "bool"
+    if isinstance(value, int):
+        return "int64"
+    if isinstance(value, float):
+        return "float64"
+    if isinstance(value, np.generic):
+        return value.dtype.name
+    return f"?{type(value).__name__}"
+
+
+def _describe_type(t) -> str:
+    """The same string for a numba type (used when recording)."""
+    from numba import types
+    if isinstance(t, types.Array):
+        return f"{t.dtype}[{t.ndim}{t.layout}{'r' if not t.mutable else ''}]"
+    return "bool" if t == types.boolean else str(t)
+
+
+def _digest(sources: list[str]) -> str:
+    h = hashlib.sha256()
+    root = Path(__file__).resolve().parent.parent
+    for rel in sources:
+        h.update(rel.encode())
+        h.update((root / rel).read_bytes())
+    return h.hexdigest()
+
+
+def _variants(key: str) -> dict[tuple, object]:
+    global _loaded
+    if _loaded is None:
+        _loaded = {}
+        try:
+            native = importlib.import_module(f"{__package__}.{EXTENSION}")
+            manifest = json.loads(native.manifest())
+            if manifest["digest"] == _digest(manifest["sources"]):
+                _loaded = {k: {tuple(args): getattr(native, name) for name, args in v}
+                           for k, v in manifest["entries"].items()}
+        except (OSError, ValueError, KeyError, ImportError, AttributeError):
+            _loaded = {}
+    return _loaded.get(key, {})
+
+
+def _exercise() -> None:
+    """Real calls of every entry kernel (the signatures to compile)."""
+    from .decoder import decode_bytes
+    from .encoder import encode_mesh
+    rng = np.random.default_rng(1)
+    pos = rng.random((40, 3))
+    tri = np.array([[i, (i + 1) % 40, (i + 7) % 40] for i in range(40)], np.int64)
+    nrm = pos - 0.5
+    cases = [dict(triangles=tri), dict(triangles=tri, normals=nrm),
+             dict(triangles=tri, normals=nrm, colors=rng.random((40, 3))),
+             dict(triangles=tri, colors=rng.random((40, 4))),
+             dict(triangles=tri, normals=nrm, texcoords=rng.random((40, 2)) * 3),
+             dict(lines=tri[:, :2], normals=nrm), dict(points=np.arange(40), colors=rng.random((40, 3)))]
+    for bits in (16, 11):
+        for case in cases:
+            mesh = encode_mesh(pos, position_bits=bits, **case)
+            decode_bytes(mesh.geometry.data, int(mesh.geometry.buffer_type))
+
+
+def build(output_dir: str) -> None:
+    """Compile every entry kernel's exercised signatures, and the manifest saying which
+    is which, into the extension `output_dir`/_aot (setup.py)."""
+    from numba.pycc import CC
+    _exercise()
+    cc = CC(EXTENSION)
+    cc.output_dir = output_dir
+    cc.target_cpu = "host"
+    entries = {}
+    for key, wrapper in sorted(_ENTRIES.items()):
+        kernel = wrapper.kernel
+        names = []
+        for i, argtypes in enumerate(kernel.signatures):
+            name = f"{key.replace('.', '_')}__{i}"
+            cc.export(name, kernel.overloads[argtypes].signature)(kernel.py_func)
+            names.append([name, [_describe_type(t) for t in argtypes]])
+        entries[key] = names
+    # every codec module: kernels call plain functions written for numba in any of them
+    root = Path(__file__).resolve().parent.parent
+    sources = sorted(str(p.relative_to(root)) for p in Path(__file__).resolve().parent.glob("*.py"))
+    manifest = json.dumps({"digest": _digest(sources), "sources": sources, "entries": entries})
+    namespace: dict = {}
+    exec(f"def manifest():\n    return {manifest!r}", namespace)
+    cc.export("manifest", "unicode_type()")(namespace["manifest"])
+    cc.compile()

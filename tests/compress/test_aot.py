@@ -1,0 +1,74 @@
+"""The ahead-of-time compiled codec kernels (hwtool/compress/aot.py): same results as
+numba's JIT, never run when stale, chosen only for exactly matching argument types."""
+
+import os
+
+import numpy as np
+import pytest
+
+from hwtool.compress import aot, decode_kernel  # noqa: F401  (importing registers the entries)
+from hwtool.compress.decoder import decode_bytes
+from hwtool.compress.encoder import encode_mesh
+
+
+def _jit_only(monkeypatch):
+    monkeypatch.setattr(aot, "_loaded", {})
+    for wrapper in aot._ENTRIES.values():
+        monkeypatch.setattr(wrapper, "_variants", None)
+
+
+def _fresh_native() -> bool:
+    aot._variants("")  # loads the manifest once
+    return bool(aot._loaded)
+
+
+@pytest.mark.parametrize("value", [
+    np.zeros((4, 3), np.int32), np.zeros((4, 3), np.float64)[:, :2], np.zeros((3, 4), order="F"),
+    np.zeros(5, np.uint8), np.frombuffer(b"abcd", np.uint8), np.zeros(3, np.bool_),
+    np.zeros((0, 3), np.int64), 3, 2.5, True, np.int32(7), np.float32(1.5), np.bool_(False)])
+def test_describe_agrees_with_numba_typeof(value):
+    from numba import typeof
+    assert aot._describe(value) == aot._describe_type(typeof(value))
+
+
+def test_required_in_ci():
+    """CI builds the extension (`pip install -e .`); there it must be present and fresh."""
+    if os.environ.get("HWTOOL_REQUIRE_AOT") != "1":
+        pytest.skip("HWTOOL_REQUIRE_AOT not set (CI sets it)")
+    assert _fresh_native(), "hwtool.compress._aot missing or stale after pip install"
+    assert set(aot._loaded) == set(aot._ENTRIES)
+
+
+def test_native_and_jit_give_identical_streams(monkeypatch):
+    if not _fresh_native():
+        pytest.skip("no fresh ahead-of-time build (pip install -e . makes one)")
+    import trimesh
+    sphere = trimesh.creation.icosphere(4)
+    pos, tri = np.asarray(sphere.vertices), np.asarray(sphere.faces)
+    nrm = np.asarray(sphere.vertex_normals)
+    native = encode_mesh(pos, tri, normals=nrm).geometry.data
+    native_decoded = decode_bytes(native)
+    _jit_only(monkeypatch)
+    jit = encode_mesh(pos, tri, normals=nrm).geometry.data
+    assert native == jit
+    jit_decoded = decode_bytes(jit)
+    np.testing.assert_array_equal(native_decoded.triangles, jit_decoded.triangles)
+    np.testing.assert_array_equal(native_decoded.normals, jit_decoded.normals)
+
+
+def test_stale_build_is_never_used(monkeypatch):
+    if not _fresh_native():
+        pytest.skip("no fresh ahead-of-time build (pip install -e . makes one)")
+    monkeypatch.setattr(aot, "_digest", lambda sources: "edited since the build")
+    _jit_only(monkeypatch)
+    monkeypatch.setattr(aot, "_loaded", None)
+    assert aot._variants("hwtool.compress.decode_kernel.decode_stream") == {}
+    mesh = encode_mesh(np.eye(3), np.array([[0, 1, 2]]))  # the kernels still work, through numba
+    assert decode_bytes(mesh.geometry.data).triangles.shape == (1, 3)
+
+
+def test_unmatched_argument_types_fall_back_to_numba():
+    wrapper = aot._ENTRIES["hwtool.compress.decode_kernel.unfold_normals"]
+    from hwtool.compress.normals import normal_table
+    codes = np.array([[0, 0, 0, 0], [1, 2, 3, 4]], np.int64)  # the decoder passes int32
+    np.testing.assert_array_equal(wrapper(normal_table(), codes), wrapper.kernel(normal_table(), codes))
