@@ -148,8 +148,10 @@ print(t1 - t, t2 - t1)
 """
 
 
-def first_call(empty_cache: bool):
-    env = dict(os.environ)
+def first_call(empty_cache: bool, aot: bool = False):
+    """A fresh process: the installed ahead-of-time kernels (`aot`), or numba's JIT
+    with its on-disk cache, or with an empty cache (compilation included)."""
+    env = dict(os.environ, HWTOOL_NO_AOT="0" if aot else "1")
     with tempfile.TemporaryDirectory() as cache:
         if empty_cache:
             env["NUMBA_CACHE_DIR"] = cache
@@ -184,6 +186,7 @@ def main():
     results["throughput_tris_per_s"] = throughput(v, f, n)
     results["first_call_empty_numba_cache"] = first_call(True)
     results["first_call_disk_cache"] = first_call(False)
+    results["first_call_aot"] = first_call(False, aot=True)
     if args.json:
         args.json.write_text(json.dumps(results, indent=2))
     print(markdown(results))
@@ -210,10 +213,12 @@ def markdown(r) -> str:
               f"| DracoPy level 7 | {t['draco_encode']:,.0f} | {t['draco_decode']:,.0f} |",
               f"| ratio hwtool/Draco | {t['hwtool_encode'] / t['draco_encode']:.2f} | "
               f"{t['hwtool_decode'] / t['draco_decode']:.2f} |", ""]
-    a, b = r["first_call_empty_numba_cache"], r["first_call_disk_cache"]
+    a, b, c = r["first_call_empty_numba_cache"], r["first_call_disk_cache"], r["first_call_aot"]
     lines.append(f"First call in a fresh process (icosphere-7, CPU seconds, imports included): encode {a['encode_s']:.2f} s, decode "
                  f"{a['decode_s']:.2f} s with an empty numba cache (JIT compile included); encode "
-                 f"{b['encode_s']:.2f} s, decode {b['decode_s']:.2f} s with the on-disk cache.")
+                 f"{b['encode_s']:.2f} s, decode {b['decode_s']:.2f} s with the on-disk cache; encode "
+                 f"{c['encode_s']:.2f} s, decode {c['decode_s']:.2f} s with the kernels compiled ahead of time "
+                 f"at install.")
     return "\n".join(lines)
 
 

@@ -13,7 +13,8 @@ optional extension module ``hwtool.compress._aot`` (see setup.py).
   numba dispatcher otherwise: when the extension is missing, when an argument
   type was never compiled, or when the kernel sources changed since the build
   (the extension's `manifest()` holds their digest, so an edited kernel is
-  never run stale).
+  never run stale).  ``HWTOOL_NO_AOT=1`` in the environment turns the
+  compiled twins off (benchmarks, debugging).
 - The signatures compiled are the ones a workload of real calls produces
   (`_exercise`: every buffer type and attribute combination through
   `encode_mesh` and `decode_bytes`), so the list never needs writing by hand.
@@ -25,6 +26,7 @@ import functools
 import hashlib
 import importlib
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -98,6 +100,8 @@ def _variants(key: str) -> dict[tuple, object]:
     global _loaded
     if _loaded is None:
         _loaded = {}
+        if os.environ.get("HWTOOL_NO_AOT") == "1":
+            return {}
         try:
             native = importlib.import_module(f"{__package__}.{EXTENSION}")
             manifest = json.loads(native.manifest())
