@@ -106,12 +106,69 @@ def open_stage(path: Path, options, diag: Diagnostics):
     path = Path(path)
     if path.suffix.lower() == ".usdz":
         _check_usdz(path)
+    if needs_probe(path):
+        probe_in_child(path)
     with pxr_diagnostics(diag), _quiet_stderr(diag):
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     if stage is None:
         raise FormatError("USD: the stage could not be opened", code="HW-E-USD")
     _check_layers(stage, path, options)
     return stage
+
+
+CRATE_MAGIC = b"PXR-USDC"
+PROBE_TIMEOUT = 120.0  # seconds for the child to open the stage
+_CRATE_REFERENCE = re.compile(rb"@[^@\n]*\.usd[cz]?(\[[^@\n]*\])?@", re.IGNORECASE)
+_PROBE = """
+import sys
+from pxr import Usd
+Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadAll)
+"""
+
+
+def needs_probe(path: Path) -> bool:
+    """Whether opening `path` may reach usd-core's crate reader, which crashes the process on some
+    corrupt files instead of raising: a crate file (by magic), a .usdz (its layers usually are),
+    or a text layer that references .usd/.usdc/.usdz assets (sublayers, references, payloads)."""
+    if path.suffix.lower() == ".usdz":
+        return True
+    try:
+        with open(path, "rb") as f:
+            head = f.read(len(CRATE_MAGIC))
+            if head == CRATE_MAGIC:
+                return True
+            return _CRATE_REFERENCE.search(head + f.read()) is not None
+    except OSError:
+        return False  # the parent's own open reports it
+
+
+def probe_in_child(path: Path) -> None:
+    """Open the stage in a child Python first; a child killed by a signal is a one-line error.
+
+    The crate reader of usd-core segfaults on some corrupt files (fixtures/fuzz/usd/*segfault*);
+    in-process, that kills hwtool with no message and no exit code the contract allows.  The
+    child costs a Python start and a pxr import (about 0.3-0.5 s, 95 MB, on the CI machine).
+    A child that fails normally (pxr raised) is left to the parent, which reports it properly.
+    """
+    import signal
+    import subprocess
+    import sys
+
+    try:
+        run = subprocess.run([sys.executable, "-c", _PROBE, str(path)], stdin=subprocess.DEVNULL,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=PROBE_TIMEOUT)
+    except subprocess.TimeoutExpired:
+        raise FormatError(f"USD: opening the stage did not finish in {PROBE_TIMEOUT:g} s",
+                          code="HW-E-USD-HANG") from None
+    except OSError:  # no way to start a child: open in-process as before
+        return
+    if run.returncode < 0:
+        try:
+            name = signal.Signals(-run.returncode).name
+        except ValueError:
+            name = f"signal {-run.returncode}"
+        raise FormatError(f"USD: usd-core crashed ({name}) reading the file; a corrupt crate file?",
+                          code="HW-E-USD-CRASH")
 
 
 @contextlib.contextmanager

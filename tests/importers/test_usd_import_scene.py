@@ -289,3 +289,29 @@ def test_obj_and_usd_conversions_are_deterministic_across_hash_seeds(tmp_path):
                             "--allow-external"], check=True, env=env, capture_output=True, timeout=300)
             digests.add(hashlib.sha256(out.read_bytes()).hexdigest())
         assert len(digests) == 1, src.name
+
+
+FUZZ_USD = USD.parent / "fuzz" / "usd"
+
+
+@pytest.mark.parametrize("name", ["crate_word_0x80000000_segfault.usdc", "crate_flip_bit_709_segfault.usdc"])
+def test_cli_crate_that_crashes_usd_core_is_one_line_and_exit_1(tmp_path, name):
+    """usd-core segfaults on these in-process; the child-process probe turns that into an error."""
+    out = tmp_path / "out.hwb"
+    result = _cli("convert", FUZZ_USD / name, "-o", out)
+    assert result.returncode == 1, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "[HW-E-USD-CRASH]" in lines[0] and "SIGSEGV" in lines[0], lines
+    assert not out.exists()
+
+
+def test_which_files_are_probed_in_a_child(tmp_path):
+    from hwtool.importers.usd_stage import needs_probe
+
+    text = tmp_path / "plain.usda"
+    text.write_text('#usda 1.0\ndef Xform "a" {}\n')
+    referencing = tmp_path / "set.usda"
+    referencing.write_text('#usda 1.0\ndef Xform "a" (references = @./parts/cube.usdc@</Cube>) {}\n')
+    assert not needs_probe(text) and needs_probe(referencing)
+    assert needs_probe(USD / "tinyusdz/models/translated-cube.usdc")   # by its magic
+    assert needs_probe(USD / "tinyusdz/models/cube.usdz")

@@ -39,8 +39,6 @@ CASES = {kind: [c for c in cases if RUN_KNOWN or not any(re.fullmatch(p, c.id) f
 # Findings left to the owning area; the sweep still runs them so a fix shows up as a pass.
 KNOWN = {
     **KNOWN_HANGS,
-    # usd-core's crate reader dereferences a corrupt table of contents: the process segfaults
-    r"usdc:translated-cube\.usdc:word@103=>0x80000000": "pxr crate reader segfault",
 }
 
 
