@@ -11,7 +11,8 @@ optional extension module ``hwtool.compress._aot`` (see setup.py).
   other kernels: numba cannot call the wrapper).  The wrapper runs the compiled
   twin when the argument types match a compiled signature exactly, and the
   numba dispatcher otherwise: when the extension is missing, when an argument
-  type was never compiled, or when the kernel sources changed since the build
+  type was never compiled (a read-only array is copied when that matches), or
+  when the kernel sources changed since the build
   (the extension's `manifest()` holds their digest, so an edited kernel is
   never run stale).  ``HWTOOL_NO_AOT=1`` in the environment turns the
   compiled twins off (benchmarks, debugging).
@@ -57,9 +58,15 @@ class Entry:
         if self._variants is None:
             self._variants = _variants(self.key)
         if self._variants and not kwargs:
-            native = self._variants.get(tuple(_describe(a) for a in args))
+            types = tuple(_describe(a) for a in args)
+            native = self._variants.get(types)
             if native is not None:
                 return native(*args)
+            if any(t.endswith("r]") for t in types):  # read-only input (a file's buffer): copy it
+                native = self._variants.get(tuple(t[:-2] + "]" if t.endswith("r]") else t for t in types))
+                if native is not None:
+                    return native(*(np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable
+                                    else a for a in args))
         return self.kernel(*args, **kwargs)
 
 

@@ -72,3 +72,20 @@ def test_unmatched_argument_types_fall_back_to_numba():
     from hwtool.compress.normals import normal_table
     codes = np.array([[0, 0, 0, 0], [1, 2, 3, 4]], np.int64)  # the decoder passes int32
     np.testing.assert_array_equal(wrapper(normal_table(), codes), wrapper.kernel(normal_table(), codes))
+
+
+def test_variant_choice_exact_then_read_only_copy_then_numba():
+    from numba import njit
+
+    def total(a):
+        return a.sum()
+
+    wrapper = aot.Entry(njit(total))
+    seen = []
+    wrapper._variants = {("float64[1C]",): lambda a: seen.append(a.flags.writeable) or -1.0}
+    assert wrapper(np.ones(3)) == -1.0  # exact match: the compiled twin
+    read_only = np.ones(3)
+    read_only.flags.writeable = False
+    assert wrapper(read_only) == -1.0  # a writable copy for the writable twin
+    assert seen == [True, True]
+    assert wrapper(np.ones(3, np.float32)) == 3.0  # no twin for float32: numba
