@@ -11,7 +11,7 @@ The node tree comes from `scenetree.export_tree` (see its rules).  Mapping:
   left, glTF's its upper left), triangles/lines/points as modes 4/1/0;
 - materials: Geom color and opacity are the base color factor; the spec-13
   Material maps back to metallic-roughness by inverting the importer's
-  mapping (diffuse = 1 - 0.8 metallic; shininess = 2 / roughness^4 - 2);
+  mapping (`pbr.py`: diffuse = 1 - 0.4 metallic; shininess = 2 / roughness^4 - 2);
   zero ambient/diffuse/specular is KHR_materials_unlit with the emissive
   color; opacity < 1 is alphaMode BLEND.  Textures keep their original
   image bytes (GIF and other types are re-encoded as PNG, with a warning);
@@ -51,6 +51,7 @@ from ..diagnostics import Diagnostics
 from ..model import LightType
 from .gpu_instancing import fold_gpu_instances
 from .meshdata import as_png, image_mime, mesh_data, sampled_texcoords
+from .pbr import metallic_roughness
 from .scenetree import (ExportNode, ExportTree, base_color_at, export_tree, keyframe_times, operator_keys,
                         sample_node, visibility_keys)
 
@@ -322,11 +323,9 @@ class _Writer:
             out.setdefault("extensions", {})["KHR_materials_unlit"] = {}
             self.used_extensions.add("KHR_materials_unlit")
         elif mat is not None:
-            d = float(np.mean(mat.diffuse))
-            metallic = float(np.clip((1.0 - d) / 0.8, 0.0, 1.0))
-            alpha = math.sqrt(2.0 / (float(mat.shininess) + 2.0))
+            metallic, roughness = metallic_roughness(mat)
             pbr["metallicFactor"] = _num(metallic)
-            pbr["roughnessFactor"] = _num(float(np.clip(math.sqrt(alpha), 0.0, 1.0)))
+            pbr["roughnessFactor"] = _num(roughness)
             if any(mat.emissive):
                 out["emissiveFactor"] = [_num(float(np.clip(c, 0, 1))) for c in mat.emissive]
         else:

@@ -45,6 +45,7 @@ from ..diagnostics import Diagnostics
 from ..errors import HwIOError
 from ..model import LightType
 from .meshdata import ImageFiles, mesh_data, sampled_texcoords
+from .pbr import metallic_roughness
 from .scenetree import (ExportNode, base_color_at, export_tree, keyframe_times, operator_keys, sample_node,
                         visibility_keys)
 
@@ -328,9 +329,9 @@ class _UsdWriter:
         shader.CreateIdAttr("UsdPreviewSurface")
         color = np.asarray(geom.color, dtype=np.float64)
         if mat is not None:
-            diffuse = color * np.asarray(mat.diffuse)
-            metallic = float(np.clip((1.0 - float(np.mean(mat.diffuse))) / 0.8, 0, 1))
-            roughness = float(np.clip(math.sqrt(math.sqrt(2.0 / (float(mat.shininess) + 2.0))), 0, 1))
+            # PreviewSurface's diffuseColor is the base color (metals included); `metallic` says the rest
+            diffuse = color
+            metallic, roughness = metallic_roughness(mat)
             shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(metallic)
             shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(roughness)
             shader.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*map(float, mat.emissive)))

@@ -128,12 +128,18 @@ def geom(prim: SourcePrimitive, name: str, materials: list[SourceMaterial], opti
 def material(mat: SourceMaterial, index: int) -> Material:
     """A metallic-roughness material as an OpenGL-style Material (spec 9.1, 13).
 
-    The Geom color carries the base color; diffuse/ambient scale it by
-    1 - 0.8 * metallic (metals keep some diffuse since there is no
-    environment light), specular is the Fresnel F0 (0.04 for dielectrics,
-    the base color for metals) dimmed by roughness, shininess the Blinn-Phong
-    exponent 2 / roughness^4 - 2 clamped to 0..128, emissive as given.
-    Unlit materials keep only emissive = base color.
+    The Geom color carries the base color, which ambient/diffuse (grey)
+    multiply.  An OpenGL light model has no environment light, and a metal
+    lit only by lamps is its specular highlight and black elsewhere; under an
+    even environment it shows about its F0, the base color.  So metals keep
+    0.6 of the base color as diffuse: diffuse = base x (1 - metallic) +
+    0.6 base x metallic, i.e. the grey 1 - 0.4 metallic.  Specular is F0 =
+    mix(0.04, base, metallic), shininess the Blinn-Phong exponent
+    2 / roughness^4 - 2 clamped to 0..128, and the specular color is scaled
+    by the normalized Blinn-Phong peak (shininess + 8) / (8 pi), capped at 1,
+    so rough surfaces get a faint broad highlight instead of a bright one
+    over the whole lit side.  Emissive as given.  Unlit materials keep only
+    emissive = base color.  The exporters invert this (`exporters/pbr.py`).
     """
     base = np.clip(np.asarray(mat.base_color[:3], dtype=np.float64), 0, 1)
     emissive = tuple(float(v) for v in np.clip(mat.emissive, 0, 1))
@@ -142,11 +148,11 @@ def material(mat: SourceMaterial, index: int) -> Material:
                         specular=(0, 0, 0), emissive=tuple(float(v) for v in base), shininess=0.0)
     metallic = float(np.clip(mat.metallic, 0, 1))
     rough = float(np.clip(mat.roughness, 0, 1))
-    d = 1.0 - 0.8 * metallic
+    d = 1.0 - 0.4 * metallic
     f0 = 0.04 * (1 - metallic) + base * metallic
-    spec = f0 * (1.0 - rough) ** 2
     alpha = max(rough * rough, 1e-3)
     shininess = float(np.clip(2.0 / (alpha * alpha) - 2.0, 0.0, 128.0))
+    spec = f0 * min(1.0, (shininess + 8.0) / (8.0 * math.pi))
     return Material(name=mat.name, index=index, ambient=(d, d, d), diffuse=(d, d, d),
                     specular=tuple(float(v) for v in spec), emissive=emissive, shininess=shininess)
 
