@@ -16,6 +16,7 @@ optional extension module ``hwtool.compress._aot`` (see setup.py).
   (the extension's `manifest()` holds their digest, so an edited kernel is
   never run stale).  ``HWTOOL_NO_AOT=1`` in the environment turns the
   compiled twins off (benchmarks, debugging).
+- `njit` defers numba itself (0.2 s of imports) until a kernel has no twin.
 - The signatures compiled are the ones a workload of real calls produces
   (`_exercise`: every buffer type and attribute combination through
   `encode_mesh` and `decode_bytes`), so the list never needs writing by hand.
@@ -34,7 +35,55 @@ import numpy as np
 
 EXTENSION = "_aot"
 _ENTRIES: dict[str, "Entry"] = {}
+_LAZY: list["LazyKernel"] = []
 _loaded: dict | None = None
+
+
+def njit(*args, **options):
+    """`numba.njit`, deferred: numba is imported only when a kernel runs through it."""
+    if args and callable(args[0]):
+        return LazyKernel(args[0], options)
+    return lambda fn: LazyKernel(fn, options)
+
+
+class LazyKernel:
+    """A kernel whose numba dispatcher is made on first use.
+
+    Making one makes them all, and puts the dispatchers in place of the lazy
+    kernels in every hwtool module, so kernels compiled from then on call
+    dispatchers, as numba requires."""
+
+    def __init__(self, fn, options):
+        self.py_func = fn
+        self.options = options
+        self.dispatcher = None
+        _LAZY.append(self)
+
+    def __call__(self, *args, **kwargs):
+        if self.dispatcher is None:
+            _materialize()
+        return self.dispatcher(*args, **kwargs)
+
+    def __getattr__(self, name):  # signatures, overloads, ... of the dispatcher
+        if name.startswith("__") or name == "dispatcher":
+            raise AttributeError(name)
+        if self.dispatcher is None:
+            _materialize()
+        return getattr(self.dispatcher, name)
+
+
+def _materialize() -> None:
+    import sys
+
+    import numba
+    for lazy in _LAZY:
+        if lazy.dispatcher is None:
+            lazy.dispatcher = numba.njit(**lazy.options)(lazy.py_func)
+    for module in list(sys.modules.values()):
+        if getattr(module, "__name__", "").startswith("hwtool."):
+            for name, value in list(vars(module).items()):
+                if isinstance(value, LazyKernel):
+                    setattr(module, name, value.dispatcher)
 
 
 def entry(kernel):

@@ -14,11 +14,10 @@ only from there (numba is heavy).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from . import normals as _normals
 from . import tables as _tables
-from .aot import entry
+from .aot import entry, njit
 
 _apply_set_table = njit(cache=True)(_tables.apply_set_table)
 _wrap_relative = njit(cache=True)(_normals.wrap_relative)
