@@ -180,6 +180,35 @@ def test_build_lods_levels_keep_appearance():
     assert decode_geom(coarse).normals is not None
 
 
+@pytest.mark.parametrize("bits", [5, 14])
+def test_coarser_levels_keep_the_texcoord_bits_of_level_0(bits):
+    """Every coarser level's texture coordinates are level-0 values, on level 0's grid (not 12 bits)."""
+    from hwtool.compress.decoder import decode
+    from hwtool.optimize.lod import stream_texcoord_bits
+
+    p, t, n = sphere(radius=10.0, rings=24, segments=32)
+    uv = np.c_[np.arctan2(p[:, 2], p[:, 0]) / math.pi, p[:, 1] / 10.0] * 0.999
+    ball = make_geom(p, t, normals=n, texcoords=uv, name="ball", texture_index=1, texcoord_bits=bits)
+    level0 = decode(ball.geometry).texcoords
+    assert stream_texcoord_bits(level0) == bits
+    scene = Scene([HRoot(name="r", children=[ball])])
+    build_lods(scene, ConvertOptions(lod=(1.0, 0.5, 0.25)), Diagnostics(echo=False))
+    op, *levels = scene.roots[0].children[0].children
+    assert levels[-1] is ball and len(levels) == 3
+    allowed = {tuple(row) for row in np.round(level0 * 32768).astype(np.int64)}
+    for level in levels[:-1]:
+        coarse = decode(level.geometry).texcoords
+        assert stream_texcoord_bits(coarse) <= bits
+        assert {tuple(row) for row in np.round(coarse * 32768).astype(np.int64)} <= allowed
+
+
+def test_stream_texcoord_bits_of_trivial_coordinates():
+    from hwtool.optimize.lod import stream_texcoord_bits
+
+    assert stream_texcoord_bits(np.zeros((3, 2))) == 1
+    assert stream_texcoord_bits(np.array([[0.5, -0.25], [2.0 ** -15, 0.0]])) == 15
+
+
 def test_cli_convert_with_lod_reports_levels(tmp_path, fixtures_dir):
     from hwtool.cli import main as cli_main
 
