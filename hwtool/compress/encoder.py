@@ -21,7 +21,10 @@ for the encoder's throughput target.
 
 from __future__ import annotations
 
+import hashlib
+import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,8 +33,8 @@ from numba import njit
 from ..model.geometry import BufferType, CompressedGeometry, DataPresent
 from . import huffman
 from .meshbuilder import build_mesh, drop_degenerate, sequence_buffer
-from .quantize import (EncodeError, quantize_colors, quantize_normals, quantize_positions,
-                       quantize_texcoords, quantum)
+from .normals import encode_normals, relative_delta
+from .quantize import EncodeError, quantize_colors, quantize_positions, quantize_texcoords, quantum
 
 TABLE_POSITION, TABLE_COLOR, TABLE_NORMAL = 0, 1, 2
 NORMAL_ABS_EXTRA = 6   # sextant + octant bits of an absolute normal
@@ -46,6 +49,128 @@ class EncodedMesh:
     center: np.ndarray
     scale: float
     stats: dict = field(default_factory=dict)
+
+
+class _WalkCache:
+    """The generalized meshes of recent triangle sets, so that frames of one animation
+    (same triangles, new positions) skip `build_mesh`.
+
+    The output must not depend on what was encoded before (CONTRACT: deterministic), so
+    an entry is keyed by everything the walk depends on: the triangles (a digest of
+    their bytes), the vertex count, and the part of the positions the builder uses.
+    `build_mesh` uses positions only to order the triangles by their lowest coordinate
+    along the longest axis of the bounding box, and consults that order only when the
+    walk has drawn every triangle of the vertex-connected components it has entered:
+    it then starts the first component left in that order at its first triangle.  So
+    the walk depends on the positions only through the start triangle of each
+    component, in start order (`_component_starts`), which a deforming frame usually
+    keeps.  (tests/compress/test_walk_cache.py checks cached = uncached bytes.)
+    """
+
+    MAX_OUTPUT = 1 << 22           # output vertices held in all entries together (~60 MB)
+
+    def __init__(self):
+        self._walks: OrderedDict[tuple, tuple] = OrderedDict()
+        self._components: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._held = 0
+        self._lock = threading.Lock()
+
+    def build(self, tris: np.ndarray, n_vertices: int, qpos: np.ndarray):
+        """`build_mesh(tris, n_vertices, qpos)`, from the cache when it holds the same walk."""
+        if tris.shape[0] == 0:
+            return build_mesh(tris, n_vertices, qpos)
+        mesh_key = (hashlib.blake2b(tris.tobytes(), digest_size=16).digest(), tris.shape[0], n_vertices)
+        with self._lock:
+            roots = self._components.get(mesh_key)
+        if roots is None:
+            roots = _component_roots(tris, np.int32(n_vertices))
+        starts = _component_starts(tris, roots, qpos)
+        key = mesh_key + (hashlib.blake2b(starts.tobytes(), digest_size=16).digest(),)
+        with self._lock:
+            self._components[mesh_key] = roots
+            self._components.move_to_end(mesh_key)
+            while len(self._components) > 16:
+                self._components.popitem(last=False)
+            hit = self._walks.get(key)
+            if hit is not None:
+                self._walks.move_to_end(key)
+                return tuple(a.copy() for a in hit)
+        walk = build_mesh(tris, n_vertices, qpos)
+        with self._lock:
+            if key not in self._walks and len(walk[0]) <= self.MAX_OUTPUT:
+                self._walks[key] = tuple(a.copy() for a in walk)
+                self._held += len(walk[0])
+                while self._held > self.MAX_OUTPUT:
+                    _, old = self._walks.popitem(last=False)
+                    self._held -= len(old[0])
+        return walk
+
+
+_WALKS = _WalkCache()
+
+
+@njit(cache=True, nogil=True)
+def _component_roots(tris, n):
+    """Per triangle, a label of its vertex-connected component (union-find root)."""
+    parent = np.arange(n)
+    for t in range(tris.shape[0]):
+        for k in range(2):
+            a = tris[t, k]
+            b = tris[t, k + 1]
+            while parent[a] != a:
+                parent[a] = parent[parent[a]]
+                a = parent[a]
+            while parent[b] != b:
+                parent[b] = parent[parent[b]]
+                b = parent[b]
+            if a != b:
+                parent[max(a, b)] = min(a, b)
+    roots = np.empty(tris.shape[0], np.int64)
+    for t in range(tris.shape[0]):
+        a = tris[t, 0]
+        while parent[a] != a:
+            a = parent[a]
+        roots[t] = a
+    return roots
+
+
+@njit(cache=True, nogil=True)
+def _component_starts(tris, roots, qpos):
+    """The longest axis, then each component's first triangle in `build_mesh`'s order
+    (lowest coordinate along that axis, ties by index), components in that order."""
+    lo = qpos[0].copy()
+    hi = qpos[0].copy()
+    for i in range(qpos.shape[0]):
+        for c in range(3):
+            lo[c] = min(lo[c], qpos[i, c])
+            hi[c] = max(hi[c], qpos[i, c])
+    axis = 0
+    for c in range(1, 3):
+        if hi[c] - lo[c] > hi[axis] - lo[axis]:
+            axis = c
+    T = tris.shape[0]
+    key = np.empty(T, np.int64)
+    first = np.full(qpos.shape[0], -1, np.int64)
+    for t in range(T):
+        key[t] = min(qpos[tris[t, 0], axis], qpos[tris[t, 1], axis], qpos[tris[t, 2], axis])
+        r = roots[t]
+        if first[r] < 0 or key[t] < key[first[r]]:
+            first[r] = t
+    count = 0
+    for r in range(first.shape[0]):
+        if first[r] >= 0:
+            count += 1
+    starts = np.empty(count + 1, np.int64)
+    starts[0] = axis
+    sort_key = np.empty(count, np.int64)
+    count = 0
+    for r in range(first.shape[0]):
+        if first[r] >= 0:
+            starts[count + 1] = first[r]
+            sort_key[count] = key[first[r]] * (T + 1) + first[r]
+            count += 1
+    starts[1:] = starts[1:][np.argsort(sort_key)]
+    return starts
 
 
 def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
@@ -89,42 +214,37 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
     else:
         buffer_type = BufferType.TRIANGLE
         tris = np.zeros((0, 3), np.int32) if triangles is None else _indices(triangles, 3, nverts, "triangles")
-        tris, dropped = drop_degenerate(tris)
-        vertex, code, is_ref, ref_index, push = build_mesh(tris, nverts, qpos)
+        if _count_degenerate(tris):
+            tris, dropped = drop_degenerate(tris)
+        vertex, code, is_ref, ref_index, push = _WALKS.build(tris, nverts, qpos)
         n_prims = tris.shape[0]
     t_built = time.perf_counter()
 
-    sent = ~is_ref
-    prev = np.concatenate([[-1], vertex[:-1]]).astype(np.int64)
-    sent_v = vertex[sent]
-    sent_prev = prev[sent]
-
+    sent_at = np.flatnonzero(~is_ref)
+    n_sent = len(sent_at)
+    vertex = np.ascontiguousarray(vertex, dtype=np.int32)
     # positions: relative to the previous output vertex, 16-bit wrap (section 6)
     pshift = 16 - position_bits
-    cur = qpos[sent_v].astype(np.int64)
-    base = np.where(sent_prev[:, None] >= 0, qpos[np.maximum(sent_prev, 0)], 0).astype(np.int64)
-    pdelta = ((cur - base + 32768) & 0xFFFF) - 32768
-    pcomp = pdelta >> pshift
-    starts = _block_starts(len(sent_v))
-    pos_tables, pos_tok = huffman.choose_segment_tables(np.maximum(huffman.signed_bits(pcomp), 1),
-                                                        np.full(len(pcomp), -1), starts, k=3,
+    pcomp, p_need = _sent_deltas(qpos, vertex, sent_at, np.int64(pshift))
+    starts = _block_starts(n_sent)
+    pos_tables, pos_tok = huffman.choose_segment_tables(p_need, np.full(n_sent, -1), starts, k=3,
                                                         shift=pshift, max_n=position_bits)
 
     present = DataPresent.NONE
     bnv = normals is not None
     n_tables = []
     n_tok = np.zeros(0, np.int64)
-    n_fields = np.zeros((len(sent_v), 4), np.int64)
+    n_fields = np.zeros((n_sent, 6), np.int64)
     if bnv:
         present |= DataPresent.NORMALS
-        n_tables, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, sent_v, sent_prev, starts)
+        n_tables, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, vertex, sent_at, starts)
 
     bcv = colors is not None or texcoords is not None
     cap = False
     tex = texcoords is not None
     c_tables = []
     c_tok = np.zeros(0, np.int64)
-    c_comp = np.zeros((len(sent_v), 4), np.int64)
+    c_comp = np.zeros((n_sent, 4), np.int64)
     ncomp = 0
     if bcv:
         if tex:
@@ -142,17 +262,12 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
                 present |= DataPresent.ALPHA
             cshift = 15 - min(int(color_bits), 15)
         ncomp = qcol.shape[1]
-        ccur = qcol[sent_v].astype(np.int64)
-        cbase = np.where(sent_prev[:, None] >= 0, qcol[np.maximum(sent_prev, 0)], 0).astype(np.int64)
-        cdelta = ((ccur - cbase + 32768) & 0xFFFF) - 32768
-        ccomp = cdelta >> cshift
-        c_tables, c_tok = huffman.choose_segment_tables(np.maximum(huffman.signed_bits(ccomp), 1),
-                                                        np.full(len(ccomp), -1), starts, k=ncomp,
+        ccomp, c_need = _sent_deltas(np.ascontiguousarray(qcol), vertex, sent_at, np.int64(cshift))
+        c_tables, c_tok = huffman.choose_segment_tables(c_need, np.full(n_sent, -1), starts, k=ncomp,
                                                         shift=cshift, max_n=16 - cshift)
         c_comp[:, :ncomp] = ccomp
     t_tables = time.perf_counter()
 
-    sent_at = np.nonzero(sent)[0]
     prefix, mid_at, mid_off, mid_pieces = _table_pieces(bnv, bcv, cap, tex, pos_tables, c_tables,
                                                         n_tables, sent_at)
     data = _write_stream(prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, push, bnv, bcv,
@@ -161,8 +276,7 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
     t_end = time.perf_counter()
 
     geometry = CompressedGeometry(buffer_type=buffer_type, data_present=present, data=data)
-    n_sent = int(sent.sum())
-    n_refs = int(is_ref.sum())
+    n_refs = len(vertex) - n_sent
     stats = {
         "buffer_type": buffer_type.name.lower(),
         "primitives": int(n_prims),
@@ -199,7 +313,7 @@ def _indices(array, width, nverts, what) -> np.ndarray:
     if not np.issubdtype(a.dtype, np.integer):
         if not np.all(np.isfinite(a)) or not np.all(a == np.round(a)):
             raise EncodeError(f"{what} must be integer vertex indices", code="HW-E-ENCODE-VALUE")
-    a = a.astype(np.int64).reshape(-1, width)
+    a = a.reshape(-1, width)
     if a.min() < 0 or a.max() >= nverts:
         raise EncodeError(f"{what} index out of range 0..{nverts - 1}", code="HW-E-ENCODE-INDEX")
     return np.ascontiguousarray(a, dtype=np.int32)
@@ -219,7 +333,7 @@ def _encode_normals(normals, nverts, normal_bits):
     _check_rows(nrm, nverts, "normals")
     if nrm.size and not np.isfinite(nrm).all():
         raise EncodeError("normals contain NaN or infinity", code="HW-E-ENCODE-VALUE")
-    return quantize_normals(nrm, normal_bits)
+    return encode_normals(nrm, int(normal_bits))
 
 
 def _block_starts(count: int) -> list[int]:
@@ -228,26 +342,71 @@ def _block_starts(count: int) -> list[int]:
     return list(range(0, count, block))
 
 
-def _normal_deltas(codes, normal_bits, sent_v, sent_prev, starts):
-    """Table, token per sent vertex and fields (sextant, octant, u|du, v|dv) (section 8)."""
-    from .normals import relative_deltas
-    s, o, u, v = codes
+def _normal_deltas(codes, normal_bits, vertex, sent_at, starts):
+    """Tables, token per sent vertex and fields (sextant, octant, u, v, du, dv) >> shift;
+    the writer takes (u, v) or (du, dv) by the token (section 8)."""
     nshift = 6 - normal_bits
-    cur = (s[sent_v], o[sent_v], u[sent_v], v[sent_v])
-    has_prev = sent_prev >= 0
-    pp = np.maximum(sent_prev, 0)
-    prev = tuple(np.where(has_prev, a[pp], 0) for a in (s, o, u, v))
-    du, dv, ok = relative_deltas(prev, cur)
-    need_rel = np.where(ok, huffman.signed_bits(np.stack([du, dv], axis=1) >> nshift), -1)
-    need_abs = huffman.unsigned_bits(np.stack([cur[2], cur[3]], axis=1) >> nshift)
+    fields, need_rel, need_abs = _normal_fields(*codes, vertex, sent_at, np.int64(nshift))
     tables, tok = huffman.choose_segment_tables(need_rel, need_abs, starts, k=2, shift=nshift, max_n=7,
                                                 extra_abs_bits=NORMAL_ABS_EXTRA)
-    all_abs = np.array([t.absolute for _, tab in tables for t in tab.tokens], dtype=bool)
-    is_abs = all_abs[tok] if len(tok) else np.zeros(0, bool)
-    fields = np.stack([cur[0], cur[1],
-                       np.where(is_abs, cur[2] >> nshift, du >> nshift),
-                       np.where(is_abs, cur[3] >> nshift, dv >> nshift)], axis=1).astype(np.int64)
     return tables, tok, fields
+
+
+@njit(cache=True, nogil=True)
+def _sent_deltas(values, vertex, sent_at, shift):
+    """Per sent vertex: its values (N, k) s.15 minus the previous output vertex's (zero
+    before the first), 16-bit wrap, >> shift; and the signed bits that needs (>= 1)."""
+    k = values.shape[1]
+    comp = np.empty((sent_at.shape[0], k), np.int64)
+    need = np.empty(sent_at.shape[0], np.int64)
+    for j in range(sent_at.shape[0]):
+        i = sent_at[j]
+        v = vertex[i]
+        p = vertex[i - 1] if i > 0 else -1
+        bits = 1
+        for c in range(k):
+            base = values[p, c] if p >= 0 else 0
+            x = (((values[v, c] - base + 32768) & 0xFFFF) - 32768) >> shift
+            comp[j, c] = x
+            bits = max(bits, huffman.signed_bit_count(x))
+        need[j] = bits
+    return comp, need
+
+
+@njit(cache=True, nogil=True)
+def _normal_fields(sextant, octant, u, v, vertex, sent_at, shift):
+    """Per sent vertex: (sextant, octant, u, v, du, dv) >> shift relative to the previous
+    output vertex (the zero state before the first), the bits a relative token needs
+    (-1 when no wrap rule reaches it) and an absolute one needs."""
+    fields = np.empty((sent_at.shape[0], 6), np.int64)
+    need_rel = np.empty(sent_at.shape[0], np.int64)
+    need_abs = np.empty(sent_at.shape[0], np.int64)
+    for j in range(sent_at.shape[0]):
+        i = sent_at[j]
+        x = vertex[i]
+        p = vertex[i - 1] if i > 0 else -1
+        s1, o1, u1, v1 = (sextant[p], octant[p], u[p], v[p]) if p >= 0 else (0, 0, 0, 0)
+        ok, du, dv = relative_delta(s1, o1, u1, v1, sextant[x], octant[x], u[x], v[x])
+        fields[j, 0] = sextant[x]
+        fields[j, 1] = octant[x]
+        fields[j, 2] = u[x] >> shift
+        fields[j, 3] = v[x] >> shift
+        fields[j, 4] = du >> shift
+        fields[j, 5] = dv >> shift
+        need_rel[j] = max(huffman.signed_bit_count(du >> shift),
+                          huffman.signed_bit_count(dv >> shift)) if ok else -1
+        need_abs[j] = max(huffman.unsigned_bit_count(u[x] >> shift), huffman.unsigned_bit_count(v[x] >> shift))
+    return fields, need_rel, need_abs
+
+
+@njit(cache=True, nogil=True)
+def _count_degenerate(tris):
+    count = 0
+    for t in range(tris.shape[0]):
+        a, b, c = tris[t, 0], tris[t, 1], tris[t, 2]
+        if a == b or b == c or a == c:
+            count += 1
+    return count
 
 
 def _line_sequence(seg: np.ndarray, nverts: int):
@@ -368,27 +527,28 @@ def _write_stream(prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, 
     return buf[:nbits // 8].tobytes()
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _put(buf, pos, value, nbits):
-    """MSB-first: the low `nbits` (<= 32) bits of value at bit `pos`."""
-    while nbits > 0:
-        room = 8 - (pos & 7)
-        take = room if room < nbits else nbits
-        bits = (value >> (nbits - take)) & ((1 << take) - 1)
-        buf[pos >> 3] |= np.uint8(bits << (room - take))
-        pos += take
-        nbits -= take
-    return pos
+    """MSB-first: the low `nbits` (<= 32) bits of value at bit `pos` of the zeroed buffer
+    (5 spare bytes at its end): one shift and five byte ORs."""
+    b = pos >> 3
+    x = (value & ((1 << nbits) - 1)) << (40 - (pos & 7) - nbits)
+    buf[b] |= np.uint8((x >> 32) & 0xFF)
+    buf[b + 1] |= np.uint8((x >> 24) & 0xFF)
+    buf[b + 2] |= np.uint8((x >> 16) & 0xFF)
+    buf[b + 3] |= np.uint8((x >> 8) & 0xFF)
+    buf[b + 4] |= np.uint8(x & 0xFF)
+    return pos + nbits
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _flush(buf, pos, pv, pl, pc):
     for k in range(pc):
         pos = _put(buf, pos, pv[k], pl[k])
     return pos
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _subcommand(sv, sl, sc, pv, pl, pc):
     """Split subcommand fields S into its 6 header bits and the body fields appended to pv/pl.
 
@@ -493,8 +653,9 @@ def _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, pus
                 sv[sc + 1] = n_fields[j, 1]
                 sl[sc + 1] = 3
                 sc += 2
+            uv = 2 if n_abs[t] else 4      # (u, v) or (du, dv)
             for c in range(2):
-                sv[sc] = n_fields[j, 2 + c] & ((1 << n) - 1)
+                sv[sc] = n_fields[j, uv + c] & ((1 << n) - 1)
                 sl[sc] = n
                 sc += 1
             npv, npl = qv, ql

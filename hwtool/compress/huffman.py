@@ -531,16 +531,26 @@ def _bit_counts(rows, signed):
     for r in range(rows.shape[0]):
         best = 0
         for c in range(rows.shape[1]):
-            x = rows[r, c]
-            if signed and x < 0:
-                x = ~x
-            bits = 0
-            while x > 0:
-                x >>= 1
-                bits += 1
-            if signed and (bits > 0 or rows[r, c] < 0):
-                bits += 1
+            bits = signed_bit_count(rows[r, c]) if signed else unsigned_bit_count(rows[r, c])
             if bits > best:
                 best = bits
         out[r] = best
     return out
+
+
+@njit(cache=True, nogil=True)
+def unsigned_bit_count(x):
+    """Bits of a non-negative integer (0 for 0)."""
+    bits = 0
+    while x > 0:
+        x >>= 1
+        bits += 1
+    return bits
+
+
+@njit(cache=True, nogil=True)
+def signed_bit_count(x):
+    """Fewest two's-complement bits holding x (0 for 0)."""
+    if x == 0:
+        return 0
+    return unsigned_bit_count(~x if x < 0 else x) + 1

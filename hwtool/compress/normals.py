@@ -9,8 +9,8 @@ Sextants 6 and 7 code the 14 special normals (6 axes + 8 octant diagonals).
 Decoding follows Java 3D exactly (table entries truncated to s1.14, reverse-order
 un-swap, the three wrap rules for relative normals).  Encoding picks the nearest
 table entry (largest cosine) at a given bit count and substitutes special codes
-for axes and diagonals, as Java 3D's compressor does.  All functions are
-vectorized over numpy arrays.
+for axes and diagonals, as Java 3D's compressor does.  All functions take
+numpy arrays; the per-element loops are numba kernels.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from __future__ import annotations
 import functools
 
 import numpy as np
+from numba import njit
 
 # asin(1/sqrt(3)): the largest inclination inside the canonical patch (Java 3D's constant).
 MAX_ANGLE = 0.615479709
@@ -122,60 +123,81 @@ def fold(normals) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def encode_normals(normals, bits: int = 6) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Nearest table entry of each normal at `bits` (0..6) bits per angle.
+    """Nearest table entry of each normal at `bits` (0..6) bits per angle (spec 12.13.4).
 
     Returns int64 arrays (sextant, octant, u, v) with u, v on the 6-bit grid
     (multiples of 2^(6 - bits)); axes and octant diagonals come back as special
     codes (sextant 6/7, u = v = 0).  Normals need not be unit length; a zero
-    normal encodes as +x.
+    normal encodes as +x.  One numba pass (the encoder's hot path): fold, the
+    continuous inverse of the parameterization, then the best cosine in the 4x4
+    grid neighbourhood of that point.
     """
     if not 0 <= bits <= 6:
         raise ValueError("normal bits must be 0..6")
-    sextant, octant, f = fold(normals)
-    length = np.linalg.norm(f, axis=1)
-    f = np.where(length[:, None] > 0, f / np.where(length > 0, length, 1.0)[:, None], [1.0, 0.0, 0.0])
+    n = np.ascontiguousarray(np.asarray(normals, dtype=np.float64).reshape(-1, 3))
+    return _nearest_normals(n, normal_table(), np.int64(bits))
+
+
+@njit(cache=True, nogil=True)
+def _nearest_normals(normals, table, bits):
+    count = normals.shape[0]
+    sextant = np.zeros(count, np.int64)
+    octant = np.zeros(count, np.int64)
+    u_out = np.zeros(count, np.int64)
+    v_out = np.zeros(count, np.int64)
+    norms = np.sqrt((table * table).sum(axis=2))
     steps = 1 << bits
     step = GRID // steps
-    # Continuous inverse of the parameterization, then a local search on the grid.
-    psi = np.arcsin(np.clip(f[:, 1], 0.0, 1.0))
-    theta = np.arctan2(f[:, 2], f[:, 0])
-    v_cont = psi / MAX_ANGLE * steps
-    u_cont = (1.0 - np.arctan(np.sin(theta)) / MAX_ANGLE) * steps
-    table = normal_table()
-    best_dot = np.full(len(f), -np.inf)
-    best_i = np.zeros(len(f), dtype=np.int64)
-    best_j = np.zeros(len(f), dtype=np.int64)
-    i0 = np.floor(u_cont).astype(np.int64)
-    j0 = np.floor(v_cont).astype(np.int64)
-    for di in (-1, 0, 1, 2):
-        for dj in (-1, 0, 1, 2):
-            i = np.clip(i0 + di, 0, steps)
-            j = np.clip(j0 + dj, 0, steps)
-            over = i + j > steps
-            i = np.where(over, steps - j, i)
-            t = table[i * step, j * step]
-            dot = np.einsum("ij,ij->i", t, f) / np.linalg.norm(t, axis=1)
-            better = dot > best_dot
-            best_dot = np.where(better, dot, best_dot)
-            best_i = np.where(better, i, best_i)
-            best_j = np.where(better, j, best_j)
-    u = best_i * step
-    v = best_j * step
-    # Special normals (compressed-geometry.md 8.2): axes at (64, 0), diagonals at (0, 64).
-    axis = (u == GRID) & (v == 0)
-    which = np.select([(sextant == 0) | (sextant == 2), (sextant == 1) | (sextant == 3)], [0, 1], 2)
-    negative = np.where(which == 0, octant & 4, np.where(which == 1, octant & 2, octant & 1)) != 0
-    axis_sextant = np.where(which == 2, 7, 6)
-    axis_octant = np.where(which == 1, 4, 0) | np.where(negative, 2, 0)
-    diag = (u == 0) & (v == GRID)
-    diag_sextant = 6 + ((octant >> 2) & 1)
-    diag_octant = 1 | (((octant >> 1) & 1) << 2) | ((octant & 1) << 1)
-    special = axis | diag
-    sextant = np.where(axis, axis_sextant, np.where(diag, diag_sextant, sextant))
-    octant = np.where(axis, axis_octant, np.where(diag, diag_octant, octant))
-    u = np.where(special, 0, u)
-    v = np.where(special, 0, v)
-    return sextant, octant, u, v
+    for k in range(count):
+        x, y, z = normals[k, 0], normals[k, 1], normals[k, 2]
+        o = (4 if x < 0 else 0) | (2 if y < 0 else 0) | (1 if z < 0 else 0)
+        x, y, z = abs(x), abs(y), abs(z)
+        s = 0
+        if x < y:
+            x, y = y, x
+            s |= 1
+        if z < y:
+            y, z = z, y
+            s |= 2
+        if x < z:
+            x, z = z, x
+            s |= 4
+        length = np.sqrt(x * x + y * y + z * z)
+        if length > 0:
+            x, y, z = x / length, y / length, z / length
+        else:
+            x, y, z = 1.0, 0.0, 0.0
+        psi = np.arcsin(min(max(y, 0.0), 1.0))
+        theta = np.arctan2(z, x)
+        v_cont = psi / MAX_ANGLE * steps
+        u_cont = (1.0 - np.arctan(np.sin(theta)) / MAX_ANGLE) * steps
+        i0 = int(np.floor(u_cont))
+        j0 = int(np.floor(v_cont))
+        best = -np.inf
+        bi = 0
+        bj = 0
+        for di in range(-1, 3):
+            for dj in range(-1, 3):
+                i = min(max(i0 + di, 0), steps)
+                j = min(max(j0 + dj, 0), steps)
+                if i + j > steps:
+                    i = steps - j
+                t = table[i * step, j * step]
+                dot = (t[0] * x + t[1] * y + t[2] * z) / norms[i * step, j * step]
+                if dot > best:
+                    best, bi, bj = dot, i, j
+        u = bi * step
+        v = bj * step
+        if u == GRID and v == 0:            # an axis (compressed-geometry.md 8.2)
+            which = 0 if (s == 0 or s == 2) else (1 if (s == 1 or s == 3) else 2)
+            neg = (o & 4) if which == 0 else ((o & 2) if which == 1 else (o & 1))
+            s, o = (7 if which == 2 else 6), (4 if which == 1 else 0) | (2 if neg != 0 else 0)
+            u = v = 0
+        elif u == 0 and v == GRID:          # an octant diagonal
+            s, o = 6 + ((o >> 2) & 1), 1 | (((o >> 1) & 1) << 2) | ((o & 1) << 1)
+            u = v = 0
+        sextant[k], octant[k], u_out[k], v_out[k] = s, o, u, v
+    return sextant, octant, u_out, v_out
 
 
 def wrap_relative(sextant, octant, u, v, du, dv):
@@ -224,12 +246,31 @@ def relative_deltas(prev, nxt):
     """
     s1, o1, u1, v1 = _as_int(*prev)
     s2, o2, u2, v2 = _as_int(*nxt)
-    regular = (s1 < 6) & (s2 < 6)
-    s1c = np.clip(s1, 0, 5)
-    same = regular & (s1 == s2) & (o1 == o2)
-    wrap_u = regular & ~same & (s2 == FLIP_U[s1c]) & (o1 == o2) & (u2 > 0)
-    wrap_v = regular & ~same & (s1 == s2) & (o2 == (o1 ^ FLIP_V_OCTANT[s1c])) & (v2 > 0)
-    wrap_uv = regular & ~same & (s2 == FLIP_UV[s1c]) & (o1 == o2) & (u2 + v2 < GRID)
-    du = np.select([same, wrap_u, wrap_v, wrap_uv], [u2 - u1, -u2 - u1, u2 - u1, GRID - u2 - u1], 0)
-    dv = np.select([same, wrap_u, wrap_v, wrap_uv], [v2 - v1, v2 - v1, -v2 - v1, GRID - v2 - v1], 0)
-    return du, dv, same | wrap_u | wrap_v | wrap_uv
+    return _relative_deltas(s1, o1, u1, v1, s2, o2, u2, v2)
+
+
+@njit(cache=True, nogil=True)
+def _relative_deltas(s1, o1, u1, v1, s2, o2, u2, v2):
+    du = np.zeros(s1.shape[0], np.int64)
+    dv = np.zeros(s1.shape[0], np.int64)
+    ok = np.zeros(s1.shape[0], np.bool_)
+    for i in range(s1.shape[0]):
+        ok[i], du[i], dv[i] = relative_delta(s1[i], o1[i], u1[i], v1[i], s2[i], o2[i], u2[i], v2[i])
+    return du, dv, ok
+
+
+@njit(cache=True, nogil=True)
+def relative_delta(s1, o1, u1, v1, s2, o2, u2, v2):
+    """(ok, du, dv) taking normal 1 to normal 2: the same sextant and octant, else the
+    first wrap rule (u, v, u + v; compressed-geometry.md 8.3) that reaches it."""
+    if s1 >= 6 or s2 >= 6:
+        return False, 0, 0
+    if s1 == s2 and o1 == o2:
+        return True, u2 - u1, v2 - v1
+    if s2 == FLIP_U[s1] and o1 == o2 and u2 > 0:
+        return True, -u2 - u1, v2 - v1
+    if s1 == s2 and o2 == (o1 ^ FLIP_V_OCTANT[s1]) and v2 > 0:
+        return True, u2 - u1, -v2 - v1
+    if s2 == FLIP_UV[s1] and o1 == o2 and u2 + v2 < GRID:
+        return True, GRID - u2 - u1, GRID - v2 - v1
+    return False, 0, 0

@@ -5,7 +5,7 @@ Positions are normalized by the bounding box (centre, half of the longest side)
 into the open cube and rounded to `bits` bits; the returned centre and scale
 are the Geom's transform (spec 12.13.3): model = stream * scale + centre.
 Rounding (not Java 3D's truncation) keeps every position within half a
-quantum of the source.  Normals are quantized by `hwtool.compress.normals`.
+quantum of the source.  Normals are quantized by `normals.encode_normals`.
 """
 
 from __future__ import annotations
@@ -36,8 +36,7 @@ def normalization(positions: np.ndarray, bits: int) -> tuple[np.ndarray, float]:
     2^(q-1) / (2^(q-1) - 1) so the extremes land on the largest q-bit value
     (compressed-geometry.md section 6).
     """
-    lo = positions.min(axis=0)
-    hi = positions.max(axis=0)
+    lo, hi = _bounds(np.ascontiguousarray(positions, dtype=np.float64))
     center = (lo + hi) / 2.0
     half = float((hi - lo).max()) / 2.0
     steps = (1 << (bits - 1)) - 1
@@ -56,12 +55,41 @@ def quantize_positions(positions, bits: int = 16):
         raise EncodeError("positions contain NaN or infinity", code="HW-E-ENCODE-VALUE")
     if p.shape[0] == 0:
         return np.zeros((0, 3), np.int32), np.zeros(3), 1.0
+    p = np.ascontiguousarray(p)
     center, scale = normalization(p, bits)
+    top = (1 << (bits - 1)) - 1
+    grid = _grid(p, center, float(scale), np.int64(bits), np.int64(-top if bits > 1 else -1),
+                 np.int64(top if bits > 1 else 0))
+    return grid, center, float(scale)
+
+
+@njit(cache=True, nogil=True)
+def _bounds(p):
+    """Per-axis minimum and maximum (numpy's axis-0 reductions of an (N, 3) array are
+    ~30x slower)."""
+    lo = p[0].copy()
+    hi = p[0].copy()
+    for i in range(1, p.shape[0]):
+        for c in range(p.shape[1]):
+            x = p[i, c]
+            if x < lo[c]:
+                lo[c] = x
+            if x > hi[c]:
+                hi[c] = x
+    return lo, hi
+
+
+@njit(cache=True, nogil=True)
+def _grid(p, center, scale, bits, low, high):
+    """round((p - center) / scale * 2^(bits-1)), clamped to [low, high], as s.15."""
     half_steps = 1 << (bits - 1)
-    top = half_steps - 1
-    grid = np.rint((p - center) / scale * half_steps)
-    grid = np.clip(grid, -top if bits > 1 else -1, top if bits > 1 else 0)
-    return (grid.astype(np.int64) << (16 - bits)).astype(np.int32), center, float(scale)
+    out = np.empty(p.shape, np.int32)
+    for i in range(p.shape[0]):
+        for c in range(p.shape[1]):
+            g = np.rint((p[i, c] - center[c]) / scale * half_steps)
+            g = min(max(g, low), high)
+            out[i, c] = np.int32(np.int64(g) << (16 - bits))
+    return out
 
 
 def dequantize_positions(stream, center, scale) -> np.ndarray:
@@ -107,81 +135,3 @@ def quantize_texcoords(texcoords, bits: int = 12):
     unit = 1 << bits
     q = np.clip(np.rint(t * unit), -unit, unit - 1).astype(np.int64)
     return (q << (15 - bits)).astype(np.int32)
-
-
-def quantize_normals(normals, bits: int = 6):
-    """Nearest table entry of each normal: int64 (sextant, octant, u, v) (spec 12.7, 12.13.4).
-
-    The same choice as `normals.encode_normals` (fold, continuous inverse of the
-    parameterization, best cosine in the 4x4 grid neighbourhood, special codes
-    for axes and diagonals) over `normals.normal_table()`, as one numba pass:
-    the encoder's hot path, where the numpy version costs several temporaries
-    per candidate.
-    """
-    from .normals import GRID, MAX_ANGLE, normal_table
-    bits = _check_bits(bits, 0, 6, "normal bits")
-    n = np.ascontiguousarray(np.asarray(normals, dtype=np.float64).reshape(-1, 3))
-    table = np.ascontiguousarray(normal_table())
-    return _nearest_normals(n, table, np.int64(bits), MAX_ANGLE, np.int64(GRID))
-
-
-@njit(cache=True, nogil=True)
-def _nearest_normals(normals, table, bits, max_angle, grid):
-    count = normals.shape[0]
-    sextant = np.zeros(count, np.int64)
-    octant = np.zeros(count, np.int64)
-    u_out = np.zeros(count, np.int64)
-    v_out = np.zeros(count, np.int64)
-    norms = np.sqrt((table * table).sum(axis=2))
-    steps = 1 << bits
-    step = grid // steps
-    for k in range(count):
-        x, y, z = normals[k, 0], normals[k, 1], normals[k, 2]
-        o = (4 if x < 0 else 0) | (2 if y < 0 else 0) | (1 if z < 0 else 0)
-        x, y, z = abs(x), abs(y), abs(z)
-        s = 0
-        if x < y:
-            x, y = y, x
-            s |= 1
-        if z < y:
-            y, z = z, y
-            s |= 2
-        if x < z:
-            x, z = z, x
-            s |= 4
-        length = np.sqrt(x * x + y * y + z * z)
-        if length > 0:
-            x, y, z = x / length, y / length, z / length
-        else:
-            x, y, z = 1.0, 0.0, 0.0
-        psi = np.arcsin(min(max(y, 0.0), 1.0))
-        theta = np.arctan2(z, x)
-        v_cont = psi / max_angle * steps
-        u_cont = (1.0 - np.arctan(np.sin(theta)) / max_angle) * steps
-        i0 = int(np.floor(u_cont))
-        j0 = int(np.floor(v_cont))
-        best = -np.inf
-        bi = 0
-        bj = 0
-        for di in range(-1, 3):
-            for dj in range(-1, 3):
-                i = min(max(i0 + di, 0), steps)
-                j = min(max(j0 + dj, 0), steps)
-                if i + j > steps:
-                    i = steps - j
-                t = table[i * step, j * step]
-                dot = (t[0] * x + t[1] * y + t[2] * z) / norms[i * step, j * step]
-                if dot > best:
-                    best, bi, bj = dot, i, j
-        u = bi * step
-        v = bj * step
-        if u == grid and v == 0:            # an axis (compressed-geometry.md 8.2)
-            which = 0 if (s == 0 or s == 2) else (1 if (s == 1 or s == 3) else 2)
-            neg = (o & 4) if which == 0 else ((o & 2) if which == 1 else (o & 1))
-            s, o = (7 if which == 2 else 6), (4 if which == 1 else 0) | (2 if neg != 0 else 0)
-            u = v = 0
-        elif u == 0 and v == grid:          # an octant diagonal
-            s, o = 6 + ((o >> 2) & 1), 1 | (((o >> 1) & 1) << 2) | ((o & 1) << 1)
-            u = v = 0
-        sextant[k], octant[k], u_out[k], v_out[k] = s, o, u, v
-    return sextant, octant, u_out, v_out
