@@ -15,7 +15,7 @@ plus ``format``, ``bytes``, ``nodes`` (count per kind; unknown records as
 ``unknown:<id>``), ``node_count``, ``roots`` (HRoot positions, exact text),
 ``triangles``, ``lines``, ``points`` (summed over the file's Geom nodes, not
 multiplied by instancing), ``geometry_bytes`` (all compressed geometry,
-Geom and Collision), and ``bounds``.
+Geom and Collision), ``bounds`` and ``nonfinite_placements``.
 
 ``bounds`` is the axis-aligned box, in centimetres, of every Geom's decoded
 vertices at time 0, as ``{"min": [x, y, z], "max": [x, y, z]}`` (null when
@@ -26,7 +26,10 @@ float64 (spec 4.1, 6.4.1).  Transforms compose from the roots down (spec
 alpha at t = 0 (spec 7.1, 7.3), Prototypes count only where an Instance
 shows them (their parameters replaced by the instance's children, spec 9.1),
 and every child of a TLoop or LOD group counts (the box holds every frame
-and level).
+and level).  A Geom placement whose world coordinates are not finite in
+float64 (transforms near 1e308 overflow when composed) is left out of the
+box and counted in ``nonfinite_placements``; the text view then prints one
+``HW-W-INSPECT-NONFINITE`` warning line for the file.
 
 Exit code: 0 when every file was read; otherwise the highest exit code of
 the failing files (1 rejected input, 3 missing or unreadable file).
@@ -78,9 +81,7 @@ def geometry_stats(scene) -> dict:
     """Triangles, lines, points of every Geom, and the world bounds at time 0 (see module doc)."""
     import numpy as np
 
-    from ..model import Geom, HRoot, Instance, Prototype
-    from ..model.operators import TRANSFORM_OPERATORS
-    from ..model import animation
+    from ..model import Geom, HRoot
 
     decoded: dict[tuple, tuple] = {}     # stream content -> (DecodedGeometry or None,)
     by_object: dict[int, tuple] = {}     # id(CompressedGeometry) -> the same
@@ -118,6 +119,36 @@ def geometry_stats(scene) -> dict:
         if isinstance(root, HRoot) and origin is not None:
             m[:3, 3] = origin.offset_to(root.position)
         stack.append((root, m, {}, 0))
+    with np.errstate(over="ignore", invalid="ignore"):  # overflowing transforms: counted below
+        _place(stack, decode, placed)
+    nonfinite = 0
+    for d, matrices in placed.values():
+        pts = d.positions
+        step = max(1, 1_000_000 // len(pts))
+        for start in range(0, len(matrices), step):
+            w = np.stack(matrices[start:start + step])
+            with np.errstate(over="ignore", invalid="ignore"):
+                p = np.einsum("kij,nj->kni", w[:, :3, :3], pts) + w[:, None, :3, 3]
+            finite = np.isfinite(p).all(axis=(1, 2))
+            nonfinite += int((~finite).sum())
+            if finite.any():
+                p = p[finite]
+                lo = np.minimum(lo, p.min(axis=(0, 1)))
+                hi = np.maximum(hi, p.max(axis=(0, 1)))
+    bounds = None
+    if np.all(np.isfinite(lo)):
+        bounds = {"min": [float(v) for v in lo], "max": [float(v) for v in hi]}
+    return {"triangles": triangles, "lines": lines, "points": points, "bounds": bounds,
+            "nonfinite_placements": nonfinite}
+
+
+def _place(stack: list, decode, placed: dict) -> None:
+    """Walk (node, parent matrix, parameter substitutions, instancing depth) entries; collect each
+    decoded stream's world matrices in `placed` (spec 4.2, 7.3, 9.1)."""
+    from ..model import Geom, HRoot, Instance, Prototype
+    from ..model import animation
+    from ..model.operators import TRANSFORM_OPERATORS
+
     while stack:
         node, m, subst, depth = stack.pop()
         node = subst.get(id(node), node)
@@ -147,19 +178,6 @@ def geometry_stats(scene) -> dict:
                 m = m @ animation.operator_transform(op, animation.alpha(op, 0.0)).to_matrix()
         for kid in reversed(kids):
             stack.append((kid, m, subst, depth))
-    # Every placement of a stream at once: (k, 3, 3) x (n, 3) in chunks of ~1M points.
-    for d, matrices in placed.values():
-        pts = d.positions
-        step = max(1, 1_000_000 // len(pts))
-        for start in range(0, len(matrices), step):
-            w = np.stack(matrices[start:start + step])
-            p = np.einsum("kij,nj->kni", w[:, :3, :3], pts) + w[:, None, :3, 3]
-            lo = np.minimum(lo, p.min(axis=(0, 1)))
-            hi = np.maximum(hi, p.max(axis=(0, 1)))
-    bounds = None
-    if np.all(np.isfinite(lo)):
-        bounds = {"min": [float(v) for v in lo], "max": [float(v) for v in hi]}
-    return {"triangles": triangles, "lines": lines, "points": points, "bounds": bounds}
 
 
 def _flags_text(node) -> str:
@@ -203,6 +221,11 @@ def _inspect_one(path: Path, with_stats: bool) -> dict:
     if with_stats:
         try:
             info.update(geometry_stats(scene))
+            if info["nonfinite_placements"]:
+                from ..diagnostics import Diagnostics
+                Diagnostics().warn("HW-W-INSPECT-NONFINITE",
+                                   f"{path}: {info['nonfinite_placements']} Geom placement(s) are not "
+                                   "finite in float64 at t = 0 (a transform overflows); left out of the bounds")
         except Exception as exc:  # noqa: BLE001 - name the file, keep HwErrors as they are
             from ..errors import HwError
             if isinstance(exc, HwError):

@@ -42,11 +42,9 @@ KNOWN = {
 }
 
 
-# Output on fd 2 that is not hwtool's, left to its owner: numpy warnings from
-# inspect's bounds on infinite transforms, and a message pxr's Python bindings
-# print themselves for one corrupt crate value.
-KNOWN_STRAY = re.compile(r"cli/inspect\.py:\d+: RuntimeWarning"
-                         r"|TypeError: No to_python \(by-value\) converter")
+# Output on fd 2 that is not hwtool's, left to its owner: a message pxr's Python
+# bindings print themselves for one corrupt crate value.
+KNOWN_STRAY = re.compile(r"TypeError: No to_python \(by-value\) converter")
 
 
 def _known(case_id: str) -> str | None:
