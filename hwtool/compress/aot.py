@@ -170,7 +170,8 @@ def _variants(key: str) -> dict[tuple, object]:
 
 
 def _exercise() -> None:
-    """Real calls of every entry kernel (the signatures to compile)."""
+    """Real calls of every entry kernel (the signatures to compile): the codec's,
+    and the animation resampler's."""
     from .decoder import decode_bytes
     from .encoder import encode_mesh
     rng = np.random.default_rng(1)
@@ -186,6 +187,10 @@ def _exercise() -> None:
         for case in cases:
             mesh = encode_mesh(pos, position_bits=bits, **case)
             decode_bytes(mesh.geometry.data, int(mesh.geometry.buffer_type))
+    from ..importers.scenebuild_tracks import linearize
+    t = np.linspace(0, 1, 50)
+    for kind in ({}, {"rotation": True}, {"relative": True}):
+        linearize(t, np.stack([np.sin(3 * t)] * 4, axis=1) + 1.5, 0.01, **kind)
 
 
 def build(output_dir: str) -> None:
@@ -205,9 +210,12 @@ def build(output_dir: str) -> None:
             cc.export(name, kernel.overloads[argtypes].signature)(kernel.py_func)
             names.append([name, [_describe_type(t) for t in argtypes]])
         entries[key] = names
-    # every codec module: kernels call plain functions written for numba in any of them
+    # every codec module (kernels call plain functions written for numba in any of
+    # them) and every other module that holds a kernel
     root = Path(__file__).resolve().parent.parent
-    sources = sorted(str(p.relative_to(root)) for p in Path(__file__).resolve().parent.glob("*.py"))
+    files = set(Path(__file__).resolve().parent.glob("*.py"))
+    files |= {Path(importlib.import_module(k.py_func.__module__).__file__).resolve() for k in _LAZY}
+    sources = sorted(str(p.relative_to(root)) for p in files)
     manifest = json.dumps({"digest": _digest(sources), "sources": sources, "entries": entries})
     namespace: dict = {}
     exec(f"def manifest():\n    return {manifest!r}", namespace)

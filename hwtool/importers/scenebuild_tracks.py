@@ -26,6 +26,8 @@ import dataclasses
 
 import numpy as np
 
+from ..compress.aot import entry, njit
+
 STEP_RAMP = 1e-4  # seconds between the last value of a STEP key and the next one
 DENSE_LINEAR = 8  # dense samples per key interval for LINEAR rotation (slerp vs lerp)
 DENSE_CUBIC = 24  # dense samples per key interval for CUBICSPLINE
@@ -154,50 +156,81 @@ def linearize(times: np.ndarray, values: np.ndarray, tolerance: float, *,
     `relative`: the error is relative to the magnitude of the value (scales).
     Returns (kept_times, kept_values); the first and last samples are always kept.
     """
-    times = np.asarray(times, dtype=np.float64)
-    values = np.asarray(values, dtype=np.float64)
+    times = np.ascontiguousarray(times, dtype=np.float64)
+    values = np.ascontiguousarray(values, dtype=np.float64)
     if rotation:
         values = align_quaternions(values)
-    n = len(times)
-    if n <= 2:
+    if len(times) <= 2:
         return times, values
-    keep = [0]
+    idx = _linearize(times, values.reshape(len(times), -1), float(tolerance),
+                     CHORD_ROTATION if rotation else CHORD_RELATIVE if relative else CHORD_ABSOLUTE)
+    return times[idx], values[idx]
+
+
+CHORD_ABSOLUTE, CHORD_ROTATION, CHORD_RELATIVE = 0, 1, 2
+
+
+@entry
+@njit(cache=True, nogil=True)
+def _linearize(times, values, tolerance, mode):
+    n = times.shape[0]
+    keep = np.empty(n, np.int64)
+    keep[0] = 0
+    count = 1
     i = 0
     while i < n - 1:
         # gallop then bisect for the farthest j whose chord i..j fits every sample between
         good, step = i + 1, 1
-        while good + step < n and _chord_error(times, values, i, good + step, rotation, relative) <= tolerance:
+        while good + step < n and _chord_error(times, values, i, good + step, mode) <= tolerance:
             good += step
             step *= 2
         bad = min(good + step, n)
         while bad - good > 1:
             mid = (good + bad) // 2
-            if _chord_error(times, values, i, mid, rotation, relative) <= tolerance:
+            if _chord_error(times, values, i, mid, mode) <= tolerance:
                 good = mid
             else:
                 bad = mid
-        keep.append(good)
+        keep[count] = good
+        count += 1
         i = good
-    idx = np.asarray(keep)
-    return times[idx], values[idx]
+    return keep[:count].copy()
 
 
-def _chord_error(times, values, i, j, rotation, relative) -> float:
+@njit(cache=True, nogil=True)
+def _chord_error(times, values, i, j, mode):
+    """Largest error of the chord i..j at the samples between (absolute, angle in
+    degrees between unit quaternions, or relative to the sample's magnitude)."""
     if j - i < 2:
         return 0.0
-    t = times[i + 1:j]
     span = times[j] - times[i]
-    u = ((t - times[i]) / span if span > 0 else np.zeros_like(t))[:, None]
-    chord = values[i] * (1 - u) + values[j] * u
-    truth = values[i + 1:j]
-    if rotation:
-        chord = _unit(chord)
-        dot = np.abs(np.sum(chord * _unit(truth), axis=1))
-        return float(np.degrees(2 * np.arccos(np.clip(dot, -1.0, 1.0))).max())
-    err = np.abs(chord - truth)
-    if relative:
-        err = err / np.maximum(np.abs(truth), 1e-12)
-    return float(err.max())
+    d = values.shape[1]
+    worst = 0.0
+    chord = np.empty(d)
+    for k in range(i + 1, j):
+        u = (times[k] - times[i]) / span if span > 0 else 0.0
+        for c in range(d):
+            chord[c] = values[i, c] * (1 - u) + values[j, c] * u
+        if mode == CHORD_ROTATION:
+            cn = 0.0
+            tn = 0.0
+            for c in range(d):
+                cn += chord[c] * chord[c]
+                tn += values[k, c] * values[k, c]
+            cn = np.sqrt(cn) if cn > 0 else 1.0
+            tn = np.sqrt(tn) if tn > 0 else 1.0
+            dot = 0.0
+            for c in range(d):
+                dot += (chord[c] / cn) * (values[k, c] / tn)
+            error = np.degrees(2 * np.arccos(min(max(abs(dot), -1.0), 1.0)))
+            worst = max(worst, error)
+        else:
+            for c in range(d):
+                error = abs(chord[c] - values[k, c])
+                if mode == CHORD_RELATIVE:
+                    error = error / max(abs(values[k, c]), 1e-12)
+                worst = max(worst, error)
+    return worst
 
 
 def _unit(q: np.ndarray) -> np.ndarray:
