@@ -89,3 +89,23 @@ def test_variant_choice_exact_then_read_only_copy_then_numba():
     assert wrapper(read_only) == -1.0  # a writable copy for the writable twin
     assert seen == [True, True]
     assert wrapper(np.ones(3, np.float32)) == 3.0  # no twin for float32: numba
+
+
+def test_fresh_process_with_twins_never_imports_numba(tmp_path):
+    """The point of the build: encode, decode and resample without numba's start-up."""
+    if not _fresh_native():
+        pytest.skip("no fresh ahead-of-time build (pip install -e . makes one)")
+    import subprocess
+    import sys
+    script = (
+        "import sys, numpy as np, trimesh\n"
+        "from hwtool.compress.encoder import encode_mesh\n"
+        "from hwtool.compress.decoder import decode_bytes\n"
+        "from hwtool.importers.scenebuild_tracks import linearize\n"
+        "s = trimesh.creation.icosphere(3)\n"
+        "g = encode_mesh(np.asarray(s.vertices), np.asarray(s.faces), normals=np.asarray(s.vertex_normals)).geometry\n"
+        "assert decode_bytes(g.data).triangles.shape == (len(s.faces), 3)\n"
+        "linearize(np.linspace(0, 1, 9), np.ones((9, 3)), 0.01)\n"
+        "print('numba' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
