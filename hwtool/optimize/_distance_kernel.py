@@ -1,7 +1,8 @@
 """numba kernel: distance from each point to the nearest of its candidate triangles.
 
 The closest point on a triangle by Voronoi regions (Ericson, Real-Time
-Collision Detection, 5.1.5).  Separate module so numba loads only when a
+Collision Detection, 5.1.5); a zero-area triangle (LOD levels and decoded
+streams keep them) is measured as its three edges.  Separate module so numba loads only when a
 distance is measured.
 """
 
@@ -14,10 +15,38 @@ from numba import njit
 
 
 @njit(cache=True)
+def _segment_distance(px, py, pz, ax, ay, az, bx, by, bz):
+    """Distance from p to the segment ab (a point when a == b)."""
+    ux, uy, uz = bx - ax, by - ay, bz - az
+    length2 = ux * ux + uy * uy + uz * uz
+    s = 0.0
+    if length2 > 0.0:
+        s = min(max(((px - ax) * ux + (py - ay) * uy + (pz - az) * uz) / length2, 0.0), 1.0)
+    dx, dy, dz = px - (ax + s * ux), py - (ay + s * uy), pz - (az + s * uz)
+    return math.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@njit(cache=True)
+def _degenerate_distance(px, py, pz, t):
+    """A zero-area triangle is the union of its edges: the nearest of the three segments."""
+    d = _segment_distance(px, py, pz, t[0, 0], t[0, 1], t[0, 2], t[1, 0], t[1, 1], t[1, 2])
+    d = min(d, _segment_distance(px, py, pz, t[1, 0], t[1, 1], t[1, 2], t[2, 0], t[2, 1], t[2, 2]))
+    return min(d, _segment_distance(px, py, pz, t[2, 0], t[2, 1], t[2, 2], t[0, 0], t[0, 1], t[0, 2]))
+
+
+@njit(cache=True)
 def _distance(px, py, pz, t):
     ax, ay, az = t[0, 0], t[0, 1], t[0, 2]
     abx, aby, abz = t[1, 0] - ax, t[1, 1] - ay, t[1, 2] - az
     acx, acy, acz = t[2, 0] - ax, t[2, 1] - ay, t[2, 2] - az
+    # zero-area triangles (coincident or collinear corners) would divide by zero in the
+    # regions below (d1 - d3 = |ab|^2, ..., va + vb + vc = |ab x ac|^2): they, and needles
+    # thinner than 1e-6 rad (off their edges by less than 1e-6 of their size), are their edges
+    nx, ny, nz = aby * acz - abz * acy, abz * acx - abx * acz, abx * acy - aby * acx
+    ab2 = abx * abx + aby * aby + abz * abz
+    ac2 = acx * acx + acy * acy + acz * acz
+    if nx * nx + ny * ny + nz * nz <= 1e-12 * ab2 * ac2:
+        return _degenerate_distance(px, py, pz, t)
     apx, apy, apz = px - ax, py - ay, pz - az
     d1 = abx * apx + aby * apy + abz * apz
     d2 = acx * apx + acy * apy + acz * apz
@@ -48,16 +77,15 @@ def _distance(px, py, pz, t):
             qx = t[1, 0] + w * (t[2, 0] - t[1, 0])
             qy = t[1, 1] + w * (t[2, 1] - t[1, 1])
             qz = t[1, 2] + w * (t[2, 2] - t[1, 2])
-        else:
+        else:  # inside: denom = |ab x ac|^2 (rounding aside)
             denom = va + vb + vc
-            if denom == 0.0:  # degenerate triangle: its first corner
-                qx, qy, qz = ax, ay, az
-            else:
-                v = vb / denom
-                w = vc / denom
-                qx = ax + abx * v + acx * w
-                qy = ay + aby * v + acy * w
-                qz = az + abz * v + acz * w
+            if denom <= 0.0:
+                return _degenerate_distance(px, py, pz, t)
+            v = vb / denom
+            w = vc / denom
+            qx = ax + abx * v + acx * w
+            qy = ay + aby * v + acy * w
+            qz = az + abz * v + acz * w
     dx, dy, dz = px - qx, py - qy, pz - qz
     return math.sqrt(dx * dx + dy * dy + dz * dz)
 

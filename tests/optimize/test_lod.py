@@ -241,3 +241,33 @@ def test_lod_chain_exports_as_msft_lod(tmp_path):
     tri = [doc["accessors"][doc["meshes"][doc["nodes"][i]["mesh"]]["primitives"][0]["indices"]]["count"] // 3
            for i in [doc["nodes"].index(node)] + ids]
     assert tri == sorted(tri, reverse=True)
+
+
+def _segment_distance_by_sampling(p, a, b, n=20001):
+    s = np.linspace(0.0, 1.0, n)[:, None]
+    return float(np.linalg.norm(a + s * (b - a) - p, axis=1).min())
+
+
+@pytest.mark.parametrize("corners", [
+    [(0, 0, 0), (0, 0, 0), (1, 0, 0)],      # two corners coincide (was ZeroDivisionError)
+    [(0, 0, 0), (1, 0, 0), (0, 0, 0)],
+    [(1, 0, 0), (0, 0, 0), (0, 0, 0)],
+    [(0, 0, 0), (2, 0, 0), (1, 0, 0)],      # collinear, distinct
+    [(0.3, 0.2, 0.1)] * 3,                  # a point
+])
+def test_zero_area_triangles_are_measured_as_their_edges(corners):
+    a, b, c = (np.array(v, float) for v in corners)
+    rng = np.random.default_rng(3)
+    points = rng.uniform(-1.5, 2.5, (40, 3))
+    got = point_triangle_distance(points, np.tile(a, (40, 1)), np.tile(b, (40, 1)), np.tile(c, (40, 1)))
+    for p, d in zip(points, got):
+        expected = min(_segment_distance_by_sampling(p, u, v) for u, v in ((a, b), (b, c), (c, a)))
+        assert d == pytest.approx(expected, abs=1e-3)
+        assert d <= expected + 1e-12
+
+
+def test_hausdorff_of_a_mesh_with_zero_area_triangles():
+    p, t = grid(8)
+    p = np.vstack([p, p[:1]])                       # a duplicate of vertex 0 ...
+    t = np.vstack([t, [(0, len(p) - 1, 1)]])        # ... in a zero-area triangle
+    assert hausdorff(p, t, p, t[:-1]) == pytest.approx(0.0, abs=1e-9)
