@@ -242,6 +242,12 @@ class _UsdReader:
                 samples = time_samples(skel_query, target)
                 codes = self._bake_codes(samples, path) if len(samples) >= 2 \
                     else [self.rest_time.GetValue()]
+                points = UsdGeom.Mesh(target.GetPrim()).GetPointsAttr().Get(self.rest_time)
+                vertices = len(codes) * len(points or ())
+                if vertices > self.options.limits.max_vertices:
+                    raise LimitError(f"baking {len(codes)} frames ({vertices} vertices) exceeds the limit "
+                                     f"({self.options.limits.max_vertices} vertices); lower --bake-fps or "
+                                     "use --no-bake", code="HW-E-LIMIT-FRAMES", where=path)
                 frames = pose(skel_query, target, codes)
                 if frames:
                     self.skinned[path] = frames

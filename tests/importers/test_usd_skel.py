@@ -153,3 +153,12 @@ def test_blend_shapes_deform_before_skinning(tmp_path):
     # the bottom ring (root joint, unmoved) is pushed +1 in z by the fully weighted shape
     assert np.allclose(bottom1[ring][:, 2] - bottom0[ring][:, 2], 1.0, atol=1e-6)
     assert np.allclose(frames[12].primitives[0].positions[ring][:, 2] - bottom0[ring][:, 2], 0.5, atol=1e-6)
+
+
+def test_baking_past_the_vertex_limit_is_refused():
+    from hwtool.errors import LimitError
+    from hwtool.options import Limits
+
+    with pytest.raises(LimitError) as info:
+        load(ARM, bake_fps=24.0, limits=Limits(max_vertices=100))   # 10 frames x 12 points
+    assert info.value.code == "HW-E-LIMIT-FRAMES"
