@@ -21,7 +21,6 @@ for the encoder's throughput target.
 
 from __future__ import annotations
 
-import hashlib
 import threading
 import time
 from collections import OrderedDict
@@ -56,54 +55,86 @@ class _WalkCache:
     (same triangles, new positions) skip `build_mesh`.
 
     The output must not depend on what was encoded before (CONTRACT: deterministic), so
-    an entry is keyed by everything the walk depends on: the triangles (a digest of
-    their bytes), the vertex count, and the part of the positions the builder uses.
-    `build_mesh` uses positions only to order the triangles by their lowest coordinate
-    along the longest axis of the bounding box, and consults that order only when the
-    walk has drawn every triangle of the vertex-connected components it has entered:
-    it then starts the first component left in that order at its first triangle.  So
-    the walk depends on the positions only through the start triangle of each
-    component, in start order (`_component_starts`), which a deforming frame usually
-    keeps.  (tests/compress/test_walk_cache.py checks cached = uncached bytes.)
+    a walk is reused only when everything it depends on is equal: the triangles, the
+    vertex count, and the part of the positions the builder uses.  `build_mesh` uses
+    positions only to order the triangles by their lowest coordinate along the longest
+    axis of the bounding box, and consults that order only when the walk has drawn
+    every triangle of the vertex-connected components it has entered: it then starts
+    the first component left in that order at its first triangle.  So the walk depends
+    on the positions only through the start triangle of each component, in start order
+    (`_component_starts`), which a deforming frame usually keeps
+    (tests/compress/test_walk_cache.py: cached = uncached bytes).
+
+    A triangle set seen once costs only copies (no hashing, no component labels):
+    the work starts when it comes again.  The walks are shared, not copied: the
+    encoder only reads them.
     """
 
-    MAX_OUTPUT = 1 << 22           # output vertices held in all entries together (~60 MB)
+    MAX_OUTPUT = 1 << 22           # output vertices held in all walks together (~60 MB)
+    MAX_MESHES = 8
+    MAX_WALKS = 64                 # per triangle set
 
     def __init__(self):
-        self._walks: OrderedDict[tuple, tuple] = OrderedDict()
-        self._components: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._meshes: OrderedDict[tuple, dict] = OrderedDict()
         self._held = 0
         self._lock = threading.Lock()
 
     def build(self, tris: np.ndarray, n_vertices: int, qpos: np.ndarray):
         """`build_mesh(tris, n_vertices, qpos)`, from the cache when it holds the same walk."""
-        if tris.shape[0] == 0:
+        count = tris.shape[0]
+        if count == 0:
             return build_mesh(tris, n_vertices, qpos)
-        mesh_key = (hashlib.blake2b(tris.tobytes(), digest_size=16).digest(), tris.shape[0], n_vertices)
+        fingerprint = (count, n_vertices, tris[::max(1, count // 32)].tobytes())
         with self._lock:
-            roots = self._components.get(mesh_key)
-        if roots is None:
-            roots = _component_roots(tris, np.int32(n_vertices))
-        starts = _component_starts(tris, roots, qpos)
-        key = mesh_key + (hashlib.blake2b(starts.tobytes(), digest_size=16).digest(),)
+            mesh = self._meshes.get(fingerprint)
+            if mesh is not None:
+                self._meshes.move_to_end(fingerprint)
+        if mesh is None or not np.array_equal(mesh["tris"], tris):
+            walk = build_mesh(tris, n_vertices, qpos)
+            with self._lock:
+                old = self._meshes.pop(fingerprint, None)
+                if old is not None:
+                    self._held -= old["held"]
+                self._meshes[fingerprint] = {"tris": tris.copy(), "roots": None, "walks": OrderedDict(),
+                                             "first": (qpos.copy(), walk), "held": 0}
+                self._evict()
+            return walk
         with self._lock:
-            self._components[mesh_key] = roots
-            self._components.move_to_end(mesh_key)
-            while len(self._components) > 16:
-                self._components.popitem(last=False)
-            hit = self._walks.get(key)
-            if hit is not None:
-                self._walks.move_to_end(key)
-                return tuple(a.copy() for a in hit)
+            if mesh["roots"] is None:
+                mesh["roots"] = _component_roots(tris, np.int32(n_vertices))
+                first_qpos, first_walk = mesh.pop("first")
+                self._add(mesh, _component_starts(tris, mesh["roots"], first_qpos).tobytes(), first_walk)
+            key = _component_starts(tris, mesh["roots"], qpos).tobytes()
+            walk = mesh["walks"].get(key)
+            if walk is not None:
+                mesh["walks"].move_to_end(key)
+                return walk
         walk = build_mesh(tris, n_vertices, qpos)
         with self._lock:
-            if key not in self._walks and len(walk[0]) <= self.MAX_OUTPUT:
-                self._walks[key] = tuple(a.copy() for a in walk)
-                self._held += len(walk[0])
-                while self._held > self.MAX_OUTPUT:
-                    _, old = self._walks.popitem(last=False)
-                    self._held -= len(old[0])
+            self._add(mesh, key, walk)
+            self._evict()
         return walk
+
+    def _add(self, mesh, key, walk):
+        if key in mesh["walks"]:
+            return
+        mesh["walks"][key] = walk
+        mesh["held"] += len(walk[0])
+        self._held += len(walk[0])
+        while len(mesh["walks"]) > self.MAX_WALKS:
+            _, old = mesh["walks"].popitem(last=False)
+            mesh["held"] -= len(old[0])
+            self._held -= len(old[0])
+
+    def _evict(self):
+        while len(self._meshes) > self.MAX_MESHES or (self._held > self.MAX_OUTPUT and len(self._meshes) > 1):
+            _, old = self._meshes.popitem(last=False)
+            self._held -= old["held"]
+        newest = next(reversed(self._meshes.values()), None)
+        while newest is not None and self._held > self.MAX_OUTPUT and newest["walks"]:
+            _, old = newest["walks"].popitem(last=False)
+            newest["held"] -= len(old[0])
+            self._held -= len(old[0])
 
 
 _WALKS = _WalkCache()

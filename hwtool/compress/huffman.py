@@ -230,44 +230,59 @@ def _code_lengths(weights, limit):
 
 @njit(cache=True, nogil=True)
 def _code_lengths_into(weights, m, limit, ws):
-    """Lengths of weights[:m] into ws[1]: Huffman (ties by weight, then node creation
-    order), package-merge (Larmore & Hirschberg 1990; ties: leaves before packages) when
-    a length exceeds `limit`.  ws rows 2-4 are scratch (node weights, alive, leaf owner)."""
+    """Lengths of weights[:m] into ws[1]: Huffman, merging the two lightest nodes with
+    ties broken by node creation order (leaves in index order, then the merged nodes),
+    as a binary heap of (weight, id) would; package-merge (Larmore & Hirschberg 1990;
+    ties: leaves before packages) when a length exceeds `limit`.  Two queues (leaves
+    sorted by (weight, index); merged nodes, created in non-decreasing weight) give that
+    order without a heap.  ws rows 2-4 are scratch (weights may be ws[0])."""
     out = ws[1]
-    node_w = ws[2]
-    alive = ws[3]
-    owner = ws[4]
+    order = ws[2]
+    node_w = ws[3]
+    parent = ws[4]
     for i in range(m):
         out[i] = 0
-        node_w[i] = weights[i]
-        alive[i] = 1
-        owner[i] = i
+        order[i] = i
     if m <= 1:
         return
-    nodes = m
+    for i in range(1, m):              # stable insertion sort by weight (m <= 64)
+        j = i
+        while j > 0 and weights[order[j - 1]] > weights[order[j]]:
+            order[j - 1], order[j] = order[j], order[j - 1]
+            j -= 1
+    # nodes: leaf k of the sorted order is node k; merged node q is node m + q
+    for k in range(m):
+        node_w[k] = weights[order[k]]
+    leaf = 0
+    merged = 0
+    for q in range(m - 1):
+        a = 0
+        b = 0
+        for side in range(2):
+            if leaf < m and (merged >= q or node_w[leaf] <= node_w[m + merged]):
+                pick = leaf
+                leaf += 1
+            else:
+                pick = m + merged
+                merged += 1
+            if side == 0:
+                a = pick
+            else:
+                b = pick
+        node_w[m + q] = node_w[a] + node_w[b]
+        parent[a] = m + q
+        parent[b] = m + q
+    # depths from the root (the last merged node) down, over the node weights (no longer
+    # needed): parents are created after their children
+    depth = node_w
+    depth[2 * m - 2] = 0
     longest = 0
-    for _ in range(m - 1):
-        a = -1
-        b = -1
-        for x in range(nodes):
-            if alive[x] == 0:
-                continue
-            if a < 0 or node_w[x] < node_w[a]:
-                b = a
-                a = x
-            elif b < 0 or node_w[x] < node_w[b]:
-                b = x
-        alive[a] = 0
-        alive[b] = 0
-        node_w[nodes] = node_w[a] + node_w[b]
-        alive[nodes] = 1
-        for i in range(m):
-            if owner[i] == a or owner[i] == b:
-                out[i] += 1
-                owner[i] = nodes
-                if out[i] > longest:
-                    longest = out[i]
-        nodes += 1
+    for x in range(2 * m - 3, -1, -1):
+        depth[x] = depth[parent[x]] + 1
+    for k in range(m):
+        out[order[k]] = depth[k]
+        if depth[k] > longest:
+            longest = depth[k]
     if longest > limit:
         out[:m] = _package_merge(weights[:m].copy(), limit)
 
