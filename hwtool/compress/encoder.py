@@ -558,7 +558,7 @@ def _write_stream(prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, 
     return buf[:nbits // 8].tobytes()
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def _put(buf, pos, value, nbits):
     """MSB-first: the low `nbits` (<= 32) bits of value at bit `pos` of the zeroed buffer
     (5 spare bytes at its end): one shift and five byte ORs."""
@@ -572,18 +572,20 @@ def _put(buf, pos, value, nbits):
     return pos + nbits
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _flush(buf, pos, pv, pl, pc):
-    for k in range(pc):
-        pos = _put(buf, pos, pv[k], pl[k])
+@njit(cache=True, nogil=True)
+def _flush(buf, pos, bv, bl, row, count):
+    """Write the pending body: fields bv[row, :count] of lengths bl[row, :count]."""
+    for k in range(count):
+        pos = _put(buf, pos, bv[row, k], bl[row, k])
     return pos
 
 
-@njit(cache=True, nogil=True, inline="always")
-def _subcommand(sv, sl, sc, pv, pl, pc):
-    """Split subcommand fields S into its 6 header bits and the body fields appended to pv/pl.
+@njit(cache=True, nogil=True)
+def _subcommand(sv, sl, sc, bv, bl, row, count):
+    """Split subcommand fields S into its 6 header bits and the body fields appended to
+    bv[row]/bl[row] after `count` fields.
 
-    Returns (header6, new pc).  Encoders keep |S| >= 6 (section 4).
+    Returns (header6, new count).  Encoders keep |S| >= 6 (section 4).
     """
     need = 6
     header = 0
@@ -597,18 +599,18 @@ def _subcommand(sv, sl, sc, pv, pl, pc):
         else:
             rest = length - need
             header = (header << need) | ((sv[k] >> rest) & ((1 << need) - 1))
-            pv[pc] = sv[k] & ((1 << rest) - 1)
-            pl[pc] = rest
-            pc += 1
+            bv[row, count] = sv[k] & ((1 << rest) - 1)
+            bl[row, count] = rest
+            count += 1
             need = 0
             k += 1
     header <<= need
     while k < sc:
-        pv[pc] = sv[k]
-        pl[pc] = sl[k]
-        pc += 1
+        bv[row, count] = sv[k]
+        bl[row, count] = sl[k]
+        count += 1
         k += 1
-    return header, pc
+    return header, count
 
 
 @njit(cache=True, nogil=True)
@@ -616,22 +618,24 @@ def _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, pus
           p_tok, pcomp, p_tag, p_len, p_n,
           n_tok, n_fields, n_tag, n_len, n_n, n_abs,
           c_tok, c_comp, c_tag, c_len, c_n, ncomp):
-    """Lay out every command with header forwarding (section 2); returns the bit count."""
+    """Lay out every command with header forwarding (section 2): each command's header
+    goes out before the previous command's body, so two body buffers alternate (rows of
+    bv/bl: `cur` pending, 1 - cur being filled; rows, not two arrays swapped, since
+    numba reference-counts every array assignment).  Returns the bit count."""
     pos = 0
-    pv = np.zeros(16, np.int64)
-    pl = np.zeros(16, np.int64)
-    pv[0] = 0
-    pl[0] = 5                  # body of the implicit first V_NO_OP: count 0
+    bv = np.zeros((2, 16), np.int64)
+    bl = np.zeros((2, 16), np.int64)
+    cur = 0
+    bv[0, 0] = 0
+    bl[0, 0] = 5               # body of the implicit first V_NO_OP: count 0
     pc = 1
-    qv = np.zeros(16, np.int64)      # the other body buffer (double buffering)
-    ql = np.zeros(16, np.int64)
     sv = np.zeros(8, np.int64)
     sl = np.zeros(8, np.int64)
     for r in range(prefix.shape[0]):
         pos = _put(buf, pos, prefix[r, 0], prefix[r, 1])
-        pos = _flush(buf, pos, pv, pl, pc)
-        pv[0] = prefix[r, 2]
-        pl[0] = prefix[r, 3]
+        pos = _flush(buf, pos, bv, bl, cur, pc)
+        bv[cur, 0] = prefix[r, 2]
+        bl[cur, 0] = prefix[r, 3]
         pc = 1
     j = 0
     nxt = 0
@@ -639,38 +643,35 @@ def _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, pus
         while nxt < mid_at.shape[0] and mid_at[nxt] == i:     # a table re-chosen here
             for r in range(mid_off[nxt], mid_off[nxt + 1]):
                 pos = _put(buf, pos, mid_pieces[r, 0], mid_pieces[r, 1])
-                pos = _flush(buf, pos, pv, pl, pc)
-                pv[0] = mid_pieces[r, 2]
-                pl[0] = mid_pieces[r, 3]
+                pos = _flush(buf, pos, bv, bl, cur, pc)
+                bv[cur, 0] = mid_pieces[r, 2]
+                bl[cur, 0] = mid_pieces[r, 3]
                 pc = 1
             nxt += 1
         if is_ref[i]:
             pos = _put(buf, pos, (1 << 5) | (ref_index[i] << 1) | (code[i] >> 1), 8)
-            pos = _flush(buf, pos, pv, pl, pc)
-            pv[0] = code[i] & 1
-            pl[0] = 1
+            pos = _flush(buf, pos, bv, bl, cur, pc)
+            bv[cur, 0] = code[i] & 1
+            bl[cur, 0] = 1
             pc = 1
             continue
         # VERTEX: header 01 S[0..5], body rep mbp S[6..]
         t = p_tok[j]
         n = p_n[t]
-        sc = 0
-        sv[sc] = p_tag[t]
-        sl[sc] = p_len[t]
-        sc += 1
+        sv[0] = p_tag[t]
+        sl[0] = p_len[t]
         for c in range(3):
-            sv[sc] = pcomp[j, c] & ((1 << n) - 1)
-            sl[sc] = n
-            sc += 1
-        npv, npl = qv, ql
-        npv[0] = code[i]
-        npl[0] = 2
-        npv[1] = 1 if push[i] else 0
-        npl[1] = 1
-        h, npc = _subcommand(sv, sl, sc, npv, npl, 2)
+            sv[1 + c] = pcomp[j, c] & ((1 << n) - 1)
+            sl[1 + c] = n
+        new = 1 - cur
+        bv[new, 0] = code[i]
+        bl[new, 0] = 2
+        bv[new, 1] = 1 if push[i] else 0
+        bl[new, 1] = 1
+        h, npc = _subcommand(sv, sl, 4, bv, bl, new, 2)
         pos = _put(buf, pos, (1 << 6) | h, 8)
-        pos = _flush(buf, pos, pv, pl, pc)
-        qv, ql, pv, pl, pc = pv, pl, npv, npl, npc
+        pos = _flush(buf, pos, bv, bl, cur, pc)
+        cur, pc = new, npc
         if bnv:
             t = n_tok[j]
             n = n_n[t]
@@ -689,31 +690,28 @@ def _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, pus
                 sv[sc] = n_fields[j, uv + c] & ((1 << n) - 1)
                 sl[sc] = n
                 sc += 1
-            npv, npl = qv, ql
-            h, npc = _subcommand(sv, sl, sc, npv, npl, 0)
+            new = 1 - cur
+            h, npc = _subcommand(sv, sl, sc, bv, bl, new, 0)
             pos = _put(buf, pos, h, 6)
-            pos = _flush(buf, pos, pv, pl, pc)
-            qv, ql, pv, pl, pc = pv, pl, npv, npl, npc
+            pos = _flush(buf, pos, bv, bl, cur, pc)
+            cur, pc = new, npc
         if bcv:
             t = c_tok[j]
             n = c_n[t]
-            sc = 0
-            sv[sc] = c_tag[t]
-            sl[sc] = c_len[t]
-            sc += 1
+            sv[0] = c_tag[t]
+            sl[0] = c_len[t]
             for c in range(ncomp):
-                sv[sc] = c_comp[j, c] & ((1 << n) - 1)
-                sl[sc] = n
-                sc += 1
-            npv, npl = qv, ql
-            h, npc = _subcommand(sv, sl, sc, npv, npl, 0)
+                sv[1 + c] = c_comp[j, c] & ((1 << n) - 1)
+                sl[1 + c] = n
+            new = 1 - cur
+            h, npc = _subcommand(sv, sl, 1 + ncomp, bv, bl, new, 0)
             pos = _put(buf, pos, h, 6)
-            pos = _flush(buf, pos, pv, pl, pc)
-            qv, ql, pv, pl, pc = pv, pl, npv, npl, npc
+            pos = _flush(buf, pos, bv, bl, cur, pc)
+            cur, pc = new, npc
         j += 1
     # end: V_NO_OP header + last body, then no-op padding to 64 bits (section 2)
     pos = _put(buf, pos, 1, 8)
-    pos = _flush(buf, pos, pv, pl, pc)
+    pos = _flush(buf, pos, bv, bl, cur, pc)
     if pos % 64 != 0:
         pos = _put(buf, pos, 1, 8)
         p = (64 - pos % 64) % 64
