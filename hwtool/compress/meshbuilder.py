@@ -6,24 +6,43 @@ mesh: per output vertex a replacement code (0 restart cw, 1 restart ccw,
 from the 16-entry mesh buffer (MESH_BUFFER_REFERENCE, with its index, 0 =
 newest push) and whether a sent vertex is pushed.
 
-Why it compresses: a vertex costs ~40-60 bits when sent and 9 bits when
-referenced, so the builder walks the mesh in rows ("bands") whose width fits
-the buffer (Deering 1995, section 4; Chow 1997; Hoppe 1999 "Optimization of
-mesh locality for transparent vertex caching"): a strip runs along the row
-just built, re-using its pushed vertices as it goes, and a new row is started
-next to the oldest buffered vertex that still has triangles to draw, just
-before the next push would evict it.  Strips continue through both strip
-steps (code 3) and fan steps (code 2), whichever keeps the front tight; a
-restart is taken only when the walk cannot continue or a live vertex is about
-to leave the buffer.  Two passes: the walk (with a simulated buffer that
-pushes every vertex that still has undrawn triangles), then the exact push and
-reference decisions from the known future of every vertex (push only what is
-referenced again, drop pushes that never get used).
+Why it compresses: a sent vertex costs ~40-60 bits, a reference ~9, so each
+vertex should be sent once and found in the buffer when its other triangles
+come.  The walk is Deering's band scheme (Deering 1995, section 4 and its
+figure of a mesh buffer used for rows; Chow 1997, "Optimized geometry
+compression for real-time rendering", meshifying in bands):
 
-Handles open and non-manifold meshes, several components, duplicate
-triangles and inconsistent orientation (a step is only taken when the strip
-reproduces the triangle's own orientation).  Triangles with a repeated index
-are dropped by the caller (`drop_degenerate`).
+1. Levels: per connected component, breadth-first levels from a peripheral
+   vertex (far end of a double BFS).  A band is the triangles whose lowest
+   level lies in [k*H, (k+1)*H) (`band_width` H = 14).
+2. Rows: a band is swept by rows that run across it, always from its inner
+   border outward.  A row is one generalized strip between the previous row P
+   (already in the buffer: references) and the new row Q (sent and pushed):
+   it fans around a P vertex while the next fan triangle is open, then moves to
+   the next P vertex (code 2 and 3 steps mixed as the fan requires, every
+   triangle with its own orientation).  The next row restarts at the inner end
+   of the Q just built, so a vertex waits about |Q| pushes before the next row
+   references it; a row ends at `row_limit` (14) new vertices, which keeps that
+   wait inside the 16 entries.  What a band's rows leave (they end before its
+   outer border where the band is wide) is taken by the next band's rows.
+3. New rungs: when P has nothing open (the row loop closed, a dead end, a
+   pinch, a new band), a rung -- a path of steepest level ascent from the
+   band's next open triangle at its inner border -- plays P for the first row.
+4. Buffer: the walk marks which vertices still have triangles left; pass 2
+   (`_assign_buffer`) pushes exactly those whose next use is then a reference.
+
+Every per-vertex search advances a pointer (incidence lists sorted by band),
+so the walk is linear in the number of triangles, whatever the valence.
+Non-manifold edges are treated as borders, inconsistent orientation and
+isolated or duplicate triangles end a strip (a restart), so every triangle
+comes out exactly once with its own orientation.
+
+Measured (BENCHMARKS.md): 0.548 vertex commands per triangle on
+icosphere-7, 0.60-0.61 on the scanned meshes.  On CAD meshes (long thin fans,
+few BFS levels) the band walk is poor, so there, and only on meshes of bounded
+size and valence, the older greedy walk (`meshbuilder_greedy`) is tried too
+and the cheaper sequence kept.  Triangles with a repeated index are dropped
+by the caller (`drop_degenerate`).
 """
 
 from __future__ import annotations
@@ -34,6 +53,24 @@ from numba import njit
 BUFFER_SIZE = 16
 """Mesh buffer entries (spec 12.4)."""
 
+# Pass 2 pushes a vertex only when its next use is at most PUSH_REACH output vertices
+# later: a push that waits longer rarely survives 16 newer pushes, and while it waits it
+# pushes out vertices needed sooner.
+PUSH_REACH = 55
+# The greedy walk is tried when the band walk sends more than GREEDY_TRY vertices per
+# triangle (scanned and sphere meshes: 0.55-0.62, CAD meshes 0.68-0.79), on meshes of at
+# most GREEDY_MAX_TRIANGLES triangles whose vertices have at most GREEDY_MAX_VALENCE
+# triangles each (its restart search is quadratic in the valence).  The cheaper sequence
+# wins, by SEND_COST references per sent vertex.
+GREEDY_TRY = 0.64
+GREEDY_MAX_TRIANGLES = 400_000
+GREEDY_MAX_VALENCE = 64
+SEND_COST = 5
+# The fan search and the rung's ascent look at this many triangles of a vertex at most.
+MAX_FAN_SEARCH = 32
+MAX_RUNG_SCAN = 64
+_NEVER = -(1 << 40)
+
 
 def drop_degenerate(triangles: np.ndarray) -> tuple[np.ndarray, int]:
     """Triangles without a repeated vertex index, and how many were dropped."""
@@ -43,32 +80,45 @@ def drop_degenerate(triangles: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | None = None,
-               row_limit: int = 13):
-    """Generalized mesh of `triangles` (T,3) over `n_vertices` vertices.
+               row_limit: int = 14, band_width: int = 14):
+    """Generalized mesh of `triangles` (T,3) over `n_vertices` vertices (no repeated index).
 
     Returns ``(vertex, code, is_ref, ref_index, push)``, one entry per output
     vertex: the vertex index, the replacement code, whether it is a mesh
     buffer reference, the reference index (0 = newest push) and the push bit
-    of a sent vertex.  `positions` (optional) chooses where the walk starts
-    (at one end of the longest axis), which makes the rows sweep the mesh.
-    `row_limit` is the most pushes a row makes before the next row starts
-    (measured with PUSH_REACH: 13 sends 0.1-3 % fewer vertices than 12 on 8
-    of the 9 benchmark meshes, bunny +0.1 %; 14 is worse everywhere).
+    of a sent vertex.  `band_width` is the band height in BFS levels and
+    `row_limit` the most new vertices a row sends (measured on the benchmark
+    meshes: 14/14 beats 12/13, 13/13, 16/13 and 12/14 on bunny, horse and
+    icosphere-7).  `positions` (optional) only orders the greedy walk's starts
+    (one end of the longest axis), when that walk is tried.
     """
     tris = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
-    if tris.shape[0] == 0:
+    T = tris.shape[0]
+    if T == 0:
         z = np.zeros(0, np.int32)
         return z, z.copy(), np.zeros(0, np.bool_), z.copy(), np.zeros(0, np.bool_)
-    if positions is not None and len(positions) == n_vertices:
-        p = np.asarray(positions, dtype=np.float64)
-        axis = int(np.argmax(p.max(axis=0) - p.min(axis=0)))
-        key = p[tris, axis].min(axis=1)
-        order = np.argsort(key, kind="stable").astype(np.int32)
-    else:
-        order = np.arange(tris.shape[0], dtype=np.int32)
-    vertex, code = _walk(tris, np.int32(n_vertices), order, np.int64(row_limit))
-    is_ref, ref_index, push = _assign_buffer(vertex, np.int32(n_vertices))
+    n = np.int32(n_vertices)
+    vertex, code, want_push = _band_walk(tris, np.int64(n_vertices), np.int64(band_width), np.int64(row_limit))
+    is_ref, ref_index, push = _assign_buffer(vertex, n, want_push)
+    sends = int((~is_ref).sum())
+    if sends > GREEDY_TRY * T and T <= GREEDY_MAX_TRIANGLES and \
+            np.bincount(tris.reshape(-1), minlength=n_vertices).max() <= GREEDY_MAX_VALENCE:
+        from .meshbuilder_greedy import greedy_walk
+        gv, gc = greedy_walk(tris, n, _greedy_order(tris, positions, n_vertices), np.int64(13))
+        g_ref, g_index, g_push = _assign_buffer(gv, n, np.ones(gv.shape[0], np.bool_))
+        g_sends = int((~g_ref).sum())
+        if SEND_COST * g_sends + int(g_ref.sum()) < SEND_COST * sends + int(is_ref.sum()):
+            return gv, gc, g_ref, g_index, g_push
     return vertex, code, is_ref, ref_index, push
+
+
+def _greedy_order(tris, positions, n_vertices):
+    """The greedy walk's start order: by lowest coordinate along the longest axis."""
+    if positions is None or len(positions) != n_vertices:
+        return np.arange(tris.shape[0], dtype=np.int32)
+    p = np.asarray(positions, dtype=np.float64)
+    axis = int(np.argmax(p.max(axis=0) - p.min(axis=0)))
+    return np.argsort(p[tris, axis].min(axis=1), kind="stable").astype(np.int32)
 
 
 def sequence_buffer(vertex: np.ndarray, n_vertices: int):
@@ -77,7 +127,7 @@ def sequence_buffer(vertex: np.ndarray, n_vertices: int):
     Returns ``(is_ref, ref_index, push)`` as `build_mesh` does.
     """
     v = np.ascontiguousarray(vertex, dtype=np.int32)
-    return _assign_buffer(v, np.int32(n_vertices))
+    return _assign_buffer(v, np.int32(n_vertices), np.ones(v.shape[0], np.bool_))
 
 
 def triangles_of(vertex: np.ndarray, code: np.ndarray) -> np.ndarray:
@@ -108,31 +158,9 @@ def triangles_of(vertex: np.ndarray, code: np.ndarray) -> np.ndarray:
     return np.array(out, dtype=np.int32).reshape(-1, 3)
 
 
-_NEVER = -(1 << 40)
-# Tuning (measured on the benchmark meshes, BENCHMARKS.md): a row that runs along an
-# earlier one ends after FRESH_RUN consecutive new vertices (it has passed the end of
-# the row it follows); the walk's buffer model pushes a vertex that has more than
-# IN_WINDOW_SLACK undrawn triangles left (fewer are usually drawn while it is still in
-# the strip window); a restart first takes a triangle with at most HOLE_OPEN open
-# neighbours whose vertices are buffered; when both a strip and a fan step are possible,
-# each is scored with AHEAD_W/10 of the best step after it (AHEAD_DEAD when that is a dead
-# end) -- 3-5 % smaller streams on the scanned and CAD meshes for 1.7x the walk time.
-FRESH_RUN = 3
-IN_WINDOW_SLACK = 1
-HOLE_OPEN = 0
-AHEAD_W = 3
-AHEAD_DEAD = 200
-_COST_REF, _COST_NEW, _COST_RESEND = 0, 1, 3
-# Pass 2 pushes a vertex only when its next use is at most PUSH_REACH output vertices
-# later: a push that waits longer rarely survives 16 newer pushes, and while it waits it
-# pushes out vertices needed sooner (measured: 45-70 all save 1-2 % of vertex commands
-# on the benchmark meshes against no limit; 35 and 110 save less).
-PUSH_REACH = 55
-
-
 @njit(cache=True, nogil=True)
-def _incidence(tris, n):
-    """CSR lists of the triangles around each vertex."""
+def _incidence(tris, n, order):
+    """CSR lists of the triangles around each vertex, each list in `order`."""
     count = np.zeros(n + 1, np.int64)
     for t in range(tris.shape[0]):
         for k in range(3):
@@ -140,8 +168,9 @@ def _incidence(tris, n):
     for v in range(n):
         count[v + 1] += count[v]
     fill = count[:-1].copy()
-    lst = np.empty(3 * tris.shape[0], np.int32)
-    for t in range(tris.shape[0]):
+    lst = np.empty(3 * tris.shape[0], np.int64)
+    for i in range(order.shape[0]):
+        t = order[i]
         for k in range(3):
             v = tris[t, k]
             lst[fill[v]] = t
@@ -168,345 +197,415 @@ def _third(tris, t, a, b):
 
 
 @njit(cache=True, nogil=True)
-def _vertex_cost(x, sent, pushed_at, npush):
-    if pushed_at[x] != _NEVER and npush - 1 - pushed_at[x] < BUFFER_SIZE:
-        return _COST_REF
-    if not sent[x]:
-        return _COST_NEW
-    return _COST_RESEND
+def _counting_order(key, nkeys, order_in):
+    """Stable counting sort of the items `order_in` by `key[item]` (0 <= key < nkeys)."""
+    count = np.zeros(nkeys + 1, np.int64)
+    for i in range(order_in.shape[0]):
+        count[key[order_in[i]] + 1] += 1
+    for k in range(nkeys):
+        count[k + 1] += count[k]
+    out = np.empty_like(order_in)
+    for i in range(order_in.shape[0]):
+        it = order_in[i]
+        k = key[it]
+        out[count[k]] = it
+        count[k] += 1
+    return out
 
 
 @njit(cache=True, nogil=True)
-def _step_weight(cost):
-    """How much the walk dislikes outputting a vertex of this cost.
+def _edge_adjacency(tris, n):
+    """Triangle across each edge: its index, -1 for a border edge, -2 when more than two share it.
 
-    A new vertex opens territory, so it ranks below everything else; re-sending an
-    expired vertex is wasteful but closes territory the walk left behind (the
-    re-send is unavoidable anyway), so it ranks above a new one.  Measured: this
-    order saves 2-4 % of the stream against "new before re-send".
+    Linear: the 3T edges are radix-sorted by (low, high) vertex with two counting sorts.
     """
-    if cost == _COST_RESEND:
-        return 100
-    if cost == _COST_NEW:
-        return 1000
-    return 0
-
-
-@njit(cache=True, nogil=True)
-def _adjacency(tris, off, lst):
-    """Triangle across each edge: its index, -1 for a border edge, -2 when several share it."""
     T = tris.shape[0]
-    adj = np.full((T, 3), -1, np.int32)
+    lo = np.empty(3 * T, np.int64)
+    hi = np.empty(3 * T, np.int64)
     for t in range(T):
         for k in range(3):
             a = tris[t, k]
             b = tris[t, (k + 1) % 3]
-            for j in range(off[a], off[a + 1]):
-                s = lst[j]
-                if s != t and (tris[s, 0] == b or tris[s, 1] == b or tris[s, 2] == b):
-                    adj[t, k] = s if adj[t, k] == -1 else -2
+            lo[3 * t + k] = min(a, b)
+            hi[3 * t + k] = max(a, b)
+    order = _counting_order(hi, n, np.arange(3 * T))
+    order = _counting_order(lo, n, order)
+    adj = np.full((T, 3), -1, np.int32)
+    i = 0
+    while i < 3 * T:
+        j = i + 1
+        while j < 3 * T and lo[order[j]] == lo[order[i]] and hi[order[j]] == hi[order[i]]:
+            j += 1
+        if j - i == 2:
+            e, f = order[i], order[i + 1]
+            adj[e // 3, e % 3] = f // 3
+            adj[f // 3, f % 3] = e // 3
+        elif j - i > 2:
+            for q in range(i, j):
+                e = order[q]
+                adj[e // 3, e % 3] = -2
+        i = j
     return adj
 
 
 @njit(cache=True, nogil=True)
-def _open_neighbours(tris, t, adj, off, lst, visited):
-    """Unvisited triangles sharing an edge with t (how much of t's surroundings is still open)."""
-    c = 0
-    for k in range(3):
-        s = adj[t, k]
-        if s >= 0:
-            if not visited[s]:
-                c += 1
-        elif s == -2:
-            a = tris[t, k]
-            b = tris[t, (k + 1) % 3]
-            for j in range(off[a], off[a + 1]):
-                s = lst[j]
-                if s != t and not visited[s]:
-                    if tris[s, 0] == b or tris[s, 1] == b or tris[s, 2] == b:
-                        c += 1
-                        break
-    return c
+def _bfs(tris, off, lst, source, level, stamp, mark, queue):
+    """Breadth-first levels from `source` over the vertices joined by triangles.
+
+    Fills `queue` with the vertices reached, in level order; returns how many.
+    """
+    stamp[source] = mark
+    level[source] = 0
+    queue[0] = source
+    head = 0
+    tail = 1
+    while head < tail:
+        v = queue[head]
+        head += 1
+        for j in range(off[v], off[v + 1]):
+            t = lst[j]
+            for k in range(3):
+                w = tris[t, k]
+                if stamp[w] != mark:
+                    stamp[w] = mark
+                    level[w] = level[v] + 1
+                    queue[tail] = w
+                    tail += 1
+    return tail
 
 
 @njit(cache=True, nogil=True)
-def _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p, q, code):
-    """Score of continuing into triangle t (on edge a-n) if the strip orients it p -> q."""
-    if visited[t]:
-        return 1 << 30, -1
-    if not (tris[t, 0] == a or tris[t, 1] == a or tris[t, 2] == a):
-        return 1 << 30, -1
-    x = _third(tris, t, a, n)
-    if x < 0 or not _orientation_ok(tris, t, p, q):
-        return 1 << 30, -1
-    score = _step_weight(_vertex_cost(x, sent, pushed_at, npush))
-    score += 30 * _open_neighbours(tris, t, adj, off, lst, visited)
-    if code == 2:
-        score += 1
-    return score, x
+def _band_keys(tris, n, off, lst, band_width):
+    """Per triangle the key (component, band, level) the walk visits it by, and per vertex its level.
 
-
-@njit(cache=True, nogil=True)
-def _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur):
-    """The best continuation of window (o, m, n) = triangle `cur`: (score, triangle, third vertex, code)."""
-    best_score = 1 << 30
-    best_t = -1
-    best_x = -1
-    best_code = 3
-    for code in (3, 2):
-        a = m if code == 3 else o
-        # orientation the strip would give the next triangle (compressed-geometry.md 10)
-        if code == 3:
-            p, q = (m, n) if not ccw else (n, m)
-        else:
-            p, q = (o, n) if ccw else (n, o)
-        across = -2
-        for k in range(3):
-            e0 = tris[cur, k]
-            e1 = tris[cur, (k + 1) % 3]
-            if (e0 == a and e1 == n) or (e0 == n and e1 == a):
-                across = adj[cur, k]
-        if across >= 0:
-            score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, across, a, n, p, q, code)
-            if x >= 0 and score < best_score:
-                best_score, best_t, best_x, best_code = score, across, x, code
-        elif across == -2:          # several triangles on this edge: look at all of them
-            for j in range(off[n], off[n + 1]):
-                t = lst[j]
-                score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p, q, code)
-                if x >= 0 and score < best_score:
-                    best_score, best_t, best_x, best_code = score, t, x, code
-    return best_score, best_t, best_x, best_code
-
-
-@njit(cache=True, nogil=True)
-def _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, only):
-    """`_best_step` restricted to one replacement code."""
-    best_score = 1 << 30
-    best_t = -1
-    best_x = -1
-    best_code = 3
-    for code in (3, 2):
-        if code != only:
-            continue
-        a = m if code == 3 else o
-        # orientation the strip would give the next triangle (compressed-geometry.md 10)
-        if code == 3:
-            p, q = (m, n) if not ccw else (n, m)
-        else:
-            p, q = (o, n) if ccw else (n, o)
-        across = -2
-        for k in range(3):
-            e0 = tris[cur, k]
-            e1 = tris[cur, (k + 1) % 3]
-            if (e0 == a and e1 == n) or (e0 == n and e1 == a):
-                across = adj[cur, k]
-        if across >= 0:
-            score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, across, a, n, p, q, code)
-            if x >= 0 and score < best_score:
-                best_score, best_t, best_x, best_code = score, across, x, code
-        elif across == -2:          # several triangles on this edge: look at all of them
-            for j in range(off[n], off[n + 1]):
-                t = lst[j]
-                score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p, q, code)
-                if x >= 0 and score < best_score:
-                    best_score, best_t, best_x, best_code = score, t, x, code
-    return best_score, best_t, best_x, best_code
-
-
-@njit(cache=True, nogil=True)
-def _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur):
-    """`_best_step` with one step of lookahead when both strip and fan steps are possible."""
-    s3, t3, x3, _ = _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, 3)
-    s2, t2, x2, _ = _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, 2)
-    if t3 < 0 or t2 < 0:
-        return (s3, t3, x3, 3) if t2 < 0 else (s2, t2, x2, 2)
-    visited[t3] = True
-    a3, b3, c3, d3 = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, m, n, x3, not ccw, t3)
-    visited[t3] = False
-    visited[t2] = True
-    a2, b2, c2, d2 = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, n, x2, ccw, t2)
-    visited[t2] = False
-    total3 = s3 + AHEAD_W * (a3 if b3 >= 0 else AHEAD_DEAD) // 10
-    total2 = s2 + AHEAD_W * (a2 if b2 >= 0 else AHEAD_DEAD) // 10
-    return (s3, t3, x3, 3) if total3 <= total2 else (s2, t2, x2, 2)
-
-
-@njit(cache=True, nogil=True)
-def _walk(tris, n, order, row_limit):
-    """Pass 1: the generalized strip sequence (vertex, replacement code)."""
+    Per connected component: BFS from any vertex, then again from the last vertex it
+    reached (a peripheral vertex), whose levels the bands are cut from.
+    """
     T = tris.shape[0]
-    off, lst = _incidence(tris, n)
-    adj = _adjacency(tris, off, lst)
-    visited = np.zeros(T, np.bool_)
-    vleft = np.zeros(n, np.int64)
+    level = np.zeros(n, np.int64)
+    stamp = np.zeros(n, np.int64)
+    comp_base = np.zeros(n, np.int64)
+    queue = np.empty(n, np.int64)
+    base = 0
+    mark = 0
     for v in range(n):
-        vleft[v] = off[v + 1] - off[v]
-    sent = np.zeros(n, np.bool_)
-    pushed_at = np.full(n, _NEVER, np.int64)
-    ring = np.full(BUFFER_SIZE, -1, np.int64)
-    npush = 0
+        if stamp[v] != 0 or off[v + 1] == off[v]:
+            continue
+        mark += 1
+        count = _bfs(tris, off, lst, v, level, stamp, mark, queue)
+        mark += 1
+        count = _bfs(tris, off, lst, queue[count - 1], level, stamp, mark, queue)
+        top = level[queue[count - 1]]
+        for i in range(count):
+            comp_base[queue[i]] = base
+        base += top + 1
+    key = np.empty(T, np.int64)
+    for t in range(T):
+        m = min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]])
+        key[t] = comp_base[tris[t, 0]] + m
+    # the band of a triangle: its component's base plus (its lowest level // band_width)
+    band = np.empty(T, np.int64)
+    for t in range(T):
+        m = min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]])
+        band[t] = comp_base[tris[t, 0]] + m // band_width
+    return key, band, base, level
+
+
+@njit(cache=True, nogil=True)
+def _edge_slot(tris, t, a, b):
+    for k in range(3):
+        e0 = tris[t, k]
+        e1 = tris[t, (k + 1) % 3]
+        if (e0 == a and e1 == b) or (e0 == b and e1 == a):
+            return k
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def _first_open(v, vptr, off, lst, done, band, cur_band):
+    """The first undone triangle of v in the current band, or -1 (amortized O(1): lists are in band order)."""
+    j = vptr[v]
+    end = off[v + 1]
+    while j < end and done[lst[j]]:
+        j += 1
+    vptr[v] = j
+    if j < end and band[lst[j]] <= cur_band:
+        return lst[j]
+    return -1
+
+
+@njit(cache=True, nogil=True)
+def _ahead(tris, t, rowid, pidx, cur_row, pscan):
+    """Whether triangle t touches the previous row at or beyond the scan position (rows never turn back)."""
+    for k in range(3):
+        u = tris[t, k]
+        if rowid[u] == cur_row - 1 and pidx[u] >= pscan:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _band_walk(tris, n, band_width, row_cap):
+    """Pass 1: the generalized strip sequence (vertex, replacement code), band by band, row by row."""
+    T = tris.shape[0]
+    off0, lst0 = _incidence(tris, n, np.arange(T))
+    key, band, nkeys, level = _band_keys(tris, n, off0, lst0, band_width)
+    inner = np.empty(T, np.bool_)
+    for t in range(T):
+        inner[t] = min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]]) % band_width == 0
+    order = _counting_order(key, nkeys, np.arange(T))
+    off, lst = _incidence(tris, n, order)
+    adj = _edge_adjacency(tris, n)
+    vptr = off[:-1].copy()
+    vleft = off[1:] - off[:-1]
+    want_push = np.zeros(3 * T, np.bool_)
+    done = np.zeros(T, np.bool_)
+    rowid = np.full(n, _NEVER, np.int64)
+    pidx = np.zeros(n, np.int64)
+    rowlist = np.empty(3 * T + n, np.int64)
+    nrow = 0
     out_v = np.empty(3 * T, np.int32)
     out_c = np.empty(3 * T, np.int32)
     nout = 0
-    stack = np.empty(3 * T, np.int32)
-    nstack = 0
-    gptr = 0
+    cur_row = 2
+    p_band = -1
+    row_new = 0
+    p_start = 0
+    p_end = 0
+    pscan = 0
+    q_start = 0
+    tptr = 0
+    lptr = 0
+    cur_band = band[order[0]]
     remaining = T
-    o = m = nn = -1
-    ccw = True
-    have = False
-    cur = -1
-    row_pushes = 0
-    row_refs = 0
-    fresh_run = 0
-    row_start = 0
     while remaining > 0:
-        take = False
-        t = -1
-        x = -1
-        code = 3
-        if have:
-            score, t, x, code = _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, nn, ccw, cur)
-            if t >= 0:
-                take = True
-                needs_push = _vertex_cost(x, sent, pushed_at, npush) != _COST_REF and vleft[x] > 1
-                if needs_push and row_pushes >= row_limit:
-                    take = False      # the row is as wide as the buffer allows: start the next one
-                if needs_push and row_refs > 0 and fresh_run >= FRESH_RUN:
-                    take = False      # past the end of the row it runs along: start the next one
-        if take:
-            visited[t] = True
-            cur = t
-            remaining -= 1
+        # ---- choose where the next strip starts: the next P vertex with open triangles,
+        # else the Q just built becomes P, else a new rung at the band's next open triangle
+        start_v = -1
+        start_t = -1
+        while start_v < 0:
+            # the band: the first one with open triangles of its own; open triangles of
+            # the band before it may still be taken by its rows (band[s] <= cur_band)
+            while tptr < T and (done[order[tptr]] or band[order[tptr]] < cur_band):
+                tptr += 1
+            if tptr < T and band[order[tptr]] == cur_band and not inner[order[tptr]]:
+                # no open triangle of this band at its inner border: what is left of it
+                # (above where its rows ended) goes to the next band's rows
+                while tptr < T and band[order[tptr]] == cur_band:
+                    tptr += 1
+                continue
+            if tptr == T:
+                cur_band = 1 << 60
+            elif band[order[tptr]] > cur_band:
+                cur_band = band[order[tptr]]
+            if p_band != cur_band:
+                pscan = p_end       # a band starts with a rung of its own
+                q_start = nrow
+            if row_new >= row_cap:
+                pscan = p_end       # the row is as long as the buffer allows
+            while pscan < p_end:
+                v = rowlist[pscan]
+                t = _first_open(v, vptr, off, lst, done, band, cur_band)
+                if t >= 0:
+                    start_v = v
+                    start_t = t
+                    break
+                pscan += 1
+            if start_v >= 0:
+                break
+            if nrow > q_start:          # the row just built becomes P
+                p_start = q_start
+                p_end = nrow
+                pscan = p_start
+                q_start = nrow
+                p_band = cur_band
+                cur_row += 1
+                row_new = 0
+                # was any of it still open?  (checked by the scan above on the next pass)
+                found = False
+                for i in range(p_start, p_end):
+                    if _first_open(rowlist[i], vptr, off, lst, done, band, cur_band) >= 0:
+                        found = True
+                        break
+                if found:
+                    continue
+            # a new rung: steepest ascent of level from the lowest vertex of the next open triangle
+            while lptr < T and done[order[lptr]]:
+                lptr += 1
+            if band[order[lptr]] < cur_band - 1:
+                t0 = order[lptr]            # left over by a band no row will pass again
+            else:
+                t0 = order[tptr]
+            r = tris[t0, 0]
+            for k in range(1, 3):
+                if level[tris[t0, k]] < level[r]:
+                    r = tris[t0, k]
+            outer_level = (level[r] // band_width + 1) * band_width
+            cur_row += 2
+            row_new = 0
+            p_start = nrow
+            p_band = cur_band
+            while True:
+                rowid[r] = cur_row - 1
+                pidx[r] = nrow
+                rowlist[nrow] = r
+                nrow += 1
+                if level[r] >= outer_level:
+                    break
+                nxt = -1
+                j = vptr[r]
+                scanned = 0
+                while j < off[r + 1] and scanned < MAX_RUNG_SCAN and nxt < 0:
+                    s = lst[j]
+                    j += 1
+                    scanned += 1
+                    if done[s]:
+                        continue
+                    if band[s] > cur_band:
+                        break
+                    for k in range(3):
+                        w = tris[s, k]
+                        if level[w] == level[r] + 1 and rowid[w] != cur_row - 1:
+                            nxt = w
+                if nxt < 0:
+                    break
+                r = nxt
+            p_end = nrow
+            pscan = p_start
+            q_start = nrow
+        # ---- the inner end of start_v's open fan: walk around it while the next triangle is open
+        p = start_v
+        best_key = 1 << 62
+        t = start_t
+        y = -1
+        z = -1
+        for d in range(2):
+            et = start_t
+            w1 = -1
+            w2 = -1
             for k in range(3):
-                vleft[tris[t, k]] -= 1
-            if code == 3:
-                o, m, nn = m, nn, x
+                w = tris[et, k]
+                if w != p:
+                    if w1 < 0:
+                        w1 = w
+                    else:
+                        w2 = w
+            ey, ez = (w1, w2) if d == 0 else (w2, w1)
+            for _ in range(MAX_FAN_SEARCH):
+                s = adj[et, _edge_slot(tris, et, p, ey)]
+                if s < 0 or done[s] or band[s] > cur_band or s == start_t:
+                    break
+                w = _third(tris, s, p, ey)
+                et = s
+                ez = ey
+                ey = w
+            outer = rowid[ey] == cur_row - 1 and pidx[ey] > pidx[p]
+            k2 = (1 << 40) if outer else level[ey]
+            if k2 < best_key:
+                best_key = k2
+                t = et
+                y = ey
+                z = ez
+        # ---- restart with (a, b, c): a is left behind, the strip leaves through edge (b, c);
+        # first choice a = y (fan on around p), else whichever edge leads on
+        a, b, c = y, z, p
+        for choice in range(3):
+            ca = y if choice == 0 else (z if choice == 1 else p)
+            cb = z if ca != z else y
+            cc = p if ca != p else y
+            s = adj[t, _edge_slot(tris, t, cb, cc)]
+            if s < 0 or s == t or done[s] or band[s] > cur_band:
+                continue
+            if not _ahead(tris, s, rowid, pidx, cur_row, pscan):
+                continue
+            x = _third(tris, s, cb, cc)
+            if rowid[x] != cur_row - 1 and rowid[x] != cur_row and row_new >= row_cap:
+                continue
+            a, b, c = ca, cb, cc
+            break
+        kk = 0
+        for k in range(3):
+            if tris[t, k] == a:
+                kk = k
+        ccw = tris[t, (kk + 1) % 3] == b
+        done[t] = True
+        remaining -= 1
+        for i in range(3):
+            vleft[tris[t, i]] -= 1
+        for i in range(3):
+            v = (a, b, c)[i]
+            out_v[nout] = v
+            out_c[nout] = (1 if ccw else 0) if i == 0 else 3
+            want_push[nout] = vleft[v] > 0
+            nout += 1
+            if rowid[v] != cur_row - 1 and rowid[v] != cur_row:
+                rowid[v] = cur_row
+                row_new += 1
+                pidx[v] = nrow
+                rowlist[nrow] = v
+                nrow += 1
+        o, m, nn = a, b, c
+        cur = t
+        # ---- the strip: fan around the P vertex of the rung edge, move on when its fan ends
+        while True:
+            best_t = -1
+            best_x = -1
+            best_code = 0
+            n_is_p = rowid[nn] == cur_row - 1
+            for attempt in range(2):
+                # preferred first: toward the vertex of the other class (m on a tie)
+                m_other = (rowid[m] == cur_row - 1) != n_is_p
+                o_other = (rowid[o] == cur_row - 1) != n_is_p
+                first = 3 if (m_other or not o_other) else 2
+                code = first if attempt == 0 else 5 - first
+                w = m if code == 3 else o
+                s = adj[cur, _edge_slot(tris, cur, w, nn)]
+                if s < 0 or done[s] or band[s] > cur_band:
+                    continue
+                if code == 3:
+                    pa, pb = (m, nn) if not ccw else (nn, m)
+                else:
+                    pa, pb = (o, nn) if ccw else (nn, o)
+                if not _orientation_ok(tris, s, pa, pb):
+                    continue
+                x = _third(tris, s, w, nn)
+                if not _ahead(tris, s, rowid, pidx, cur_row, pscan):
+                    continue
+                if rowid[x] != cur_row - 1 and rowid[x] != cur_row:
+                    if row_new >= row_cap:
+                        continue
+                best_t = s
+                best_x = x
+                best_code = code
+                break
+            if best_t < 0:
+                break
+            done[best_t] = True
+            remaining -= 1
+            for i in range(3):
+                vleft[tris[best_t, i]] -= 1
+            if best_code == 3:
+                o, m, nn = m, nn, best_x
                 ccw = not ccw
             else:
-                m, nn = nn, x
-            out_v[nout] = x
-            out_c[nout] = code
+                m, nn = nn, best_x
+            cur = best_t
+            for k in range(3):
+                w = tris[best_t, k]
+                if rowid[w] == cur_row - 1 and pidx[w] > pscan:
+                    pscan = pidx[w]
+            out_v[nout] = best_x
+            out_c[nout] = best_code
+            want_push[nout] = vleft[best_x] > 0
             nout += 1
-            if _vertex_cost(x, sent, pushed_at, npush) == _COST_REF:
-                row_refs += 1
-                fresh_run = 0
-            else:
-                fresh_run += 1
-                sent[x] = True
-                if vleft[x] > IN_WINDOW_SLACK:     # likely still needed once it leaves the window
-                    pushed_at[x] = npush
-                    ring[npush % BUFFER_SIZE] = x
-                    npush += 1
-                    row_pushes += 1
-            stack[nstack] = x
-            nstack += 1
-            continue
-        # restart: first a triangle the walk has closed in (no open neighbour) while its
-        # vertices are still buffered -- later it would cost re-sends
-        seed_t = -1
-        seed_v = -1
-        for age in range(BUFFER_SIZE - 1, -1, -1):
-            p = npush - 1 - age
-            if p < 0 or seed_t >= 0:
-                continue
-            v = ring[p % BUFFER_SIZE]
-            if v < 0 or pushed_at[v] != p or vleft[v] == 0:
-                continue
-            for j in range(off[v], off[v + 1]):
-                s = lst[j]
-                if visited[s] or _open_neighbours(tris, s, adj, off, lst, visited) > HOLE_OPEN:
-                    continue
-                waste = 0
-                for k in range(3):
-                    waste += _step_weight(_vertex_cost(tris[s, k], sent, pushed_at, npush))
-                if waste < 100:
-                    seed_t = s
-                    seed_v = v
-                    break
-        # else next to the oldest buffered vertex that still has triangles to draw
-        for p in range(max(row_start, npush - BUFFER_SIZE), npush):
-            v = ring[p % BUFFER_SIZE]
-            if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
-                seed_v = v
-                break
-        for age in range(BUFFER_SIZE - 1, -1, -1):
-            if seed_v >= 0:
-                break
-            p = npush - 1 - age
-            if p < 0:
-                continue
-            v = ring[p % BUFFER_SIZE]
-            if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
-                seed_v = v
-                break
-        while seed_v < 0 and nstack > 0:
-            nstack -= 1
-            if vleft[stack[nstack]] > 0:
-                seed_v = stack[nstack]
-        if seed_t >= 0:
-            pass
-        elif seed_v >= 0:
-            best = 1 << 30
-            for j in range(off[seed_v], off[seed_v + 1]):
-                s = lst[j]
-                if visited[s]:
-                    continue
-                c = 0
-                for k in range(3):
-                    c += _step_weight(_vertex_cost(tris[s, k], sent, pushed_at, npush))
-                c += 10 * _open_neighbours(tris, s, adj, off, lst, visited)
-                if c < best:
-                    best, seed_t = c, s
-        else:
-            while visited[order[gptr]]:
-                gptr += 1
-            seed_t = order[gptr]
-        # the rotation and direction that continue best
-        best = 1 << 30
-        bo = bm = bn = -1
-        bccw = True
-        for k in range(3):
-            for flip in range(2):
-                if flip == 0:
-                    a, b, c = tris[seed_t, k], tris[seed_t, (k + 1) % 3], tris[seed_t, (k + 2) % 3]
-                    cw = True
-                else:
-                    a, b, c = tris[seed_t, (k + 1) % 3], tris[seed_t, k], tris[seed_t, (k + 2) % 3]
-                    cw = False
-                visited[seed_t] = True
-                sc, st, sx, scode = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, a, b, c, cw, seed_t)
-                visited[seed_t] = False
-                if st < 0:
-                    sc = 1 << 20
-                if sc < best:
-                    best, bo, bm, bn, bccw = sc, a, b, c, cw
-        visited[seed_t] = True
-        remaining -= 1
-        for k in range(3):
-            vleft[tris[seed_t, k]] -= 1
-        o, m, nn, ccw = bo, bm, bn, bccw
-        cur = seed_t
-        have = True
-        row_pushes = 0
-        row_refs = 0
-        fresh_run = 0
-        row_start = npush
-        for k in range(3):
-            v = (o, m, nn)[k]
-            out_v[nout] = v
-            out_c[nout] = (1 if ccw else 0) if k == 0 else 3
-            nout += 1
-            if _vertex_cost(v, sent, pushed_at, npush) != _COST_REF:
-                sent[v] = True
-                if vleft[v] > min(k, IN_WINDOW_SLACK):
-                    pushed_at[v] = npush
-                    ring[npush % BUFFER_SIZE] = v
-                    npush += 1
-            stack[nstack] = v
-            nstack += 1
-    return out_v[:nout].copy(), out_c[:nout].copy()
+            v = best_x
+            if rowid[v] != cur_row - 1 and rowid[v] != cur_row:
+                rowid[v] = cur_row
+                row_new += 1
+                pidx[v] = nrow
+                rowlist[nrow] = v
+                nrow += 1
+    return out_v[:nout].copy(), out_c[:nout].copy(), want_push[:nout].copy()
 
 
 @njit(cache=True, nogil=True)
@@ -530,7 +629,7 @@ def _simulate(vertex, n, allow_push, is_ref, ref_index, push):
 
 
 @njit(cache=True, nogil=True)
-def _assign_buffer(vertex, n):
+def _assign_buffer(vertex, n, want_push):
     """Pass 2: push only vertices whose next use is then a buffer reference."""
     L = vertex.shape[0]
     nxt = np.full(L, -1, np.int64)
@@ -538,7 +637,7 @@ def _assign_buffer(vertex, n):
     for i in range(L - 1, -1, -1):
         nxt[i] = last[vertex[i]]
         last[vertex[i]] = i
-    allow = (nxt >= 0) & (nxt - np.arange(L) <= PUSH_REACH)
+    allow = want_push & (nxt >= 0) & (nxt - np.arange(L) <= PUSH_REACH)
     is_ref = np.zeros(L, np.bool_)
     ref_index = np.zeros(L, np.int32)
     push = np.zeros(L, np.bool_)
