@@ -394,13 +394,15 @@ def _sent_deltas(values, vertex, sent_at, shift):
         i = sent_at[j]
         v = vertex[i]
         p = vertex[i - 1] if i > 0 else -1
-        bits = 1
+        magnitude = 0          # OR of x (or ~x when negative): its bits decide the count
+        nonzero = False
         for c in range(k):
             base = values[p, c] if p >= 0 else 0
             x = (((values[v, c] - base + 32768) & 0xFFFF) - 32768) >> shift
             comp[j, c] = x
-            bits = max(bits, huffman.signed_bit_count(x))
-        need[j] = bits
+            magnitude |= ~x if x < 0 else x
+            nonzero |= x != 0
+        need[j] = huffman.unsigned_bit_count(magnitude) + 1 if nonzero else 1
     return comp, need
 
 
@@ -424,9 +426,8 @@ def _normal_fields(sextant, octant, u, v, vertex, sent_at, shift):
         fields[j, 3] = v[x] >> shift
         fields[j, 4] = du >> shift
         fields[j, 5] = dv >> shift
-        need_rel[j] = max(huffman.signed_bit_count(du >> shift),
-                          huffman.signed_bit_count(dv >> shift)) if ok else -1
-        need_abs[j] = max(huffman.unsigned_bit_count(u[x] >> shift), huffman.unsigned_bit_count(v[x] >> shift))
+        need_rel[j] = huffman.signed_bit_count2(du >> shift, dv >> shift) if ok else -1
+        need_abs[j] = huffman.unsigned_bit_count((u[x] >> shift) | (v[x] >> shift))
     return fields, need_rel, need_abs
 
 

@@ -76,15 +76,33 @@ def canonical_tags(lengths: list[int]) -> list[int]:
     return tags
 
 
-def _group(need_rel, need_abs):
-    """Elements grouped by (need_rel, need_abs): (groups (G,2), group index per element)."""
-    key = (need_rel + 1) * 128 + (need_abs + 1)
-    hist = np.bincount(key)
-    present = np.nonzero(hist)[0]
-    groups = np.stack([present // 128 - 1, present % 128 - 1], axis=1)
-    lookup = np.zeros(hist.shape[0], dtype=np.int64)
-    lookup[present] = np.arange(present.shape[0])
-    return groups, lookup[key]
+@njit(cache=True, nogil=True)
+def _group(need_rel, need_abs, bounds):
+    """Elements grouped by (need_rel, need_abs) (both -1..126), groups in key order:
+    (groups (G, 2), group index per element, per-block group counts (B, G)) for the
+    blocks between consecutive `bounds`."""
+    count = np.zeros(128 * 128, np.int64)
+    for i in range(need_rel.shape[0]):
+        count[(need_rel[i] + 1) * 128 + need_abs[i] + 1] += 1
+    lookup = np.full(128 * 128, -1, np.int64)
+    G = 0
+    for key in range(128 * 128):
+        if count[key] > 0:
+            lookup[key] = G
+            G += 1
+    groups = np.empty((G, 2), np.int64)
+    for key in range(128 * 128):
+        if lookup[key] >= 0:
+            groups[lookup[key], 0] = key // 128 - 1
+            groups[lookup[key], 1] = key % 128 - 1
+    inverse = np.empty(need_rel.shape[0], np.int64)
+    hist = np.zeros((bounds.shape[0] - 1, G), np.int64)
+    for b in range(bounds.shape[0] - 1):
+        for i in range(bounds[b], bounds[b + 1]):
+            g = lookup[(need_rel[i] + 1) * 128 + need_abs[i] + 1]
+            inverse[i] = g
+            hist[b, g] += 1
+    return groups, inverse, hist
 
 
 class _Search:
@@ -166,14 +184,12 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     need_abs = np.asarray(need_abs, dtype=np.int64)
     if need_rel.size == 0:
         return [], np.zeros(0, dtype=np.int64)
-    groups, inverse = _group(need_rel, need_abs)
-    search = _Search(groups, k, shift, extra_abs_bits)
     bounds = [int(s) for s in starts if 0 <= s < need_rel.size] or [0]
     bounds = sorted(set(bounds) | {0}) + [need_rel.size]
-    n_blocks, n_groups = len(bounds) - 1, len(groups)
-    block_of = np.repeat(np.arange(n_blocks), np.diff(bounds))
-    hist = np.bincount(block_of * n_groups + inverse,
-                       minlength=n_blocks * n_groups).reshape(n_blocks, n_groups)
+    n_blocks = len(bounds) - 1
+    groups, inverse, hist = _group(np.ascontiguousarray(need_rel), np.ascontiguousarray(need_abs),
+                                   np.array(bounds, dtype=np.int64))
+    search = _Search(groups, k, shift, extra_abs_bits)
     segment_blocks = [[0]]
     _, current, _ = search.optimize(hist[0])
     for b in range(1, n_blocks):
@@ -555,12 +571,13 @@ def _bit_counts(rows, signed):
 
 @njit(cache=True, nogil=True)
 def unsigned_bit_count(x):
-    """Bits of a non-negative integer (0 for 0)."""
+    """Bits of a non-negative integer (0 for 0), by halving (six steps)."""
     bits = 0
-    while x > 0:
-        x >>= 1
-        bits += 1
-    return bits
+    for half in (32, 16, 8, 4, 2, 1):
+        if x >> half:
+            x >>= half
+            bits += half
+    return bits + x
 
 
 @njit(cache=True, nogil=True)
@@ -569,3 +586,12 @@ def signed_bit_count(x):
     if x == 0:
         return 0
     return unsigned_bit_count(~x if x < 0 else x) + 1
+
+
+@njit(cache=True, nogil=True)
+def signed_bit_count2(a, b):
+    """max(signed_bit_count(a), signed_bit_count(b)) with one count: the bits of the
+    larger magnitude decide, so OR the magnitudes (x, or ~x when negative)."""
+    if a == 0 and b == 0:
+        return 0
+    return unsigned_bit_count((~a if a < 0 else a) | (~b if b < 0 else b)) + 1
