@@ -93,4 +93,4 @@ def _eligible(node: ExportNode, parent: ExportNode) -> bool:
         return False
     if isinstance(node.source, Instance) and node.name in ("", node.mesh_name):
         return True     # a HoloWeb Instance that is only a use of its Prototype
-    return bool(parent.name) and re.fullmatch(re.escape(parent.name) + r"#\d+", node.name) is not None
+    return re.fullmatch(re.escape(parent.name) + r"#\d+", node.name) is not None

@@ -115,3 +115,48 @@ def test_hwb_bytes_unchanged_by_export():
     before = to_bytes(scene)
     gltf.build(scene, Diagnostics(echo=False))
     assert to_bytes(scene) == before
+
+
+def test_an_instanced_gltf_node_comes_back_instanced(tmp_path):
+    """A hand-written glTF (unnamed node, one triangle, EXT_mesh_gpu_instancing with TRS) -> .hwb -> glTF."""
+    import json
+    import struct
+
+    positions = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "<f4")
+    rng = np.random.default_rng(5)
+    t = rng.uniform(-3, 3, (5, 3)).astype("<f4")
+    q = rng.normal(size=(5, 4))
+    r = (q / np.linalg.norm(q, axis=1, keepdims=True)).astype("<f4")
+    s = np.repeat(rng.uniform(0.5, 2, (5, 1)), 3, axis=1).astype("<f4")
+    blob = b"".join(a.tobytes() for a in (positions, t, r, s))
+    views, offset = [], 0
+    for a in (positions, t, r, s):
+        views.append({"buffer": 0, "byteOffset": offset, "byteLength": a.nbytes})
+        offset += a.nbytes
+    accessors = [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                  "min": [0, 0, 0], "max": [1, 1, 0]},
+                 {"bufferView": 1, "componentType": 5126, "count": 5, "type": "VEC3"},
+                 {"bufferView": 2, "componentType": 5126, "count": 5, "type": "VEC4"},
+                 {"bufferView": 3, "componentType": 5126, "count": 5, "type": "VEC3"}]
+    doc = {"asset": {"version": "2.0"}, "extensionsUsed": [EXT], "extensionsRequired": [EXT],
+           "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": [{"mesh": 0, "translation": [1, 2, 3],
+                      "extensions": {EXT: {"attributes": {"TRANSLATION": 1, "ROTATION": 2, "SCALE": 3}}}}],
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0}}]}],
+           "accessors": accessors, "bufferViews": views, "buffers": [{"byteLength": len(blob)}]}
+    text = json.dumps(doc).encode()
+    text += b" " * (-len(text) % 4)
+    glb = struct.pack("<III", 0x46546C67, 2, 28 + len(text) + len(blob)) + struct.pack("<II", len(text), 0x4E4F534A) \
+        + text + struct.pack("<II", len(blob), 0x004E4942) + blob
+    source, hwb, out = tmp_path / "src.glb", tmp_path / "src.hwb", tmp_path / "out.glb"
+    source.write_bytes(glb)
+    convert(source, hwb, ConvertOptions(), Diagnostics(echo=False))
+    convert(hwb, out, ConvertOptions(), Diagnostics(echo=False))
+    a, b = Gltf(source), Gltf(out)
+    assert [n for n in b.json["nodes"] if EXT in n.get("extensions", {})] == [b.json["nodes"][0]]
+    assert len(b.json["nodes"]) == 1
+    pa = np.sort(np.concatenate([p for _, _, p in a.mesh_world_positions()]), axis=0)
+    pb = np.sort(np.concatenate([p for _, _, p in b.mesh_world_positions()]), axis=0)
+    assert pa.shape == pb.shape == (15, 3)
+    assert np.abs(pa - pb).max() < 1e-3
+    assert validate(out)["issues"]["numErrors"] == 0
