@@ -137,7 +137,15 @@ def needs_probe(path: Path) -> bool:
             head = f.read(len(CRATE_MAGIC))
             if head == CRATE_MAGIC:
                 return True
-            return _CRATE_REFERENCE.search(head + f.read()) is not None
+            tail = head
+            while True:  # in 1 MiB chunks, overlapping by 4 KiB (asset paths are short)
+                chunk = f.read(1 << 20)
+                if not chunk:
+                    return False
+                text = tail + chunk
+                if _CRATE_REFERENCE.search(text):
+                    return True
+                tail = text[-4096:]
     except OSError:
         return False  # the parent's own open reports it
 
