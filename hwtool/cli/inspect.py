@@ -225,7 +225,8 @@ def _inspect_one(path: Path, with_stats: bool) -> dict:
                 from ..diagnostics import Diagnostics
                 Diagnostics().warn("HW-W-INSPECT-NONFINITE",
                                    f"{path}: {info['nonfinite_placements']} Geom placement(s) are not "
-                                   "finite in float64 at t = 0 (a transform overflows); left out of the bounds")
+                                   "finite in float64 at t = 0 (a transform is infinite or overflows); left out "
+                                   "of the bounds")
         except Exception as exc:  # noqa: BLE001 - name the file, keep HwErrors as they are
             from ..errors import HwError
             if isinstance(exc, HwError):

@@ -63,3 +63,15 @@ def test_finite_scene_has_no_warning(tmp_path):
     run = _inspect("--json", _write(tmp_path, overflowing=0, finite=True))
     assert run.returncode == 0 and run.stderr == ""
     assert json.loads(run.stdout)["nonfinite_placements"] == 0
+
+
+def test_a_literal_infinite_translation(tmp_path):
+    path = _write(tmp_path, overflowing=0, finite=True)
+    text = path.read_text().replace("translation 5.0 0.0 0.0", "translation inf 0.0 0.0")
+    assert "inf 0.0 0.0" in text
+    path.write_text(text)
+    run = _inspect("--json", path)
+    assert run.returncode == 0 and "RuntimeWarning" not in run.stderr
+    assert run.stderr.count("[HW-W-INSPECT-NONFINITE]") == 1
+    doc = json.loads(run.stdout)
+    assert doc["nonfinite_placements"] == 1 and doc["bounds"] is None
