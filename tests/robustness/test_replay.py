@@ -19,7 +19,7 @@ FILES = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md") 
 # corpus files whose bug is left to its owner (see test_sweep.KNOWN); hangs and
 # crashes run only with HWTOOL_FUZZ_KNOWN=1 (a hang costs a whole time bound)
 KNOWN_FILES: dict[str, str] = {}
-KNOWN_FATAL_FILES = {"same_triangle_2000_times_encoder_cubic.obj": "meshbuilder: high-valence vertices, cubic walk"}
+KNOWN_FATAL_FILES: dict[str, str] = {}
 
 
 @pytest.mark.skipif(not FILES, reason="no fuzz corpus")

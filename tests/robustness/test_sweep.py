@@ -25,13 +25,7 @@ from .seeds import all_cases
 
 # Findings left to the owning area (reported, see the robustness report).  Hangs
 # cost a whole time bound each, so they run only with HWTOOL_FUZZ_KNOWN=1.
-KNOWN_HANGS = {
-    # 200,000/100,000 triangles over 8 vertices: meshbuilder's restart search scans
-    # every triangle of a vertex and their neighbours, O(T^3) for a high-valence
-    # vertex (2,000 copies of one triangle take ~50 s to encode)
-    r"obj:.*:face with 200000 corners": "meshbuilder: high-valence vertices make the walk cubic",
-    r"usda:.*:usda append face of 100000 corners": "meshbuilder: high-valence vertices make the walk cubic",
-}
+KNOWN_HANGS: dict[str, str] = {}
 RUN_KNOWN = os.environ.get("HWTOOL_FUZZ_KNOWN") == "1"
 CASES = {kind: [c for c in cases if RUN_KNOWN or not any(re.fullmatch(p, c.id) for p in KNOWN_HANGS)]
          for kind, cases in all_cases().items()}
