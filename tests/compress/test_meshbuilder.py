@@ -39,11 +39,20 @@ def check(tris, n):
 
 
 def test_closed_sphere_sends_each_vertex_about_once():
-    m = trimesh.creation.icosphere(4)
+    m = trimesh.creation.icosphere(5)
     vertex, code, is_ref = check(m.faces, len(m.vertices))
     sent = int((~is_ref).sum())
-    assert sent / len(m.faces) < 0.7          # Java 3D: about 1.0; the floor is 0.5
+    # band walk 0.568; the greedy walk it replaced sent 0.594 (Java 3D: about 1.0; the floor is 0.5)
+    assert sent / len(m.faces) < 0.575
     assert sent >= len(m.vertices)
+
+
+def test_scanned_mesh_vertex_commands(fixtures_dir):
+    mesh = trimesh.load(fixtures_dir / "meshes" / "bun_zipper.ply", process=False)
+    mesh.merge_vertices()
+    vertex, code, is_ref = check(mesh.faces, len(mesh.vertices))
+    # band walk 0.604; the greedy walk it replaced sent 0.661
+    assert (~is_ref).sum() / len(mesh.faces) < 0.62
 
 
 def test_grid_open_boundary():
@@ -105,3 +114,49 @@ def test_push_only_when_next_use_is_within_reach():
             far_pushes += j - i > PUSH_REACH
         nxt[int(vertex[i])] = i
     assert far_pushes == 0 and push.sum() > 0
+
+
+def test_hostile_meshes_every_triangle_once():
+    check([(0, 1, 2)] * 2000, 3)                                         # one triangle 2,000 times
+    check([(0, 1, 2), (2, 1, 0)] * 500, 3)                               # and flipped copies
+    check([(0, 1, k) for k in range(2, 300)], 300)                       # 298 triangles on one edge
+    check([(0, k, k + 1) for k in range(1, 20000)], 20001)               # a 20,000-corner fan
+    check(np.arange(3 * 500).reshape(-1, 3), 3 * 500)                    # isolated triangles
+    k = 60                                                               # a Moebius strip
+    mobius = []
+    for i in range(k):
+        a, b = 2 * i, 2 * i + 1
+        c, d = (2 * i + 2, 2 * i + 3) if i < k - 1 else (1, 0)
+        mobius += [(a, b, c), (b, d, c)]
+    check(mobius, 2 * k)
+    parts = [trimesh.creation.icosphere(2), trimesh.creation.box(), trimesh.creation.annulus(1, 2, 1)]
+    tris, offset = [], 0                                                 # several components
+    for m in parts:
+        tris.append(np.asarray(m.faces) + offset)
+        offset += len(m.vertices)
+    check(np.concatenate(tris), offset)
+
+
+def test_high_valence_stays_linear():
+    """A 200,000-corner fan and a triangle repeated 20,000 times (the robustness
+    sweep's former hangs: the greedy walk was cubic in the valence) come out whole."""
+    n = 200_000
+    fan = np.array([(0, i, i + 1) for i in range(1, n)], np.int32)
+    vertex, code, is_ref, _, _ = build_mesh(fan, n + 1)
+    assert len(triangles_of(vertex, code)) == len(fan)
+    assert (~is_ref).sum() <= 1.02 * len(fan)           # a fan sends each rim vertex once
+    same = np.array([(0, 1, 2)] * 20_000, np.int32)
+    vertex, code, is_ref, _, _ = build_mesh(same, 3)
+    assert canonical(triangles_of(vertex, code)) == canonical(same)
+
+
+def test_greedy_walk_kept_where_it_wins():
+    """A cylinder's caps are fans with few BFS levels: the band walk alone sends
+    0.68 vertices per triangle, the greedy walk 0.55, and build_mesh keeps the latter."""
+    from hwtool.compress.meshbuilder import _assign_buffer, _band_walk
+    m = trimesh.creation.cylinder(radius=1, height=5, sections=64)
+    tris = np.ascontiguousarray(m.faces, dtype=np.int32)
+    v, c, want = _band_walk(tris, np.int64(len(m.vertices)), np.int64(14), np.int64(14))
+    band_sent = int((~_assign_buffer(v, np.int32(len(m.vertices)), want)[0]).sum())
+    _, _, is_ref = check(tris, len(m.vertices))
+    assert int((~is_ref).sum()) < band_sent
