@@ -92,6 +92,7 @@ class _UsdReader:
         self.baked: list = []  # BakedFrames, times in time codes until `_retime`
         self.skinned: dict[str, list] = {}  # mesh prim path -> posed frames (`_skel_root`)
         self.skinned_roots: list = []  # `<mesh>#skinned` holders, stage-space
+        self.templates = 0  # > 0 while reading a prototype or LOD-variant subtree (`_template`)
         self.node_count = 0
         self.warned: set[str] = set()
 
@@ -235,6 +236,10 @@ class _UsdReader:
             self._once("skel", "HW-W-USD-SKEL", "skinned meshes (UsdSkel) not baked (--no-bake): "
                        "imported in their rest pose", prim)
             return
+        if self.templates:  # copies drawn per instance or level: a stage-space pose has no place there
+            self._once("skel", "HW-W-USD-SKEL", "skinned meshes inside PointInstancer prototypes or "
+                       "LOD variants are imported in their rest pose", prim)
+            return
         with _session_edit(self.stage):
             SkelPoser.apply_binding_api(prim)
             for skel_query, target in SkelPoser(self.stage).targets(prim):
@@ -376,13 +381,17 @@ class _UsdReader:
                                                 & ~Usd.PrimIsAbstract)
         holder: list = []
         stack = [(prim, holder)]
-        while stack:
-            p, out = stack.pop()
-            node = self._node(p)
-            if node is None:
-                continue
-            out.append(node)
-            stack.extend((c, node.children) for c in reversed(p.GetFilteredChildren(predicate)))
+        self.templates += 1
+        try:
+            while stack:
+                p, out = stack.pop()
+                node = self._node(p)
+                if node is None:
+                    continue
+                out.append(node)
+                stack.extend((c, node.children) for c in reversed(p.GetFilteredChildren(predicate)))
+        finally:
+            self.templates -= 1
         return holder[0] if holder else None
 
     # -- variants named like LOD ---------------------------------------------------------------
