@@ -69,6 +69,8 @@ SEND_COST = 5
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32
 MAX_RUNG_SCAN = 64
+# Edge adjacency scans incidence lists while that costs at most this many triangles per edge.
+SCAN_LIMIT = 16
 _NEVER = -(1 << 40)
 
 
@@ -214,11 +216,50 @@ def _counting_order(key, nkeys, order_in):
 
 
 @njit(cache=True, nogil=True)
-def _edge_adjacency(tris, n):
+def _edge_adjacency(tris, n, off, lst):
     """Triangle across each edge: its index, -1 for a border edge, -2 when more than two share it.
 
-    Linear: the 3T edges are radix-sorted by (low, high) vertex with two counting sorts.
+    Each edge looks through the triangles of its endpoint with fewer of them; when
+    that adds up to more than SCAN_LIMIT per edge (thousands of copies of one
+    triangle), the 3T edges are radix-sorted by (low, high) vertex instead, so
+    either way the cost is linear.
     """
+    T = tris.shape[0]
+    work = 0
+    for t in range(T):
+        for k in range(3):
+            a = tris[t, k]
+            b = tris[t, (k + 1) % 3]
+            work += min(off[a + 1] - off[a], off[b + 1] - off[b])
+    if work > SCAN_LIMIT * 3 * T:
+        return _edge_adjacency_sorted(tris, n)
+    adj = np.full((T, 3), -3, np.int32)
+    for t in range(T):
+        for k in range(3):
+            if adj[t, k] != -3:
+                continue
+            a = tris[t, k]
+            b = tris[t, (k + 1) % 3]
+            u, w = (a, b) if off[a + 1] - off[a] <= off[b + 1] - off[b] else (b, a)
+            found = -1
+            for j in range(off[u], off[u + 1]):
+                s = lst[j]
+                if s != t and (tris[s, 0] == w or tris[s, 1] == w or tris[s, 2] == w):
+                    found = s if found == -1 else -2
+            adj[t, k] = found
+            if found >= 0:
+                adj[found, _edge_slot(tris, found, a, b)] = t
+            elif found == -2:
+                for j in range(off[u], off[u + 1]):
+                    s = lst[j]
+                    if s != t and (tris[s, 0] == w or tris[s, 1] == w or tris[s, 2] == w):
+                        adj[s, _edge_slot(tris, s, a, b)] = -2
+    return adj
+
+
+@njit(cache=True, nogil=True)
+def _edge_adjacency_sorted(tris, n):
+    """`_edge_adjacency` by sorting the edges: two counting sorts, linear for any valence."""
     T = tris.shape[0]
     lo = np.empty(3 * T, np.int64)
     hi = np.empty(3 * T, np.int64)
@@ -355,7 +396,7 @@ def _band_walk(tris, n, band_width, row_cap):
         inner[t] = min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]]) % band_width == 0
     order = _counting_order(key, nkeys, np.arange(T))
     off, lst = _incidence(tris, n, order)
-    adj = _edge_adjacency(tris, n)
+    adj = _edge_adjacency(tris, n, off, lst)
     vptr = off[:-1].copy()
     vleft = off[1:] - off[:-1]
     want_push = np.zeros(3 * T, np.bool_)
