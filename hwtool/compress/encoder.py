@@ -21,9 +21,7 @@ for the encoder's throughput target.
 
 from __future__ import annotations
 
-import threading
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -31,9 +29,10 @@ from numba import njit
 
 from ..model.geometry import BufferType, CompressedGeometry, DataPresent
 from . import huffman
-from .meshbuilder import build_mesh, drop_degenerate, sequence_buffer
+from .meshbuilder import drop_degenerate, sequence_buffer
 from .normals import encode_normals, relative_delta
 from .quantize import EncodeError, quantize_colors, quantize_positions, quantize_texcoords, quantum
+from .walk_cache import WalkCache
 
 TABLE_POSITION, TABLE_COLOR, TABLE_NORMAL = 0, 1, 2
 NORMAL_ABS_EXTRA = 6   # sextant + octant bits of an absolute normal
@@ -50,158 +49,8 @@ class EncodedMesh:
     stats: dict = field(default_factory=dict)
 
 
-class _WalkCache:
-    """The generalized meshes of recent triangle sets, so that frames of one animation
-    (same triangles, new positions) skip `build_mesh`.
-
-    The output must not depend on what was encoded before (CONTRACT: deterministic), so
-    a walk is reused only when everything it depends on is equal: the triangles, the
-    vertex count, and the part of the positions the builder uses.  `build_mesh` uses
-    positions only to order the triangles by their lowest coordinate along the longest
-    axis of the bounding box, and consults that order only when the walk has drawn
-    every triangle of the vertex-connected components it has entered: it then starts
-    the first component left in that order at its first triangle.  So the walk depends
-    on the positions only through the start triangle of each component, in start order
-    (`_component_starts`), which a deforming frame usually keeps
-    (tests/compress/test_walk_cache.py: cached = uncached bytes).
-
-    A triangle set seen once costs only copies (no hashing, no component labels):
-    the work starts when it comes again.  The walks are shared, not copied: the
-    encoder only reads them.
-    """
-
-    MAX_OUTPUT = 1 << 22           # output vertices held in all walks together (~60 MB)
-    MAX_MESHES = 8
-    MAX_WALKS = 64                 # per triangle set
-
-    def __init__(self):
-        self._meshes: OrderedDict[tuple, dict] = OrderedDict()
-        self._held = 0
-        self._lock = threading.Lock()
-
-    def build(self, tris: np.ndarray, n_vertices: int, qpos: np.ndarray):
-        """`build_mesh(tris, n_vertices, qpos)`, from the cache when it holds the same walk."""
-        count = tris.shape[0]
-        if count == 0:
-            return build_mesh(tris, n_vertices, qpos)
-        fingerprint = (count, n_vertices, tris[::max(1, count // 32)].tobytes())
-        with self._lock:
-            mesh = self._meshes.get(fingerprint)
-            if mesh is not None:
-                self._meshes.move_to_end(fingerprint)
-        if mesh is None or not np.array_equal(mesh["tris"], tris):
-            walk = build_mesh(tris, n_vertices, qpos)
-            with self._lock:
-                old = self._meshes.pop(fingerprint, None)
-                if old is not None:
-                    self._held -= old["held"]
-                self._meshes[fingerprint] = {"tris": tris.copy(), "roots": None, "walks": OrderedDict(),
-                                             "first": (qpos.copy(), walk), "held": 0}
-                self._evict()
-            return walk
-        with self._lock:
-            if mesh["roots"] is None:
-                mesh["roots"] = _component_roots(tris, np.int32(n_vertices))
-                first_qpos, first_walk = mesh.pop("first")
-                self._add(mesh, _component_starts(tris, mesh["roots"], first_qpos).tobytes(), first_walk)
-            key = _component_starts(tris, mesh["roots"], qpos).tobytes()
-            walk = mesh["walks"].get(key)
-            if walk is not None:
-                mesh["walks"].move_to_end(key)
-                return walk
-        walk = build_mesh(tris, n_vertices, qpos)
-        with self._lock:
-            self._add(mesh, key, walk)
-            self._evict()
-        return walk
-
-    def _add(self, mesh, key, walk):
-        if key in mesh["walks"]:
-            return
-        mesh["walks"][key] = walk
-        mesh["held"] += len(walk[0])
-        self._held += len(walk[0])
-        while len(mesh["walks"]) > self.MAX_WALKS:
-            _, old = mesh["walks"].popitem(last=False)
-            mesh["held"] -= len(old[0])
-            self._held -= len(old[0])
-
-    def _evict(self):
-        while len(self._meshes) > self.MAX_MESHES or (self._held > self.MAX_OUTPUT and len(self._meshes) > 1):
-            _, old = self._meshes.popitem(last=False)
-            self._held -= old["held"]
-        newest = next(reversed(self._meshes.values()), None)
-        while newest is not None and self._held > self.MAX_OUTPUT and newest["walks"]:
-            _, old = newest["walks"].popitem(last=False)
-            newest["held"] -= len(old[0])
-            self._held -= len(old[0])
-
-
-_WALKS = _WalkCache()
-
-
-@njit(cache=True, nogil=True)
-def _component_roots(tris, n):
-    """Per triangle, a label of its vertex-connected component (union-find root)."""
-    parent = np.arange(n)
-    for t in range(tris.shape[0]):
-        for k in range(2):
-            a = tris[t, k]
-            b = tris[t, k + 1]
-            while parent[a] != a:
-                parent[a] = parent[parent[a]]
-                a = parent[a]
-            while parent[b] != b:
-                parent[b] = parent[parent[b]]
-                b = parent[b]
-            if a != b:
-                parent[max(a, b)] = min(a, b)
-    roots = np.empty(tris.shape[0], np.int64)
-    for t in range(tris.shape[0]):
-        a = tris[t, 0]
-        while parent[a] != a:
-            a = parent[a]
-        roots[t] = a
-    return roots
-
-
-@njit(cache=True, nogil=True)
-def _component_starts(tris, roots, qpos):
-    """The longest axis, then each component's first triangle in `build_mesh`'s order
-    (lowest coordinate along that axis, ties by index), components in that order."""
-    lo = qpos[0].copy()
-    hi = qpos[0].copy()
-    for i in range(qpos.shape[0]):
-        for c in range(3):
-            lo[c] = min(lo[c], qpos[i, c])
-            hi[c] = max(hi[c], qpos[i, c])
-    axis = 0
-    for c in range(1, 3):
-        if hi[c] - lo[c] > hi[axis] - lo[axis]:
-            axis = c
-    T = tris.shape[0]
-    key = np.empty(T, np.int64)
-    first = np.full(qpos.shape[0], -1, np.int64)
-    for t in range(T):
-        key[t] = min(qpos[tris[t, 0], axis], qpos[tris[t, 1], axis], qpos[tris[t, 2], axis])
-        r = roots[t]
-        if first[r] < 0 or key[t] < key[first[r]]:
-            first[r] = t
-    count = 0
-    for r in range(first.shape[0]):
-        if first[r] >= 0:
-            count += 1
-    starts = np.empty(count + 1, np.int64)
-    starts[0] = axis
-    sort_key = np.empty(count, np.int64)
-    count = 0
-    for r in range(first.shape[0]):
-        if first[r] >= 0:
-            starts[count + 1] = first[r]
-            sort_key[count] = key[first[r]] * (T + 1) + first[r]
-            count += 1
-    starts[1:] = starts[1:][np.argsort(sort_key)]
-    return starts
+_WALKS = WalkCache()
+"""Walks of recent triangle sets (`walk_cache`): animation frames skip `build_mesh`."""
 
 
 def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
