@@ -53,6 +53,12 @@ _WALKS = WalkCache()
 """Walks of recent triangle sets (`walk_cache`): animation frames skip `build_mesh`."""
 
 
+def forget_walks() -> None:
+    """Empty the walk cache (benchmarks timing `build_mesh` in repeated encodes of one mesh)."""
+    global _WALKS
+    _WALKS = WalkCache()
+
+
 def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
                 lines=None, points=None, position_bits: int = 16, normal_bits: int = 6,
                 color_bits: int = 8, texcoord_bits: int = 12) -> EncodedMesh:

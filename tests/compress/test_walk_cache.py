@@ -44,7 +44,8 @@ def normals_of(p, f):
 
 
 def fresh_encode(monkeypatch, p, f, **kw):
-    monkeypatch.setattr(encoder, "_WALKS", walk_cache.WalkCache())
+    monkeypatch.setattr(encoder, "_WALKS", encoder._WALKS)     # restored after the test
+    encoder.forget_walks()
     return encoder.encode_mesh(p, f, **kw).geometry.data
 
 
