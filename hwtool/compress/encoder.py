@@ -120,7 +120,7 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
     bnv = normals is not None
     n_tables = []
     n_tok = np.zeros(0, np.int64)
-    n_fields = np.zeros((n_sent, 6), np.int64)
+    n_fields = np.zeros((1, 6), np.int64)      # read by the writer only with normals
     if bnv:
         present |= DataPresent.NORMALS
         n_tables, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, vertex, sent_at, starts)
@@ -130,7 +130,7 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
     tex = texcoords is not None
     c_tables = []
     c_tok = np.zeros(0, np.int64)
-    c_comp = np.zeros((n_sent, 4), np.int64)
+    c_comp = np.zeros((1, 4), np.int64)        # read by the writer only with colors
     ncomp = 0
     if bcv:
         if tex:
@@ -151,7 +151,7 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
         ccomp, c_need = _sent_deltas(np.ascontiguousarray(qcol), vertex, sent_at, np.int64(cshift))
         c_tables, c_tok = huffman.choose_segment_tables(c_need, np.full(n_sent, -1), starts, k=ncomp,
                                                         shift=cshift, max_n=16 - cshift)
-        c_comp[:, :ncomp] = ccomp
+        c_comp = ccomp
     t_tables = time.perf_counter()
 
     prefix, mid_at, mid_off, mid_pieces = _table_pieces(bnv, bcv, cap, tex, pos_tables, c_tables,
@@ -404,7 +404,7 @@ def _write_stream(prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, 
     L = is_ref.shape[0]
     bound = 64 * (prefix.shape[0] + mid_pieces.shape[0] + 4) + L * (8 + 51 + 6 + 40 + 6 + 70 + 8) + 256
     buf = np.zeros(bound // 8 + 16, np.uint8)
-    nbits = _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code.astype(np.int64), ref_index.astype(np.int64),
+    nbits = _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index,
                   push, bool(bnv), bool(bcv),
                   np.asarray(pos_tok, np.int64), np.ascontiguousarray(pcomp, np.int64), p_tag, p_len, p_n,
                   np.asarray(n_tok, np.int64), np.ascontiguousarray(n_fields, np.int64),
