@@ -7,42 +7,43 @@ from the 16-entry mesh buffer (MESH_BUFFER_REFERENCE, with its index, 0 =
 newest push) and whether a sent vertex is pushed.
 
 Why it compresses: a sent vertex costs ~40-60 bits, a reference ~9, so each
-vertex should be sent once and found in the buffer when its other triangles
-come.  The walk is Deering's band scheme (Deering 1995, section 4 and its
-figure of a mesh buffer used for rows; Chow 1997, "Optimized geometry
-compression for real-time rendering", meshifying in bands):
+vertex should be sent once and still be in the buffer when its other
+triangles come.  The walk (`_row_walk`) is Deering's row scheme (Deering 1995,
+"Geometry Compression", section 4: rows as wide as the mesh buffer, each
+re-using the one before from the buffer; Chow 1997, "Optimized geometry
+compression for real-time rendering", meshification):
 
 1. Levels: per connected component, breadth-first levels from a peripheral
-   vertex (far end of a double BFS).  A band is the triangles whose lowest
-   level lies in [k*H, (k+1)*H) (`band_width` H = 14).
-2. Rows: a band is swept by rows that run across it, always from its inner
-   border outward.  A row is one generalized strip between the previous row P
-   (already in the buffer: references) and the new row Q (sent and pushed):
-   it fans around a P vertex while the next fan triangle is open, then moves to
-   the next P vertex (code 2 and 3 steps mixed as the fan requires, every
-   triangle with its own orientation).  The next row restarts at the inner end
-   of the Q just built, so a vertex waits about |Q| pushes before the next row
+   vertex (far end of a double BFS); triangles are visited by lowest level.
+2. Rows: a row is one generalized strip between the previous row P (in the
+   buffer: references) and the new row Q (sent and pushed).  It fans around a
+   P vertex while the next fan triangle is open, then moves on to the next P
+   vertex -- code 2 and 3 steps as the fan requires, each triangle with its
+   own orientation (a step is taken only when the strip reproduces it).  Rows
+   never turn back along P, and the next row starts again at the inner end of
+   the Q just built, so a vertex waits about |Q| pushes before the next row
    references it; a row ends at `row_limit` (14) new vertices, which keeps that
-   wait inside the 16 entries.  What a band's rows leave (they end before its
-   outer border where the band is wide) is taken by the next band's rows.
-3. New rungs: when P has nothing open (the row loop closed, a dead end, a
-   pinch, a new band), a rung -- a path of steepest level ascent from the
-   band's next open triangle at its inner border -- plays P for the first row.
+   wait inside the 16 entries.  So the rows sweep a band as wide as the buffer
+   allows, and the band's far border is wherever its rows end (fixed bands of
+   BFS levels, as first tried, sent 2-3 % more vertices).
+3. Rungs: when P has nothing open (the sweep came round, a dead end, a pinch,
+   a band done), a rung -- a path of steepest level ascent from the lowest open
+   triangle -- plays P for the first row of the next band.
 4. Buffer: the walk marks which vertices still have triangles left; pass 2
    (`_assign_buffer`) pushes exactly those whose next use is then a reference.
 
-Every per-vertex search advances a pointer (incidence lists sorted by band),
-so the walk is linear in the number of triangles, whatever the valence.
-Non-manifold edges are treated as borders, inconsistent orientation and
-isolated or duplicate triangles end a strip (a restart), so every triangle
-comes out exactly once with its own orientation.
+Every per-vertex search advances a pointer or is bounded (MAX_FAN_SEARCH,
+MAX_RUNG_SCAN), and edge adjacency is linear for any valence, so the walk is
+linear in the number of triangles.  Non-manifold edges are treated as borders;
+inconsistent orientation and isolated or duplicate triangles end a strip (a
+restart), so every triangle comes out exactly once with its own orientation.
 
-Measured (BENCHMARKS.md): 0.548 vertex commands per triangle on
-icosphere-7, 0.60-0.61 on the scanned meshes.  On CAD meshes (long thin fans,
-few BFS levels) the band walk is poor, so there, and only on meshes of bounded
-size and valence, the older greedy walk (`meshbuilder_greedy`) is tried too
-and the cheaper sequence kept.  Triangles with a repeated index are dropped
-by the caller (`drop_degenerate`).
+Measured (BENCHMARKS.md, 16-bit positions): 0.543 vertex commands per triangle
+on icosphere-7, 0.59-0.60 on the scanned meshes (bunny, horse, fandisk).  On
+CAD meshes (long thin fans, few BFS levels) rows are short, so there, and only
+on meshes of bounded size and valence, the older greedy walk
+(`meshbuilder_greedy`) is tried too and the cheaper sequence kept.  Triangles
+with a repeated index are dropped by the caller (`drop_degenerate`).
 """
 
 from __future__ import annotations
@@ -57,15 +58,18 @@ BUFFER_SIZE = 16
 # later: a push that waits longer rarely survives 16 newer pushes, and while it waits it
 # pushes out vertices needed sooner.
 PUSH_REACH = 55
-# The greedy walk is tried when the band walk sends more than GREEDY_TRY vertices per
-# triangle (scanned and sphere meshes: 0.55-0.62, CAD meshes 0.68-0.79), on meshes of at
+# The greedy walk is tried when the row walk sends more than GREEDY_TRY vertices per
+# triangle (scanned and sphere meshes: 0.54-0.60, CAD meshes 0.68-0.79), on meshes of at
 # most GREEDY_MAX_TRIANGLES triangles whose vertices have at most GREEDY_MAX_VALENCE
 # triangles each (its restart search is quadratic in the valence).  The cheaper sequence
-# wins, by SEND_COST references per sent vertex.
+# wins, by SEND_COST references per sent vertex; the greedy walk also when it is within
+# GREEDY_MARGIN (rocker-arm: row walk 0.679 vertex commands per triangle, greedy 0.682,
+# but the greedy sequence is 1.4 % smaller: shorter position deltas).
 GREEDY_TRY = 0.64
 GREEDY_MAX_TRIANGLES = 400_000
 GREEDY_MAX_VALENCE = 64
 SEND_COST = 5
+GREEDY_MARGIN = 1.01
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32
 MAX_RUNG_SCAN = 64
@@ -82,17 +86,16 @@ def drop_degenerate(triangles: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | None = None,
-               row_limit: int = 14, band_width: int = 14):
+               row_limit: int = 14):
     """Generalized mesh of `triangles` (T,3) over `n_vertices` vertices (no repeated index).
 
     Returns ``(vertex, code, is_ref, ref_index, push)``, one entry per output
     vertex: the vertex index, the replacement code, whether it is a mesh
     buffer reference, the reference index (0 = newest push) and the push bit
-    of a sent vertex.  `band_width` is the band height in BFS levels and
-    `row_limit` the most new vertices a row sends (measured on the benchmark
-    meshes: 14/14 beats 12/13, 13/13, 16/13 and 12/14 on bunny, horse and
-    icosphere-7).  `positions` (optional) only orders the greedy walk's starts
-    (one end of the longest axis), when that walk is tried.
+    of a sent vertex.  `row_limit` is the most new vertices a row sends
+    (measured on bunny, horse, fandisk and icosphere-7: 14 beats 13 and 15).
+    `positions` (optional) only orders the greedy walk's starts (one end of the
+    longest axis), when that walk is tried.
     """
     tris = np.ascontiguousarray(triangles, dtype=np.int32).reshape(-1, 3)
     T = tris.shape[0]
@@ -100,7 +103,7 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         z = np.zeros(0, np.int32)
         return z, z.copy(), np.zeros(0, np.bool_), z.copy(), np.zeros(0, np.bool_)
     n = np.int32(n_vertices)
-    vertex, code, want_push = _band_walk(tris, np.int64(n_vertices), np.int64(band_width), np.int64(row_limit))
+    vertex, code, want_push = _row_walk(tris, np.int64(n_vertices), np.int64(row_limit))
     is_ref, ref_index, push = _assign_buffer(vertex, n, want_push)
     sends = int((~is_ref).sum())
     if sends > GREEDY_TRY * T and T <= GREEDY_MAX_TRIANGLES and \
@@ -109,7 +112,7 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         gv, gc = greedy_walk(tris, n, _greedy_order(tris, positions, n_vertices), np.int64(13))
         g_ref, g_index, g_push = _assign_buffer(gv, n, np.ones(gv.shape[0], np.bool_))
         g_sends = int((~g_ref).sum())
-        if SEND_COST * g_sends + int(g_ref.sum()) < SEND_COST * sends + int(is_ref.sum()):
+        if SEND_COST * g_sends + int(g_ref.sum()) < GREEDY_MARGIN * (SEND_COST * sends + int(is_ref.sum())):
             return gv, gc, g_ref, g_index, g_push
     return vertex, code, is_ref, ref_index, push
 
@@ -316,11 +319,12 @@ def _bfs(tris, off, lst, source, level, stamp, mark, queue):
 
 
 @njit(cache=True, nogil=True)
-def _band_keys(tris, n, off, lst, band_width):
-    """Per triangle the key (component, band, level) the walk visits it by, and per vertex its level.
+def _levels(tris, n, off, lst):
+    """Per vertex its BFS level, per triangle its key (component base + lowest level).
 
-    Per connected component: BFS from any vertex, then again from the last vertex it
-    reached (a peripheral vertex), whose levels the bands are cut from.
+    Per connected component: BFS from its first vertex, then again from the last
+    vertex that reached (a peripheral vertex); components get disjoint key ranges, in
+    the order of their first vertex.  Returns (level, key, number of keys).
     """
     T = tris.shape[0]
     level = np.zeros(n, np.int64)
@@ -336,20 +340,13 @@ def _band_keys(tris, n, off, lst, band_width):
         count = _bfs(tris, off, lst, v, level, stamp, mark, queue)
         mark += 1
         count = _bfs(tris, off, lst, queue[count - 1], level, stamp, mark, queue)
-        top = level[queue[count - 1]]
         for i in range(count):
             comp_base[queue[i]] = base
-        base += top + 1
+        base += level[queue[count - 1]] + 1
     key = np.empty(T, np.int64)
     for t in range(T):
-        m = min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]])
-        key[t] = comp_base[tris[t, 0]] + m
-    # the band of a triangle: its component's base plus (its lowest level // band_width)
-    band = np.empty(T, np.int64)
-    for t in range(T):
-        m = min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]])
-        band[t] = comp_base[tris[t, 0]] + m // band_width
-    return key, band, base, level
+        key[t] = comp_base[tris[t, 0]] + min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]])
+    return level, key, base
 
 
 @njit(cache=True, nogil=True)
@@ -363,16 +360,14 @@ def _edge_slot(tris, t, a, b):
 
 
 @njit(cache=True, nogil=True)
-def _first_open(v, vptr, off, lst, done, band, cur_band):
-    """The first undone triangle of v in the current band, or -1 (amortized O(1): lists are in band order)."""
+def _first_open(v, vptr, off, lst, done):
+    """An open triangle of v (its lowest-level one), or -1; amortized O(1): the pointer only moves on."""
     j = vptr[v]
     end = off[v + 1]
     while j < end and done[lst[j]]:
         j += 1
     vptr[v] = j
-    if j < end and band[lst[j]] <= cur_band:
-        return lst[j]
-    return -1
+    return lst[j] if j < end else -1
 
 
 @njit(cache=True, nogil=True)
@@ -386,14 +381,15 @@ def _ahead(tris, t, rowid, pidx, cur_row, pscan):
 
 
 @njit(cache=True, nogil=True)
-def _band_walk(tris, n, band_width, row_cap):
-    """Pass 1: the generalized strip sequence (vertex, replacement code), band by band, row by row."""
+def _row_walk(tris, n, row_cap):
+    """Pass 1: the generalized strip sequence (vertex, replacement code, still needed), row by row.
+
+    P is the previous row (``rowid == cur_row - 1``, in send order, ``pidx`` its
+    position in `rowlist`), Q the row being built (``rowid == cur_row``).
+    """
     T = tris.shape[0]
     off0, lst0 = _incidence(tris, n, np.arange(T))
-    key, band, nkeys, level = _band_keys(tris, n, off0, lst0, band_width)
-    inner = np.empty(T, np.bool_)
-    for t in range(T):
-        inner[t] = min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]]) % band_width == 0
+    level, key, nkeys = _levels(tris, n, off0, lst0)
     order = _counting_order(key, nkeys, np.arange(T))
     off, lst = _incidence(tris, n, order)
     adj = _edge_adjacency(tris, n, off, lst)
@@ -409,44 +405,24 @@ def _band_walk(tris, n, band_width, row_cap):
     out_c = np.empty(3 * T, np.int32)
     nout = 0
     cur_row = 2
-    p_band = -1
     row_new = 0
     p_start = 0
     p_end = 0
     pscan = 0
     q_start = 0
     tptr = 0
-    lptr = 0
-    cur_band = band[order[0]]
     remaining = T
     while remaining > 0:
-        # ---- choose where the next strip starts: the next P vertex with open triangles,
-        # else the Q just built becomes P, else a new rung at the band's next open triangle
+        # ---- where the next strip starts: the next P vertex (from the scan position on)
+        # with an open triangle, else the Q just built becomes P, else a new rung
         start_v = -1
         start_t = -1
         while start_v < 0:
-            # the band: the first one with open triangles of its own; open triangles of
-            # the band before it may still be taken by its rows (band[s] <= cur_band)
-            while tptr < T and (done[order[tptr]] or band[order[tptr]] < cur_band):
-                tptr += 1
-            if tptr < T and band[order[tptr]] == cur_band and not inner[order[tptr]]:
-                # no open triangle of this band at its inner border: what is left of it
-                # (above where its rows ended) goes to the next band's rows
-                while tptr < T and band[order[tptr]] == cur_band:
-                    tptr += 1
-                continue
-            if tptr == T:
-                cur_band = 1 << 60
-            elif band[order[tptr]] > cur_band:
-                cur_band = band[order[tptr]]
-            if p_band != cur_band:
-                pscan = p_end       # a band starts with a rung of its own
-                q_start = nrow
             if row_new >= row_cap:
                 pscan = p_end       # the row is as long as the buffer allows
             while pscan < p_end:
                 v = rowlist[pscan]
-                t = _first_open(v, vptr, off, lst, done, band, cur_band)
+                t = _first_open(v, vptr, off, lst, done)
                 if t >= 0:
                     start_v = v
                     start_t = t
@@ -459,39 +435,27 @@ def _band_walk(tris, n, band_width, row_cap):
                 p_end = nrow
                 pscan = p_start
                 q_start = nrow
-                p_band = cur_band
                 cur_row += 1
                 row_new = 0
-                # was any of it still open?  (checked by the scan above on the next pass)
-                found = False
-                for i in range(p_start, p_end):
-                    if _first_open(rowlist[i], vptr, off, lst, done, band, cur_band) >= 0:
-                        found = True
-                        break
-                if found:
-                    continue
-            # a new rung: steepest ascent of level from the lowest vertex of the next open triangle
-            while lptr < T and done[order[lptr]]:
-                lptr += 1
-            if band[order[lptr]] < cur_band - 1:
-                t0 = order[lptr]            # left over by a band no row will pass again
-            else:
-                t0 = order[tptr]
+                continue
+            # a new rung: from the lowest vertex of the lowest open triangle, steepest
+            # ascent of level, as long as a row can use it
+            while done[order[tptr]]:
+                tptr += 1
+            t0 = order[tptr]
             r = tris[t0, 0]
             for k in range(1, 3):
                 if level[tris[t0, k]] < level[r]:
                     r = tris[t0, k]
-            outer_level = (level[r] // band_width + 1) * band_width
             cur_row += 2
             row_new = 0
             p_start = nrow
-            p_band = cur_band
             while True:
                 rowid[r] = cur_row - 1
                 pidx[r] = nrow
                 rowlist[nrow] = r
                 nrow += 1
-                if level[r] >= outer_level:
+                if nrow - p_start > row_cap:
                     break
                 nxt = -1
                 j = vptr[r]
@@ -502,8 +466,6 @@ def _band_walk(tris, n, band_width, row_cap):
                     scanned += 1
                     if done[s]:
                         continue
-                    if band[s] > cur_band:
-                        break
                     for k in range(3):
                         w = tris[s, k]
                         if level[w] == level[r] + 1 and rowid[w] != cur_row - 1:
@@ -534,7 +496,7 @@ def _band_walk(tris, n, band_width, row_cap):
             ey, ez = (w1, w2) if d == 0 else (w2, w1)
             for _ in range(MAX_FAN_SEARCH):
                 s = adj[et, _edge_slot(tris, et, p, ey)]
-                if s < 0 or done[s] or band[s] > cur_band or s == start_t:
+                if s < 0 or done[s] or s == start_t:
                     break
                 w = _third(tris, s, p, ey)
                 et = s
@@ -555,7 +517,7 @@ def _band_walk(tris, n, band_width, row_cap):
             cb = z if ca != z else y
             cc = p if ca != p else y
             s = adj[t, _edge_slot(tris, t, cb, cc)]
-            if s < 0 or s == t or done[s] or band[s] > cur_band:
+            if s < 0 or s == t or done[s]:
                 continue
             if not _ahead(tris, s, rowid, pidx, cur_row, pscan):
                 continue
@@ -601,7 +563,7 @@ def _band_walk(tris, n, band_width, row_cap):
                 code = first if attempt == 0 else 5 - first
                 w = m if code == 3 else o
                 s = adj[cur, _edge_slot(tris, cur, w, nn)]
-                if s < 0 or done[s] or band[s] > cur_band:
+                if s < 0 or done[s]:
                     continue
                 if code == 3:
                     pa, pb = (m, nn) if not ccw else (nn, m)

@@ -1,9 +1,9 @@
-"""The greedy strip walk, kept for meshes the band walk handles badly (spec 12.3, 12.4).
+"""The greedy strip walk, kept for meshes the row walk handles badly (spec 12.3, 12.4).
 
-`meshbuilder.build_mesh` runs it only when the band walk sends more than
+`meshbuilder.build_mesh` runs it only when the row walk sends more than
 `meshbuilder.GREEDY_TRY` vertices per triangle on a mesh of bounded size and
 valence (measured: CAD meshes with long thin fans, where BFS levels are a poor
-guide; 0.62 against 0.79 vertex commands per triangle on 1002_tray_bottom.STL).
+guide; 0.62 against 0.78 vertex commands per triangle on 1002_tray_bottom.STL).
 Its restart search scans the triangles around buffered vertices and their
 neighbours, so it is quadratic in the valence: the caller keeps it away from
 high-valence vertices.

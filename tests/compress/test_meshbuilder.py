@@ -42,8 +42,8 @@ def test_closed_sphere_sends_each_vertex_about_once():
     m = trimesh.creation.icosphere(5)
     vertex, code, is_ref = check(m.faces, len(m.vertices))
     sent = int((~is_ref).sum())
-    # band walk 0.568; the greedy walk it replaced sent 0.594 (Java 3D: about 1.0; the floor is 0.5)
-    assert sent / len(m.faces) < 0.575
+    # row walk 0.555; the greedy walk it replaced sent 0.594 (Java 3D: about 1.0; the floor is 0.5)
+    assert sent / len(m.faces) < 0.57
     assert sent >= len(m.vertices)
 
 
@@ -51,8 +51,8 @@ def test_scanned_mesh_vertex_commands(fixtures_dir):
     mesh = trimesh.load(fixtures_dir / "meshes" / "bun_zipper.ply", process=False)
     mesh.merge_vertices()
     vertex, code, is_ref = check(mesh.faces, len(mesh.vertices))
-    # band walk 0.604; the greedy walk it replaced sent 0.661
-    assert (~is_ref).sum() / len(mesh.faces) < 0.62
+    # row walk 0.590; the greedy walk it replaced sent 0.661
+    assert (~is_ref).sum() / len(mesh.faces) < 0.61
 
 
 def test_grid_open_boundary():
@@ -151,12 +151,12 @@ def test_high_valence_stays_linear():
 
 
 def test_greedy_walk_kept_where_it_wins():
-    """A cylinder's caps are fans with few BFS levels: the band walk alone sends
+    """A cylinder's caps are fans with few BFS levels: the row walk alone sends
     0.68 vertices per triangle, the greedy walk 0.55, and build_mesh keeps the latter."""
-    from hwtool.compress.meshbuilder import _assign_buffer, _band_walk
+    from hwtool.compress.meshbuilder import _assign_buffer, _row_walk
     m = trimesh.creation.cylinder(radius=1, height=5, sections=64)
     tris = np.ascontiguousarray(m.faces, dtype=np.int32)
-    v, c, want = _band_walk(tris, np.int64(len(m.vertices)), np.int64(14), np.int64(14))
+    v, c, want = _row_walk(tris, np.int64(len(m.vertices)), np.int64(14))
     band_sent = int((~_assign_buffer(v, np.int32(len(m.vertices)), want)[0]).sum())
     _, _, is_ref = check(tris, len(m.vertices))
     assert int((~is_ref).sum()) < band_sent
