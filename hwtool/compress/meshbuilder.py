@@ -361,7 +361,7 @@ def _edge_slot(tris, t, a, b):
 
 @njit(cache=True, nogil=True)
 def _first_open(v, vptr, off, lst, done):
-    """An open triangle of v (its lowest-level one), or -1; amortized O(1): the pointer only moves on."""
+    """An open triangle of v, or -1; amortized O(1): the pointer only moves on."""
     j = vptr[v]
     end = off[v + 1]
     while j < end and done[lst[j]]:
@@ -388,10 +388,9 @@ def _row_walk(tris, n, row_cap):
     position in `rowlist`), Q the row being built (``rowid == cur_row``).
     """
     T = tris.shape[0]
-    off0, lst0 = _incidence(tris, n, np.arange(T))
-    level, key, nkeys = _levels(tris, n, off0, lst0)
+    off, lst = _incidence(tris, n, np.arange(T))
+    level, key, nkeys = _levels(tris, n, off, lst)
     order = _counting_order(key, nkeys, np.arange(T))
-    off, lst = _incidence(tris, n, order)
     adj = _edge_adjacency(tris, n, off, lst)
     vptr = off[:-1].copy()
     vleft = off[1:] - off[:-1]
