@@ -25,10 +25,10 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
 from ..model.geometry import BufferType, CompressedGeometry, DataPresent
 from . import huffman
+from .aot import entry, njit
 from .meshbuilder import drop_degenerate, sequence_buffer
 from .normals import encode_normals, relative_delta
 from .quantize import EncodeError, quantize_colors, quantize_positions, quantize_texcoords, quantum
@@ -238,6 +238,7 @@ def _normal_deltas(codes, normal_bits, vertex, sent_at, starts):
     return tables, tok, fields
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _sent_deltas(values, vertex, sent_at, shift):
     """Per sent vertex: its values (N, k) s.15 minus the previous output vertex's (zero
@@ -261,6 +262,7 @@ def _sent_deltas(values, vertex, sent_at, shift):
     return comp, need
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _normal_fields(sextant, octant, u, v, vertex, sent_at, shift):
     """Per sent vertex: (sextant, octant, u, v, du, dv) >> shift relative to the previous
@@ -286,6 +288,7 @@ def _normal_fields(sextant, octant, u, v, vertex, sent_at, shift):
     return fields, need_rel, need_abs
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _count_degenerate(tris):
     count = 0
@@ -301,6 +304,7 @@ def _line_sequence(seg: np.ndarray, nverts: int):
     return _chain_lines(seg, np.int32(nverts))
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _chain_lines(seg, n):
     count = np.zeros(n + 1, np.int64)
@@ -469,6 +473,7 @@ def _subcommand(sv, sl, sc, bv, bl, row, count):
     return header, count
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _emit(buf, prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, push, bnv, bcv,
           p_tok, pcomp, p_tag, p_len, p_n,

@@ -21,7 +21,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from .aot import entry, njit
 
 MAX_TAG_BITS = 6
 
@@ -76,6 +77,7 @@ def canonical_tags(lengths: list[int]) -> list[int]:
     return tags
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _group(need_rel, need_abs, bounds):
     """Elements grouped by (need_rel, need_abs) (both -1..126), groups in key order:
@@ -235,6 +237,7 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
 # numba kernels: the search runs ~10^5 small evaluations per stream; in Python each cost ~0.1 ms
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _code_lengths(weights, limit):
     """Optimal lengths <= `limit` for positive integer weights (allocating form)."""
@@ -432,6 +435,7 @@ def _evaluate(active, adm, adm_count, body, g_count, ws, lengths_out, choice_out
     return best
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
     """Start with one token per need that occurs (relative by n, then absolute by n),
@@ -508,6 +512,7 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
     return cost, tok_abs, tok_n, active, lengths, choice, counts
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _cost_under_kernel(tok_abs, tok_n, tag_len, g_rel, g_abs, g_count, k, extra, retag):
     """Bits of the groups under a table's tokens and tags (-1 if one fits no token); with
@@ -556,6 +561,7 @@ def unsigned_bits(values: np.ndarray) -> np.ndarray:
     return _bit_counts(np.ascontiguousarray(rows), False)
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _bit_counts(rows, signed):
     out = np.zeros(rows.shape[0], np.int64)

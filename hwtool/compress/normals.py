@@ -18,7 +18,8 @@ from __future__ import annotations
 import functools
 
 import numpy as np
-from numba import njit
+
+from .aot import entry, njit
 
 # asin(1/sqrt(3)): the largest inclination inside the canonical patch (Java 3D's constant).
 MAX_ANGLE = 0.615479709
@@ -138,6 +139,7 @@ def encode_normals(normals, bits: int = 6) -> tuple[np.ndarray, np.ndarray, np.n
     return _nearest_normals(n, normal_table(), np.int64(bits))
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _nearest_normals(normals, table, bits):
     count = normals.shape[0]
@@ -249,6 +251,7 @@ def relative_deltas(prev, nxt):
     return _relative_deltas(s1, o1, u1, v1, s2, o2, u2, v2)
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _relative_deltas(s1, o1, u1, v1, s2, o2, u2, v2):
     du = np.zeros(s1.shape[0], np.int64)

@@ -11,9 +11,9 @@ quantum of the source.  Normals are quantized by `normals.encode_normals`.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from ..errors import HwError
+from .aot import entry, njit
 
 
 class EncodeError(HwError):
@@ -63,6 +63,7 @@ def quantize_positions(positions, bits: int = 16):
     return grid, center, float(scale)
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _bounds(p):
     """Per-axis minimum and maximum (numpy's axis-0 reductions of an (N, 3) array are
@@ -79,6 +80,7 @@ def _bounds(p):
     return lo, hi
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _grid(p, center, scale, bits, low, high):
     """round((p - center) / scale * 2^(bits-1)), clamped to [low, high], as s.15."""

@@ -26,8 +26,8 @@ import threading
 from collections import OrderedDict
 
 import numpy as np
-from numba import njit
 
+from .aot import entry, njit
 from .meshbuilder import build_mesh
 
 
@@ -99,6 +99,7 @@ class WalkCache:
             self._held -= len(old[0])
 
 
+@entry
 @njit(cache=True, nogil=True)
 def component_roots(tris, n):
     """Per triangle, a label of its vertex-connected component (union-find root)."""
@@ -124,6 +125,7 @@ def component_roots(tris, n):
     return roots
 
 
+@entry
 @njit(cache=True, nogil=True)
 def component_starts(tris, roots, qpos):
     """[longest axis, then each component's first triangle in `build_mesh`'s start order
