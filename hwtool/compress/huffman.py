@@ -243,42 +243,41 @@ def _code_lengths(weights, limit):
     """Optimal lengths <= `limit` for positive integer weights (allocating form)."""
     m = weights.shape[0]
     ws = np.zeros((5, 2 * m + 2), np.int64)
-    _code_lengths_into(weights, m, limit, ws)
+    ws[0, :m] = weights
+    _code_lengths_into(m, limit, ws)
     return ws[1, :m].copy()
 
 
 @njit(cache=True, nogil=True)
-def _code_lengths_into(weights, m, limit, ws):
-    """Lengths of weights[:m] into ws[1]: Huffman, merging the two lightest nodes with
-    ties broken by node creation order (leaves in index order, then the merged nodes),
-    as a binary heap of (weight, id) would; package-merge (Larmore & Hirschberg 1990;
-    ties: leaves before packages) when a length exceeds `limit`.  Two queues (leaves
-    sorted by (weight, index); merged nodes, created in non-decreasing weight) give that
-    order without a heap.  ws rows 2-4 are scratch (weights may be ws[0])."""
-    out = ws[1]
-    order = ws[2]
-    node_w = ws[3]
-    parent = ws[4]
+def _code_lengths_into(m, limit, ws):
+    """Lengths of the weights ws[0, :m] into ws[1]: Huffman, merging the two lightest
+    nodes with ties broken by node creation order (leaves in index order, then the
+    merged nodes), as a binary heap of (weight, id) would; package-merge (Larmore &
+    Hirschberg 1990; ties: leaves before packages) when a length exceeds `limit`.  Two
+    queues (leaves sorted by (weight, index); merged nodes, created in non-decreasing
+    weight) give that order without a heap.  Rows 2-4 are scratch (sort order, node
+    weights then depths, parents); rows are indexed, not sliced (a view costs a
+    reference count, and this runs ~10^5 times per stream)."""
     for i in range(m):
-        out[i] = 0
-        order[i] = i
+        ws[1, i] = 0
+        ws[2, i] = i
     if m <= 1:
         return
     for i in range(1, m):              # stable insertion sort by weight (m <= 64)
         j = i
-        while j > 0 and weights[order[j - 1]] > weights[order[j]]:
-            order[j - 1], order[j] = order[j], order[j - 1]
+        while j > 0 and ws[0, ws[2, j - 1]] > ws[0, ws[2, j]]:
+            ws[2, j - 1], ws[2, j] = ws[2, j], ws[2, j - 1]
             j -= 1
     # nodes: leaf k of the sorted order is node k; merged node q is node m + q
     for k in range(m):
-        node_w[k] = weights[order[k]]
+        ws[3, k] = ws[0, ws[2, k]]
     leaf = 0
     merged = 0
     for q in range(m - 1):
         a = 0
         b = 0
         for side in range(2):
-            if leaf < m and (merged >= q or node_w[leaf] <= node_w[m + merged]):
+            if leaf < m and (merged >= q or ws[3, leaf] <= ws[3, m + merged]):
                 pick = leaf
                 leaf += 1
             else:
@@ -288,22 +287,21 @@ def _code_lengths_into(weights, m, limit, ws):
                 a = pick
             else:
                 b = pick
-        node_w[m + q] = node_w[a] + node_w[b]
-        parent[a] = m + q
-        parent[b] = m + q
+        ws[3, m + q] = ws[3, a] + ws[3, b]
+        ws[4, a] = m + q
+        ws[4, b] = m + q
     # depths from the root (the last merged node) down, over the node weights (no longer
     # needed): parents are created after their children
-    depth = node_w
-    depth[2 * m - 2] = 0
+    ws[3, 2 * m - 2] = 0
     longest = 0
     for x in range(2 * m - 3, -1, -1):
-        depth[x] = depth[parent[x]] + 1
+        ws[3, x] = ws[3, ws[4, x]] + 1
     for k in range(m):
-        out[order[k]] = depth[k]
-        if depth[k] > longest:
-            longest = depth[k]
+        ws[1, ws[2, k]] = ws[3, k]
+        if ws[3, k] > longest:
+            longest = ws[3, k]
     if longest > limit:
-        out[:m] = _package_merge(weights[:m].copy(), limit)
+        ws[1, :m] = _package_merge(ws[0, :m].copy(), limit)
 
 
 @njit(cache=True, nogil=True)
@@ -362,23 +360,22 @@ def _admissible(absolute, n, rel, ab):
 
 
 @njit(cache=True, nogil=True)
-def _recode(active, counts, body, lengths_out, ws):
-    """Optimal lengths for the used tokens, lengthened to leave no spare header bits
-    (tag + k*n >= 6, compressed-geometry.md section 4); 0 for unused ones."""
-    C = counts.shape[0]
-    w = ws[0]
+def _recode(active, body, ws, counts_row, lengths_row):
+    """Optimal lengths for the used tokens (count ws[counts_row, t] > 0) into
+    ws[lengths_row], lengthened to leave no spare header bits (tag + k*n >= 6,
+    compressed-geometry.md section 4); 0 for unused ones."""
+    C = body.shape[0]
     m = 0
     for t in range(C):
-        if active[t] and counts[t] > 0:
-            w[m] = counts[t]
+        if active[t] and ws[counts_row, t] > 0:
+            ws[0, m] = ws[counts_row, t]
             m += 1
-    _code_lengths_into(w, m, MAX_TAG_BITS, ws)
-    code = ws[1]
+    _code_lengths_into(m, MAX_TAG_BITS, ws)
     m = 0
     for t in range(C):
-        lengths_out[t] = 0
-        if active[t] and counts[t] > 0:
-            lengths_out[t] = max(code[m], MAX_TAG_BITS - body[t])
+        ws[lengths_row, t] = 0
+        if active[t] and ws[counts_row, t] > 0:
+            ws[lengths_row, t] = max(ws[1, m], MAX_TAG_BITS - body[t])
             m += 1
 
 
@@ -386,8 +383,8 @@ def _recode(active, counts, body, lengths_out, ws):
 def _evaluate(active, adm, adm_count, body, g_count, ws, lengths_out, choice_out, counts_out):
     """Cost (-1 if some element fits no active token) after up to four rounds of
     assigning each group its cheapest admissible token and re-deriving the code.
-    adm[g, :adm_count[g]]: group g's admissible tokens in order; ws rows 5-8: scratch
-    for lengths, new lengths, counts and the choice."""
+    adm[g, :adm_count[g]]: group g's admissible tokens in order; ws rows 5-9 are
+    scratch for lengths, new lengths, counts, the choice and the per-token cost."""
     G = adm.shape[0]
     C = body.shape[0]
     for g in range(G):
@@ -400,38 +397,39 @@ def _evaluate(active, adm, adm_count, body, g_count, ws, lengths_out, choice_out
                 break
         if not ok:
             return -1
-    lengths = ws[5]
-    new_lengths = ws[6]
-    counts = ws[7]
-    choice = ws[8]
-    lengths[:C] = 0
+    for t in range(C):
+        ws[5, t] = 0
     best = -1
     for _ in range(4):
-        counts[:C] = 0
+        for t in range(C):
+            ws[7, t] = 0
+            ws[9, t] = ws[5, t] + body[t] if active[t] else 1 << 40
         for g in range(G):
-            choice[g] = -1
+            ws[8, g] = -1
             if g_count[g] == 0:
                 continue
-            bc = 0
+            bc = 1 << 40
+            pick = -1
             for a in range(adm_count[g]):
-                t = adm[g, a]
-                if active[t]:
-                    c = lengths[t] + body[t]
-                    if choice[g] < 0 or c < bc:
-                        bc = c
-                        choice[g] = t
-            counts[choice[g]] += g_count[g]
-        _recode(active, counts[:C], body, new_lengths, ws)
+                c = ws[9, adm[g, a]]
+                if c < bc:
+                    bc = c
+                    pick = adm[g, a]
+            ws[8, g] = pick
+            ws[7, pick] += g_count[g]
+        _recode(active, body, ws, 7, 6)
         real = 0
         for t in range(C):
-            real += counts[t] * (new_lengths[t] + body[t])
+            real += ws[7, t] * (ws[6, t] + body[t])
         if best >= 0 and real >= best:
             break
         best = real
-        lengths_out[:] = new_lengths[:C]
-        choice_out[:] = choice[:G]
-        counts_out[:] = counts[:C]
-        lengths[:C] = new_lengths[:C]
+        for t in range(C):
+            lengths_out[t] = ws[6, t]
+            counts_out[t] = ws[7, t]
+            ws[5, t] = ws[6, t]
+        for g in range(G):
+            choice_out[g] = ws[8, g]
     return best
 
 
@@ -469,7 +467,7 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
             if _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
                 adm[g, adm_count[g]] = t
                 adm_count[g] += 1
-    ws = np.zeros((9, max(2 * C, G) + 2), np.int64)
+    ws = np.zeros((10, max(2 * C, G) + 2), np.int64)
     active = np.ones(C, np.bool_)
     lengths = np.zeros(C, np.int64)
     choice = np.full(G, -1, np.int64)
@@ -539,11 +537,12 @@ def _cost_under_kernel(tok_abs, tok_n, tag_len, g_rel, g_abs, g_count, k, extra,
         total += bc * g_count[g]
     if not retag:
         return total
-    lengths = np.zeros(C, np.int64)
-    _recode(np.ones(C, np.bool_), counts, body, lengths, np.zeros((5, 2 * C + 2), np.int64))
+    ws = np.zeros((8, 2 * C + 2), np.int64)
+    ws[7, :C] = counts
+    _recode(np.ones(C, np.bool_), body, ws, 7, 6)
     total = 0
     for t in range(C):
-        total += counts[t] * (lengths[t] + body[t])
+        total += counts[t] * (ws[6, t] + body[t])
     return total
 
 
