@@ -3,7 +3,8 @@
 `data/token_search_cases.json` holds the inputs and outputs of the former pure-Python
 `huffman._optimize` (commit 30cdfcf): the group statistics of every table of the
 benchmark meshes (fixtures/meshes of ../shared at 16, 11 and 8 position bits, smooth
-normals) and of random position/normal/color statistics.  The search must choose the
+normals), of random position/normal/color statistics, and of 25 frames of the baked
+skinned and morphed meshes of blender-io/24_animation_pointer.  The search must choose the
 same tokens, tag lengths, tags and per-group tokens, at the same cost.
 """
 
