@@ -398,7 +398,7 @@ def _row_walk(tris, n, row_cap):
     done = np.zeros(T, np.bool_)
     rowid = np.full(n, _NEVER, np.int64)
     pidx = np.zeros(n, np.int64)
-    rowlist = np.empty(3 * T + n, np.int64)
+    rowlist = np.empty(3 * T + 4 * (row_cap + 4), np.int64)
     nrow = 0
     out_v = np.empty(3 * T, np.int32)
     out_c = np.empty(3 * T, np.int32)
@@ -412,6 +412,17 @@ def _row_walk(tris, n, row_cap):
     tptr = 0
     remaining = T
     while remaining > 0:
+        if nrow + 3 * (row_cap + 4) > rowlist.shape[0]:
+            # only P and Q are read again: move them to the front
+            shift = p_start
+            for i in range(p_start, nrow):
+                rowlist[i - shift] = rowlist[i]
+                pidx[rowlist[i]] -= shift
+            nrow -= shift
+            p_start -= shift
+            p_end -= shift
+            pscan -= shift
+            q_start -= shift
         # ---- where the next strip starts: the next P vertex (from the scan position on)
         # with an open triangle, else the Q just built becomes P, else a new rung
         start_v = -1
