@@ -30,7 +30,7 @@ from ..model.geometry import BufferType, CompressedGeometry, DataPresent
 from . import huffman
 from .aot import entry, njit
 from .meshbuilder import drop_degenerate, sequence_buffer
-from .normals import encode_normals, relative_delta
+from .normals import encode_normal_rows, relative_delta
 from .quantize import EncodeError, quantize_colors, quantize_positions, quantize_texcoords, quantum
 from .walk_cache import WalkCache
 
@@ -212,14 +212,14 @@ def _check_rows(values, nverts, what):
 
 
 def _encode_normals(normals, nverts, normal_bits):
-    """Checked normals -> (sextant, octant, u, v) at `normal_bits` (spec 12.13.4)."""
+    """Checked normals -> (N, 4) rows (sextant, octant, u, v) at `normal_bits` (spec 12.13.4)."""
     nrm = np.asarray(normals, dtype=np.float64)
     if nrm.ndim != 2 or nrm.shape[1] != 3:
         raise EncodeError(f"normals must be (N, 3), got {nrm.shape}", code="HW-E-ENCODE-SHAPE")
     _check_rows(nrm, nverts, "normals")
     if nrm.size and not np.isfinite(nrm).all():
         raise EncodeError("normals contain NaN or infinity", code="HW-E-ENCODE-VALUE")
-    return encode_normals(nrm, int(normal_bits))
+    return encode_normal_rows(nrm, int(normal_bits))
 
 
 def _block_starts(count: int) -> list[int]:
@@ -232,7 +232,7 @@ def _normal_deltas(codes, normal_bits, vertex, sent_at, starts):
     """Tables, token per sent vertex and fields (sextant, octant, u, v, du, dv) >> shift;
     the writer takes (u, v) or (du, dv) by the token (section 8)."""
     nshift = 6 - normal_bits
-    fields, need_rel, need_abs = _normal_fields(*codes, vertex, sent_at, np.int64(nshift))
+    fields, need_rel, need_abs = _normal_fields(codes, vertex, sent_at, np.int64(nshift))
     tables, tok = huffman.choose_segment_tables(need_rel, need_abs, starts, k=2, shift=nshift, max_n=7,
                                                 extra_abs_bits=NORMAL_ABS_EXTRA)
     return tables, tok, fields
@@ -264,7 +264,7 @@ def _sent_deltas(values, vertex, sent_at, shift):
 
 @entry
 @njit(cache=True, nogil=True)
-def _normal_fields(sextant, octant, u, v, vertex, sent_at, shift):
+def _normal_fields(codes, vertex, sent_at, shift):
     """Per sent vertex: (sextant, octant, u, v, du, dv) >> shift relative to the previous
     output vertex (the zero state before the first), the bits a relative token needs
     (-1 when no wrap rule reaches it) and an absolute one needs."""
@@ -275,16 +275,19 @@ def _normal_fields(sextant, octant, u, v, vertex, sent_at, shift):
         i = sent_at[j]
         x = vertex[i]
         p = vertex[i - 1] if i > 0 else -1
-        s1, o1, u1, v1 = (sextant[p], octant[p], u[p], v[p]) if p >= 0 else (0, 0, 0, 0)
-        ok, du, dv = relative_delta(s1, o1, u1, v1, sextant[x], octant[x], u[x], v[x])
-        fields[j, 0] = sextant[x]
-        fields[j, 1] = octant[x]
-        fields[j, 2] = u[x] >> shift
-        fields[j, 3] = v[x] >> shift
+        s, o, u, v = codes[x, 0], codes[x, 1], codes[x, 2], codes[x, 3]
+        if p >= 0:
+            ok, du, dv = relative_delta(codes[p, 0], codes[p, 1], codes[p, 2], codes[p, 3], s, o, u, v)
+        else:
+            ok, du, dv = relative_delta(0, 0, 0, 0, s, o, u, v)
+        fields[j, 0] = s
+        fields[j, 1] = o
+        fields[j, 2] = u >> shift
+        fields[j, 3] = v >> shift
         fields[j, 4] = du >> shift
         fields[j, 5] = dv >> shift
         need_rel[j] = huffman.signed_bit_count2(du >> shift, dv >> shift) if ok else -1
-        need_abs[j] = huffman.unsigned_bit_count((u[x] >> shift) | (v[x] >> shift))
+        need_abs[j] = huffman.unsigned_bit_count((u >> shift) | (v >> shift))
     return fields, need_rel, need_abs
 
 

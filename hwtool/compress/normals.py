@@ -133,6 +133,13 @@ def encode_normals(normals, bits: int = 6) -> tuple[np.ndarray, np.ndarray, np.n
     continuous inverse of the parameterization, then the best cosine in the 4x4
     grid neighbourhood of that point.
     """
+    codes = encode_normal_rows(normals, bits)
+    return codes[:, 0], codes[:, 1], codes[:, 2], codes[:, 3]
+
+
+def encode_normal_rows(normals, bits: int = 6) -> np.ndarray:
+    """`encode_normals` as one (N, 4) int64 array of rows (sextant, octant, u, v): the
+    encoder reads a vertex's code as one cache line."""
     if not 0 <= bits <= 6:
         raise ValueError("normal bits must be 0..6")
     n = np.ascontiguousarray(np.asarray(normals, dtype=np.float64).reshape(-1, 3))
@@ -143,10 +150,7 @@ def encode_normals(normals, bits: int = 6) -> tuple[np.ndarray, np.ndarray, np.n
 @njit(cache=True, nogil=True)
 def _nearest_normals(normals, table, bits):
     count = normals.shape[0]
-    sextant = np.zeros(count, np.int64)
-    octant = np.zeros(count, np.int64)
-    u_out = np.zeros(count, np.int64)
-    v_out = np.zeros(count, np.int64)
+    out = np.empty((count, 4), np.int64)
     norms = np.sqrt((table * table).sum(axis=2))
     steps = 1 << bits
     step = GRID // steps
@@ -198,8 +202,11 @@ def _nearest_normals(normals, table, bits):
         elif u == 0 and v == GRID:          # an octant diagonal
             s, o = 6 + ((o >> 2) & 1), 1 | (((o >> 1) & 1) << 2) | ((o & 1) << 1)
             u = v = 0
-        sextant[k], octant[k], u_out[k], v_out[k] = s, o, u, v
-    return sextant, octant, u_out, v_out
+        out[k, 0] = s
+        out[k, 1] = o
+        out[k, 2] = u
+        out[k, 3] = v
+    return out
 
 
 def wrap_relative(sextant, octant, u, v, du, dv):
