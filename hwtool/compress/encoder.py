@@ -61,12 +61,15 @@ def forget_walks() -> None:
 
 def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
                 lines=None, points=None, position_bits: int = 16, normal_bits: int = 6,
-                color_bits: int = 8, texcoord_bits: int = 12) -> EncodedMesh:
+                color_bits: int = 8, texcoord_bits: int = 12, walk_positions=None) -> EncodedMesh:
     """Compress one buffer of triangles, lines or points (exactly one of them).
 
     Attributes are per vertex (split vertices at hard edges before calling).
     The stream holds (p - center) / scale in the normalized cube.  `stats`
     reports sizes, command counts and the quantization actually used.
+    `walk_positions` (N, 3), default `positions`, are what the mesh builder
+    orders its start triangles by: frames of one animation given the same (the
+    rest pose, say) share one generalized mesh, built once (`walk_cache`).
     """
     t_start = time.perf_counter()
     kinds = [x is not None for x in (triangles, lines, points)]
@@ -102,7 +105,11 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
         tris = np.zeros((0, 3), np.int32) if triangles is None else _indices(triangles, 3, nverts, "triangles")
         if _count_degenerate(tris):
             tris, dropped = drop_degenerate(tris)
-        vertex, code, is_ref, ref_index, push = _WALKS.build(tris, nverts, qpos)
+        walk_q = qpos
+        if walk_positions is not None:
+            walk_q = quantize_positions(walk_positions, position_bits)[0]
+            _check_rows(walk_q, nverts, "walk_positions")
+        vertex, code, is_ref, ref_index, push = _WALKS.build(tris, nverts, walk_q)
         n_prims = tris.shape[0]
     t_built = time.perf_counter()
 

@@ -9,8 +9,9 @@ import trimesh
 
 import hwtool.compress.encoder as encoder
 import hwtool.compress.walk_cache as walk_cache
+from hwtool.compress.decoder import decode
 from hwtool.compress.meshbuilder import build_mesh, drop_degenerate
-from hwtool.compress.quantize import quantize_positions
+from hwtool.compress.quantize import EncodeError, quantize_positions
 
 
 def scene_mesh():
@@ -122,3 +123,27 @@ def test_eviction_keeps_results_exact(monkeypatch, limit):
         for p, want in zip(anim, alone):
             assert encoder.encode_mesh(p, faces).geometry.data == want
     assert all(len(m["walks"]) <= limit for m in cache._meshes.values())
+
+
+def test_frames_given_one_walk_pose_build_once(monkeypatch):
+    pos, faces = scene_mesh()
+    anim = frames(pos)
+    alone = [fresh_encode(monkeypatch, p, faces, walk_positions=pos) for p in anim]
+    encoder.forget_walks()
+    calls = []
+    real = walk_cache.build_mesh
+    monkeypatch.setattr(walk_cache, "build_mesh", lambda *a: calls.append(1) or real(*a))
+    got = [encoder.encode_mesh(p, faces, walk_positions=pos).geometry.data for p in anim]
+    assert got == alone and len(calls) == 1
+    # the default is the frame's own positions
+    assert encoder.encode_mesh(anim[3], faces, walk_positions=anim[3]).geometry.data == \
+        fresh_encode(monkeypatch, anim[3], faces)
+    decoded = decode(encoder.encode_mesh(anim[5], faces, walk_positions=pos).geometry)
+    assert len(decoded.triangles) == len(faces)
+
+
+def test_walk_positions_must_match_the_vertices():
+    pos, faces = scene_mesh()
+    with pytest.raises(EncodeError) as info:
+        encoder.encode_mesh(pos, faces, walk_positions=pos[:-1])
+    assert info.value.code == "HW-E-ENCODE-SHAPE"
