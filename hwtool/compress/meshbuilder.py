@@ -49,7 +49,8 @@ with a repeated index are dropped by the caller (`drop_degenerate`).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from .aot import entry, njit
 
 BUFFER_SIZE = 16
 """Mesh buffer entries (spec 12.4)."""
@@ -380,6 +381,7 @@ def _ahead(tris, t, rowid, pidx, cur_row, pscan):
     return False
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _row_walk(tris, n, row_cap):
     """Pass 1: the generalized strip sequence (vertex, replacement code, still needed), row by row.
@@ -641,6 +643,7 @@ def _simulate(vertex, n, allow_push, is_ref, ref_index, push):
                 npush += 1
 
 
+@entry
 @njit(cache=True, nogil=True)
 def _assign_buffer(vertex, n, want_push):
     """Pass 2: push only vertices whose next use is then a buffer reference."""

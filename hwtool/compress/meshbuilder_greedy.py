@@ -19,8 +19,8 @@ reproduces the triangle's own orientation (compressed-geometry.md section 10).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .aot import njit
 from .meshbuilder import _NEVER, BUFFER_SIZE, _incidence, _orientation_ok, _third
 
 # Tuning (measured on the benchmark meshes, BENCHMARKS.md): a row that runs along an
