@@ -29,8 +29,9 @@ compression for real-time rendering", meshification):
 3. Rungs: when P has nothing open (the sweep came round, a dead end, a pinch,
    a band done), a rung -- a path of steepest level ascent from the lowest open
    triangle -- plays P for the first row of the next band.
-4. Buffer: the walk marks which vertices still have triangles left; pass 2
-   (`_assign_buffer`) pushes exactly those whose next use is then a reference.
+4. Buffer: pass 2 (`_assign_buffer`) decides push bits and references from the
+   known future of each vertex: a vertex is pushed only when its next use is
+   then a buffer reference.
 
 Every per-vertex search advances a pointer or is bounded (MAX_FAN_SEARCH,
 MAX_RUNG_SCAN), and edge adjacency is linear for any valence, so the walk is
@@ -104,14 +105,14 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         z = np.zeros(0, np.int32)
         return z, z.copy(), np.zeros(0, np.bool_), z.copy(), np.zeros(0, np.bool_)
     n = np.int32(n_vertices)
-    vertex, code, want_push = _row_walk(tris, np.int64(n_vertices), np.int64(row_limit))
-    is_ref, ref_index, push = _assign_buffer(vertex, n, want_push)
+    vertex, code = _row_walk(tris, np.int64(n_vertices), np.int64(row_limit))
+    is_ref, ref_index, push = _assign_buffer(vertex, n)
     sends = int((~is_ref).sum())
     if sends > GREEDY_TRY * T and T <= GREEDY_MAX_TRIANGLES and \
             np.bincount(tris.reshape(-1), minlength=n_vertices).max() <= GREEDY_MAX_VALENCE:
         from .meshbuilder_greedy import greedy_walk
         gv, gc = greedy_walk(tris, n, _greedy_order(tris, positions, n_vertices), np.int64(13))
-        g_ref, g_index, g_push = _assign_buffer(gv, n, np.ones(gv.shape[0], np.bool_))
+        g_ref, g_index, g_push = _assign_buffer(gv, n)
         g_sends = int((~g_ref).sum())
         if SEND_COST * g_sends + int(g_ref.sum()) < GREEDY_MARGIN * (SEND_COST * sends + int(is_ref.sum())):
             return gv, gc, g_ref, g_index, g_push
@@ -133,7 +134,7 @@ def sequence_buffer(vertex: np.ndarray, n_vertices: int):
     Returns ``(is_ref, ref_index, push)`` as `build_mesh` does.
     """
     v = np.ascontiguousarray(vertex, dtype=np.int32)
-    return _assign_buffer(v, np.int32(n_vertices), np.ones(v.shape[0], np.bool_))
+    return _assign_buffer(v, np.int32(n_vertices))
 
 
 def triangles_of(vertex: np.ndarray, code: np.ndarray) -> np.ndarray:
@@ -384,7 +385,7 @@ def _ahead(tris, t, rowid, pidx, cur_row, pscan):
 @entry
 @njit(cache=True, nogil=True)
 def _row_walk(tris, n, row_cap):
-    """Pass 1: the generalized strip sequence (vertex, replacement code, still needed), row by row.
+    """Pass 1: the generalized strip sequence (vertex, replacement code), row by row.
 
     P is the previous row (``rowid == cur_row - 1``, in send order, ``pidx`` its
     position in `rowlist`), Q the row being built (``rowid == cur_row``).
@@ -395,8 +396,6 @@ def _row_walk(tris, n, row_cap):
     order = _counting_order(key, nkeys, np.arange(T))
     adj = _edge_adjacency(tris, n, off, lst)
     vptr = off[:-1].copy()
-    vleft = off[1:] - off[:-1]
-    want_push = np.zeros(3 * T, np.bool_)
     done = np.zeros(T, np.bool_)
     rowid = np.full(n, _NEVER, np.int64)
     pidx = np.zeros(n, np.int64)
@@ -546,12 +545,9 @@ def _row_walk(tris, n, row_cap):
         done[t] = True
         remaining -= 1
         for i in range(3):
-            vleft[tris[t, i]] -= 1
-        for i in range(3):
             v = (a, b, c)[i]
             out_v[nout] = v
             out_c[nout] = (1 if ccw else 0) if i == 0 else 3
-            want_push[nout] = vleft[v] > 0
             nout += 1
             if rowid[v] != cur_row - 1 and rowid[v] != cur_row:
                 rowid[v] = cur_row
@@ -597,8 +593,6 @@ def _row_walk(tris, n, row_cap):
                 break
             done[best_t] = True
             remaining -= 1
-            for i in range(3):
-                vleft[tris[best_t, i]] -= 1
             if best_code == 3:
                 o, m, nn = m, nn, best_x
                 ccw = not ccw
@@ -611,7 +605,6 @@ def _row_walk(tris, n, row_cap):
                     pscan = pidx[w]
             out_v[nout] = best_x
             out_c[nout] = best_code
-            want_push[nout] = vleft[best_x] > 0
             nout += 1
             v = best_x
             if rowid[v] != cur_row - 1 and rowid[v] != cur_row:
@@ -620,7 +613,7 @@ def _row_walk(tris, n, row_cap):
                 pidx[v] = nrow
                 rowlist[nrow] = v
                 nrow += 1
-    return out_v[:nout].copy(), out_c[:nout].copy(), want_push[:nout].copy()
+    return out_v[:nout].copy(), out_c[:nout].copy()
 
 
 @njit(cache=True, nogil=True)
@@ -645,7 +638,7 @@ def _simulate(vertex, n, allow_push, is_ref, ref_index, push):
 
 @entry
 @njit(cache=True, nogil=True)
-def _assign_buffer(vertex, n, want_push):
+def _assign_buffer(vertex, n):
     """Pass 2: push only vertices whose next use is then a buffer reference."""
     L = vertex.shape[0]
     nxt = np.full(L, -1, np.int64)
@@ -653,7 +646,7 @@ def _assign_buffer(vertex, n, want_push):
     for i in range(L - 1, -1, -1):
         nxt[i] = last[vertex[i]]
         last[vertex[i]] = i
-    allow = want_push & (nxt >= 0) & (nxt - np.arange(L) <= PUSH_REACH)
+    allow = (nxt >= 0) & (nxt - np.arange(L) <= PUSH_REACH)
     is_ref = np.zeros(L, np.bool_)
     ref_index = np.zeros(L, np.int32)
     push = np.zeros(L, np.bool_)

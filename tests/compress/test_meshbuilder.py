@@ -156,7 +156,7 @@ def test_greedy_walk_kept_where_it_wins():
     from hwtool.compress.meshbuilder import _assign_buffer, _row_walk
     m = trimesh.creation.cylinder(radius=1, height=5, sections=64)
     tris = np.ascontiguousarray(m.faces, dtype=np.int32)
-    v, c, want = _row_walk(tris, np.int64(len(m.vertices)), np.int64(14))
-    band_sent = int((~_assign_buffer(v, np.int32(len(m.vertices)), want)[0]).sum())
+    v, c = _row_walk(tris, np.int64(len(m.vertices)), np.int64(14))
+    band_sent = int((~_assign_buffer(v, np.int32(len(m.vertices)))[0]).sum())
     _, _, is_ref = check(tris, len(m.vertices))
     assert int((~is_ref).sum()) < band_sent
