@@ -44,7 +44,7 @@ FORMATS: tuple[Format, ...] = (
            (), "glTF 2.0 JSON"),
     Format("obj", (".obj",), "hwtool.importers.obj:read", "hwtool.exporters.obj:write",
            (), "Wavefront OBJ (+MTL)"),
-    Format("usd", (".usd", ".usda", ".usdc", ".usdz"), "hwtool.importers.usd:read",
+    Format("usd", (".usd", ".usda", ".usdc", ".usdz"), "hwtool.importers.usd_stage:read",
            "hwtool.exporters.usd:write", (b"PXR-USDC", b"#usda"), "Pixar USD"),
     Format("mesh", (".ply", ".stl", ".off"), "hwtool.importers.plainmesh:read", None,
            (b"ply\n", b"ply\r\n", b"OFF"), "plain triangle meshes"),

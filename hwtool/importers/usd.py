@@ -558,10 +558,14 @@ def _copy_tree(node):
     return root
 
 
-def read(path: Path, options, diag: Diagnostics):
-    """Read a USD stage into a HoloWeb Scene (one-line FormatError on malformed input)."""
+def read(path: Path, options, diag: Diagnostics, guard=None):
+    """Read a USD stage into a HoloWeb Scene (one-line FormatError on malformed input).
+
+    `guard`: the path's `usd_stage.CrateGuard` if the caller started it before importing this
+    module (the registry's entry `usd_stage.read` does); else `open_stage` runs one.
+    """
     path = Path(path)
-    stage = open_stage(path, options, diag)
+    stage = open_stage(path, options, diag, guard)
     try:
         with pxr_diagnostics(diag):
             source = _UsdReader(stage, path, options, diag).build()

@@ -15,7 +15,14 @@ broken input"); no network access is possible because only file paths resolve.
 from __future__ import annotations
 
 import contextlib
+import functools
+import hashlib
+import importlib.util
 import re
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 from ..diagnostics import Diagnostics
@@ -99,31 +106,55 @@ def pxr_diagnostics(diag: Diagnostics, context: str = ""):
         raise FormatError(f"USD: {message}", code="HW-E-USD", where=where) from None
 
 
-def open_stage(path: Path, options, diag: Diagnostics):
-    """The composed stage of `path` (all payloads loaded), after the external-layer check."""
+def read(path: Path, options, diag: Diagnostics):
+    """The registry's USD reader: starts the crate guard's child before importing the importer.
+
+    Importing `usd` imports pxr (about 0.2 s); the child's own interpreter start and pxr import
+    run meanwhile on the other core, so the guard costs little wall time.
+    """
+    with CrateGuard(path) as guard:
+        from . import usd
+
+        return usd.read(path, options, diag, guard=guard)
+
+
+def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None = None):
+    """The composed stage of `path` (all payloads loaded), after the external-layer check.
+
+    `guard` is the path's CrateGuard when the caller started it earlier; else one runs here.
+    """
+    if guard is None:
+        with CrateGuard(path) as own:
+            return open_stage(path, options, diag, own)
     from pxr import Usd
 
     path = Path(path)
-    if path.suffix.lower() == ".usdz":
-        _check_usdz(path)
-    if needs_probe(path):
-        probe_in_child(path)
+    guard.wait()
     with pxr_diagnostics(diag), _quiet_stderr(diag):
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     if stage is None:
         raise FormatError("USD: the stage could not be opened", code="HW-E-USD")
     _check_layers(stage, path, options)
+    guard.opened(stage)
     return stage
 
 
 CRATE_MAGIC = b"PXR-USDC"
 PROBE_TIMEOUT = 120.0  # seconds for the child to open the stage
+MEMO_MAX_BYTES = 16 << 20  # larger files are probed every time (hashing them costs more)
 _CRATE_REFERENCE = re.compile(rb"@[^@\n]*\.usd[cz]?(\[[^@\n]*\])?@", re.IGNORECASE)
 _PROBE = """
 import sys
-from pxr import Usd
+if sys.argv[2]:
+    sys.path.insert(0, sys.argv[2])
+try:
+    from pxr import Usd
+except ImportError:
+    sys.exit(3)
 Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadAll)
 """
+_NO_PXR_WITHOUT_SITE = 3  # the child's exit code when `-S` left pxr unimportable
+_safe_digests: dict[str, bytes] = {}  # resolved path -> digest of bytes that opened cleanly
 
 
 def needs_probe(path: Path) -> bool:
@@ -150,33 +181,125 @@ def needs_probe(path: Path) -> bool:
         return False  # the parent's own open reports it
 
 
-def probe_in_child(path: Path) -> None:
-    """Open the stage in a child Python first; a child killed by a signal is a one-line error.
+class CrateGuard:
+    """Opens the stage in a child Python first; a child killed by a signal is a one-line error.
 
     The crate reader of usd-core segfaults on some corrupt files (fixtures/fuzz/usd/*segfault*);
     in-process, that kills hwtool with no message and no exit code the contract allows.  The
-    child costs a Python start and a pxr import (about 0.3-0.5 s, 95 MB, on the CI machine).
-    A child that fails normally (pxr raised) is left to the parent, which reports it properly.
-    """
-    import signal
-    import subprocess
-    import sys
+    child (a fresh `python -S`, never a fork of a process with pxr or numba threads) costs an
+    interpreter start and a pxr import, about 0.2 s of CPU; it starts when the guard is made and
+    is waited for only in `wait`, right before the parent's own open.  A child that fails
+    normally (pxr raised) is left to the parent, which reports it properly.  Leaving the `with`
+    block kills and reaps a child still running (no zombies).
 
-    try:
-        run = subprocess.run([sys.executable, "-c", _PROBE, str(path)], stdin=subprocess.DEVNULL,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=PROBE_TIMEOUT)
-    except subprocess.TimeoutExpired:
-        raise FormatError(f"USD: opening the stage did not finish in {PROBE_TIMEOUT:g} s",
-                          code="HW-E-USD-HANG") from None
-    except OSError:  # no way to start a child: open in-process as before
-        return
-    if run.returncode < 0:
+    Bytes whose stage opened cleanly in the child and then in this process, using no layer
+    outside the file, are remembered by digest: reading the same bytes again skips the child.
+    """
+
+    def __init__(self, path: Path):
+        path = Path(path)
+        if path.suffix.lower() == ".usdz":
+            _check_usdz(path)
+        self.child = None
+        self.key = self.digest = None
+        if not needs_probe(path):
+            return
+        self.key, self.digest = _identity(path)
+        if self.digest is not None and _safe_digests.get(self.key) == self.digest:
+            return
+        self.path = path
+        self.deadline = time.monotonic() + PROBE_TIMEOUT
+        self._spawn(["-S"])
+
+    def _spawn(self, flags: list[str]) -> None:
         try:
-            name = signal.Signals(-run.returncode).name
-        except ValueError:
-            name = f"signal {-run.returncode}"
-        raise FormatError(f"USD: usd-core crashed ({name}) reading the file; a corrupt crate file?",
-                          code="HW-E-USD-CRASH")
+            self.child = subprocess.Popen([sys.executable, *flags, "-c", _PROBE, str(self.path), _pxr_home()],
+                                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                          stderr=subprocess.DEVNULL)
+        except OSError:  # no way to start a child: open in-process as before
+            self.child = self.digest = None
+
+    def __enter__(self) -> CrateGuard:
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        if self.child is not None and self.child.poll() is None:
+            self.child.kill()
+            self.child.wait()
+        return False
+
+    def wait(self) -> None:
+        """The child's verdict: HW-E-USD-CRASH if a signal killed it, HW-E-USD-HANG past the bound."""
+        if self.child is None:
+            return
+        try:
+            code = self.child.wait(timeout=max(0.0, self.deadline - time.monotonic()))
+            if code == _NO_PXR_WITHOUT_SITE:  # pxr needs site (a .pth?): the full start, once
+                self._spawn([])
+                code = self.child.wait(timeout=max(0.0, self.deadline - time.monotonic())) if self.child else 0
+        except subprocess.TimeoutExpired:
+            self.child.kill()
+            self.child.wait()
+            self.digest = None
+            raise FormatError(f"USD: opening the stage did not finish in {PROBE_TIMEOUT:g} s",
+                              code="HW-E-USD-HANG") from None
+        if code < 0:
+            self.digest = None
+            try:
+                name = signal.Signals(-code).name
+            except ValueError:
+                name = f"signal {-code}"
+            raise FormatError(f"USD: usd-core crashed ({name}) reading the file; a corrupt crate file?",
+                              code="HW-E-USD-CRASH")
+
+    def opened(self, stage) -> None:
+        """Remember the bytes as safe when the stage the parent opened lives wholly in the file."""
+        if self.digest is None or self.child is None or self.child.returncode != 0:
+            return
+        if _self_contained(stage, self.key):
+            if len(_safe_digests) >= 64:
+                _safe_digests.pop(next(iter(_safe_digests)))
+            _safe_digests[self.key] = self.digest
+
+
+def probe_in_child(path: Path) -> None:
+    """Run the guard's child for `path` and wait for its verdict (no parent open, no memo)."""
+    with CrateGuard(path) as guard:
+        guard.digest = None
+        guard.wait()
+
+
+def _identity(path: Path) -> tuple[str, bytes | None]:
+    """(resolved path, digest of the bytes) -- no digest for files too large to hash cheaply."""
+    try:
+        key = str(path.resolve())
+        if path.stat().st_size > MEMO_MAX_BYTES:
+            return key, None
+        return key, hashlib.blake2b(path.read_bytes(), digest_size=20).digest()
+    except OSError:
+        return str(path), None
+
+
+def _self_contained(stage, key: str) -> bool:
+    """Whether every layer of the stage, and every asset those layers name, lies in file `key`."""
+    for layer in stage.GetUsedLayers():
+        if layer.anonymous:
+            continue
+        if (layer.realPath or "").split("[", 1)[0] != key:
+            return False
+        for asset in layer.GetCompositionAssetDependencies():
+            if layer.ComputeAbsolutePath(asset).split("[", 1)[0] != key:
+                return False
+    return True
+
+
+@functools.cache
+def _pxr_home() -> str:
+    """The folder pxr is imported from, for the child that skips site (`-S`), found without
+    importing pxr; "" if not found (the child then fails normally, the parent reports it)."""
+    spec = importlib.util.find_spec("pxr")
+    locations = list(spec.submodule_search_locations or ()) if spec else []
+    return str(Path(locations[0]).parent) if locations else ""
 
 
 @contextlib.contextmanager

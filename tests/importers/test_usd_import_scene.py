@@ -315,3 +315,115 @@ def test_which_files_are_probed_in_a_child(tmp_path):
     assert not needs_probe(text) and needs_probe(referencing)
     assert needs_probe(USD / "tinyusdz/models/translated-cube.usdc")   # by its magic
     assert needs_probe(USD / "tinyusdz/models/cube.usdz")
+
+
+def _count_children(monkeypatch):
+    from hwtool.importers import usd_stage
+
+    started = []
+    real = usd_stage.subprocess.Popen
+
+    def popen(*args, **kwargs):
+        started.append(real(*args, **kwargs))
+        return started[-1]
+
+    monkeypatch.setattr(usd_stage.subprocess, "Popen", popen)
+    monkeypatch.setattr(usd_stage, "_safe_digests", {})
+    return started
+
+
+def test_a_crate_file_read_twice_is_probed_once_and_changed_bytes_again(tmp_path, monkeypatch):
+    from hwtool.diagnostics import Diagnostics
+    from hwtool.importers import usd_stage
+    from hwtool.options import ConvertOptions
+
+    started = _count_children(monkeypatch)
+    crate = tmp_path / "cube.usdc"
+    crate.write_bytes((USD / "tinyusdz/models/translated-cube.usdc").read_bytes())
+    for _ in range(2):
+        usd_stage.read(crate, ConvertOptions(), Diagnostics(echo=False))
+    assert len(started) == 1 and started[0].returncode == 0
+    data = bytearray(crate.read_bytes())
+    data[-1] ^= 1                          # other bytes at the same path: probed again
+    crate.write_bytes(bytes(data))
+    try:
+        usd_stage.read(crate, ConvertOptions(), Diagnostics(echo=False))
+    except Exception:  # noqa: BLE001 - only whether a child ran matters here
+        pass
+    assert len(started) == 2
+
+
+def test_a_layer_referencing_other_files_is_probed_every_time(tmp_path, monkeypatch):
+    from hwtool.diagnostics import Diagnostics
+    from hwtool.importers import usd_stage
+    from hwtool.options import ConvertOptions
+
+    started = _count_children(monkeypatch)
+    (tmp_path / "cube.usdc").write_bytes((USD / "tinyusdz/models/translated-cube.usdc").read_bytes())
+    top = tmp_path / "set.usda"
+    top.write_text('#usda 1.0\ndef Xform "a" (references = @./cube.usdc@) {}\n')
+    for _ in range(2):
+        usd_stage.read(top, ConvertOptions(), Diagnostics(echo=False))
+    assert len(started) == 2   # cube.usdc may change without set.usda changing
+
+
+def test_crashing_bytes_after_clean_ones_at_the_same_path_are_still_caught(tmp_path):
+    """The memo is by content: a clean read must not let a crashing file through (in a child
+    Python, so a wrong skip kills that process, not pytest)."""
+    crate = tmp_path / "x.usdc"
+    script = (
+        "import shutil, sys\n"
+        "from hwtool.diagnostics import Diagnostics\n"
+        "from hwtool.errors import HwError\n"
+        "from hwtool.importers import usd_stage\n"
+        "from hwtool.options import ConvertOptions\n"
+        "for source in sys.argv[2:]:\n"
+        "    shutil.copyfile(source, sys.argv[1])\n"
+        "    try:\n"
+        "        usd_stage.read(sys.argv[1], ConvertOptions(), Diagnostics(echo=False))\n"
+        "        print('read')\n"
+        "    except HwError as exc:\n"
+        "        print(exc.code)\n")
+    clean = USD / "tinyusdz/models/translated-cube.usdc"
+    crash = FUZZ_USD / "crate_word_0x80000000_segfault.usdc"
+    run = subprocess.run([sys.executable, "-c", script, str(crate), str(clean), str(clean), str(crash)],
+                         capture_output=True, text=True, timeout=300, cwd=Path(__file__).parents[2])
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.split() == ["read", "read", "HW-E-USD-CRASH"]
+
+
+def test_a_child_past_the_time_bound_is_a_hang_error_and_is_reaped(tmp_path, monkeypatch):
+    from hwtool.errors import FormatError
+    from hwtool.importers import usd_stage
+
+    started = _count_children(monkeypatch)
+    monkeypatch.setattr(usd_stage, "_PROBE", "import time; time.sleep(60)")
+    monkeypatch.setattr(usd_stage, "PROBE_TIMEOUT", 0.5)
+    with pytest.raises(FormatError) as err:
+        usd_stage.read(USD / "tinyusdz/models/translated-cube.usdc", None, None)
+    assert err.value.code == "HW-E-USD-HANG"
+    assert started[0].returncode is not None           # killed and waited for: no zombie
+
+
+def test_a_guard_left_before_its_verdict_kills_and_reaps_the_child(monkeypatch):
+    from hwtool.importers import usd_stage
+
+    started = _count_children(monkeypatch)
+    monkeypatch.setattr(usd_stage, "_PROBE", "import time; time.sleep(60)")
+    with pytest.raises(KeyError):
+        with usd_stage.CrateGuard(USD / "tinyusdz/models/cube.usdz"):
+            raise KeyError("the parent failed before its own open")
+    assert started[0].returncode is not None
+
+
+def test_a_child_that_cannot_import_pxr_without_site_is_restarted_with_it(monkeypatch):
+    from hwtool.errors import FormatError
+    from hwtool.importers import usd_stage
+
+    started = _count_children(monkeypatch)
+    monkeypatch.setattr(usd_stage, "_pxr_home", lambda: "")   # -S alone does not find pxr here
+    monkeypatch.delenv("PYTHONPATH", raising=False)
+    with pytest.raises(FormatError) as err:
+        usd_stage.read(FUZZ_USD / "crate_word_0x80000000_segfault.usdc", None, None)
+    assert err.value.code == "HW-E-USD-CRASH"
+    assert [c.returncode for c in started] == [usd_stage._NO_PXR_WITHOUT_SITE, -11]
