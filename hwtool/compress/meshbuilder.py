@@ -28,7 +28,9 @@ compression for real-time rendering", meshification):
    BFS levels, as first tried, sent 2-3 % more vertices).
 3. Rungs: when P has nothing open (the sweep came round, a dead end, a pinch,
    a band done), a rung -- a path of steepest level ascent from the lowest open
-   triangle -- plays P for the first row of the next band.
+   triangle -- plays P for the first row of the next band.  On a regular
+   closed mesh the rows never run out: they form one spiral from the seed
+   (icosphere-7: one rung; bunny: 404 for 69,451 triangles).
 4. Buffer: pass 2 (`_assign_buffer`) decides push bits and references from the
    known future of each vertex: a vertex is pushed only when its next use is
    then a buffer reference.
