@@ -546,34 +546,6 @@ def _cost_under_kernel(tok_abs, tok_n, tag_len, g_rel, g_abs, g_count, k, extra,
     return total
 
 
-def signed_bits(values: np.ndarray) -> np.ndarray:
-    """Fewest two's-complement bits per row holding every entry (0 for all zeros)."""
-    v = np.asarray(values, dtype=np.int64)
-    rows = v.reshape(v.shape[0], int(np.prod(v.shape[1:]))) if v.ndim > 1 else v.reshape(-1, 1)
-    return _bit_counts(np.ascontiguousarray(rows), True)
-
-
-def unsigned_bits(values: np.ndarray) -> np.ndarray:
-    """Fewest unsigned bits per row holding every entry."""
-    v = np.asarray(values, dtype=np.int64)
-    rows = v.reshape(v.shape[0], int(np.prod(v.shape[1:]))) if v.ndim > 1 else v.reshape(-1, 1)
-    return _bit_counts(np.ascontiguousarray(rows), False)
-
-
-@entry
-@njit(cache=True, nogil=True)
-def _bit_counts(rows, signed):
-    out = np.zeros(rows.shape[0], np.int64)
-    for r in range(rows.shape[0]):
-        best = 0
-        for c in range(rows.shape[1]):
-            bits = signed_bit_count(rows[r, c]) if signed else unsigned_bit_count(rows[r, c])
-            if bits > best:
-                best = bits
-        out[r] = best
-    return out
-
-
 @njit(cache=True, nogil=True)
 def unsigned_bit_count(x):
     """Bits of a non-negative integer (0 for 0), by halving (six steps)."""

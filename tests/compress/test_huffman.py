@@ -9,7 +9,8 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from hwtool.compress.huffman import (MAX_TAG_BITS, Token, canonical_tags, choose_tokens,
-                                     length_limited_code, signed_bits, unsigned_bits)
+                                     length_limited_code, signed_bit_count, signed_bit_count2,
+                                     unsigned_bit_count)
 
 
 def huffman_cost(weights):
@@ -80,11 +81,14 @@ def test_canonical_tags_are_prefix_free(lengths):
 
 
 def test_bit_counts():
-    v = np.arange(-70000, 70000)
-    assert (signed_bits(v) == [0 if x == 0 else (x if x > 0 else ~x).bit_length() + 1 for x in v.tolist()]).all()
-    u = np.arange(0, 70000)
-    assert (unsigned_bits(u) == [x.bit_length() for x in u.tolist()]).all()
-    assert signed_bits(np.array([[0, 3, -1], [0, 0, 0]])).tolist() == [3, 0]
+    values = list(range(-70000, 70000, 7)) + [-1, 0, 1, 2 ** 31, -2 ** 31, 2 ** 40 - 1, -2 ** 40]
+    for x in values:
+        assert signed_bit_count(x) == (0 if x == 0 else (x if x > 0 else ~x).bit_length() + 1)
+        if x >= 0:
+            assert unsigned_bit_count(x) == x.bit_length()
+    rng = np.random.default_rng(2)
+    for a, b in rng.integers(-300, 300, size=(2000, 2)).tolist() + [[0, 0], [0, -1], [-1, 1]]:
+        assert signed_bit_count2(a, b) == max(signed_bit_count(a), signed_bit_count(b))
 
 
 @given(st.lists(st.integers(1, 16), min_size=1, max_size=300), st.integers(0, 8))
