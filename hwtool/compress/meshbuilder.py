@@ -539,6 +539,10 @@ def _row_walk(tris, n, row_cap):
                 continue
             a, b, c = ca, cb, cc
             break
+        if rowid[a] != cur_row - 1 and rowid[b] == cur_row - 1:
+            # a buffered vertex first: a sent one is then coded relative to its neighbour,
+            # not to where the last row ended (the strip then leaves by code 2, same window)
+            a, b = b, a
         kk = 0
         for k in range(3):
             if tris[t, k] == a:
