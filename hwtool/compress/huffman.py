@@ -244,12 +244,12 @@ def _code_lengths(weights, limit):
     m = weights.shape[0]
     ws = np.zeros((5, 2 * m + 2), np.int64)
     ws[0, :m] = weights
-    _code_lengths_into(m, limit, ws)
+    _code_lengths_into(m, limit, ws, np.zeros((3, max(limit, 1), 2 * m + 2), np.int64))
     return ws[1, :m].copy()
 
 
 @njit(cache=True, nogil=True)
-def _code_lengths_into(m, limit, ws):
+def _code_lengths_into(m, limit, ws, pm):
     """Lengths of the weights ws[0, :m] into ws[1]: Huffman, merging the two lightest
     nodes with ties broken by node creation order (leaves in index order, then the
     merged nodes), as a binary heap of (weight, id) would; package-merge (Larmore &
@@ -301,56 +301,55 @@ def _code_lengths_into(m, limit, ws):
         if ws[3, k] > longest:
             longest = ws[3, k]
     if longest > limit:
-        ws[1, :m] = _package_merge(ws[0, :m].copy(), limit)
+        _package_merge(m, limit, ws, pm)
 
 
 @njit(cache=True, nogil=True)
-def _package_merge(weights, limit):
-    m = weights.shape[0]
-    order = np.arange(m)
-    for i in range(1, m):              # stable insertion sort by weight (m <= 64)
-        j = i
-        while j > 0 and weights[order[j - 1]] > weights[order[j]]:
-            order[j - 1], order[j] = order[j], order[j - 1]
-            j -= 1
-    leaf_w = weights[order]
-    cap = 2 * m
-    cur_w = np.empty(cap, np.int64)
-    cur_c = np.zeros((cap, m), np.int64)
-    new_w = np.empty(cap, np.int64)
-    new_c = np.zeros((cap, m), np.int64)
-    pk_w = np.empty(m, np.int64)
-    pk_c = np.zeros((m, m), np.int64)
+def _package_merge(m, limit, ws, pm):
+    """Length-limited lengths of the weights ws[0, :m] into ws[1] (package-merge, Larmore
+    & Hirschberg 1990), leaves in the stable weight order ws[2] (ties: leaves before
+    packages).  Items are kept as references, not leaf-count vectors: pm[0, L, s] is
+    -1 - j for leaf j (sorted) or the package p of items 2p, 2p+1 of level L - 1;
+    pm[1] the weights; pm[2] how often an item is taken.  Allocation-free: this runs
+    in most rounds of the token search."""
     for j in range(m):
-        cur_w[j] = leaf_w[j]
-        cur_c[j, order[j]] = 1
-    size = m
-    for _ in range(limit - 1):
-        npk = size // 2
-        for p in range(npk):
-            pk_w[p] = cur_w[2 * p] + cur_w[2 * p + 1]
-            pk_c[p, :] = cur_c[2 * p, :] + cur_c[2 * p + 1, :]
+        pm[0, 0, j] = -1 - j
+        pm[1, 0, j] = ws[0, ws[2, j]]
+    sizes = ws[4]                      # parents are no longer needed
+    sizes[0] = m
+    for level in range(1, limit):
+        packages = sizes[level - 1] // 2
         i = 0
-        j = 0
+        p = 0
         s = 0
-        while i < m or j < npk:
-            if j >= npk or (i < m and leaf_w[i] <= pk_w[j]):
-                new_w[s] = leaf_w[i]
-                new_c[s, :] = 0
-                new_c[s, order[i]] = 1
+        while i < m or p < packages:
+            pw = pm[1, level - 1, 2 * p] + pm[1, level - 1, 2 * p + 1] if p < packages else 0
+            if p >= packages or (i < m and pm[1, 0, i] <= pw):
+                pm[0, level, s] = -1 - i
+                pm[1, level, s] = pm[1, 0, i]
                 i += 1
             else:
-                new_w[s] = pk_w[j]
-                new_c[s, :] = pk_c[j, :]
-                j += 1
+                pm[0, level, s] = p
+                pm[1, level, s] = pw
+                p += 1
             s += 1
-        cur_w, new_w = new_w, cur_w
-        cur_c, new_c = new_c, cur_c
-        size = s
-    out = np.zeros(m, np.int64)
-    for r in range(2 * m - 2):
-        out += cur_c[r, :]
-    return out
+        sizes[level] = s
+    for level in range(limit):
+        for s in range(sizes[level]):
+            pm[2, level, s] = 1 if level == limit - 1 and s < 2 * m - 2 else 0
+    for i in range(m):
+        ws[1, i] = 0
+    for level in range(limit - 1, -1, -1):
+        for s in range(sizes[level]):
+            taken = pm[2, level, s]
+            if taken == 0:
+                continue
+            kind = pm[0, level, s]
+            if kind < 0:
+                ws[1, ws[2, -1 - kind]] += taken
+            else:
+                pm[2, level - 1, 2 * kind] += taken
+                pm[2, level - 1, 2 * kind + 1] += taken
 
 
 @njit(cache=True, nogil=True)
@@ -360,7 +359,7 @@ def _admissible(absolute, n, rel, ab):
 
 
 @njit(cache=True, nogil=True)
-def _recode(active, body, ws, counts_row, lengths_row):
+def _recode(active, body, ws, pm, counts_row, lengths_row):
     """Optimal lengths for the used tokens (count ws[counts_row, t] > 0) into
     ws[lengths_row], lengthened to leave no spare header bits (tag + k*n >= 6,
     compressed-geometry.md section 4); 0 for unused ones."""
@@ -370,7 +369,7 @@ def _recode(active, body, ws, counts_row, lengths_row):
         if active[t] and ws[counts_row, t] > 0:
             ws[0, m] = ws[counts_row, t]
             m += 1
-    _code_lengths_into(m, MAX_TAG_BITS, ws)
+    _code_lengths_into(m, MAX_TAG_BITS, ws, pm)
     m = 0
     for t in range(C):
         ws[lengths_row, t] = 0
@@ -380,44 +379,40 @@ def _recode(active, body, ws, counts_row, lengths_row):
 
 
 @njit(cache=True, nogil=True)
-def _evaluate(active, adm, adm_count, body, g_count, ws, lengths_out, choice_out, counts_out):
+def _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, lengths_out, choice_out, counts_out):
     """Cost (-1 if some element fits no active token) after up to four rounds of
-    assigning each group its cheapest admissible token and re-deriving the code.
-    adm[g, :adm_count[g]]: group g's admissible tokens in order; ws rows 5-9 are
-    scratch for lengths, new lengths, counts, the choice and the per-token cost."""
-    G = adm.shape[0]
+    assigning each group its cheapest admissible token (ties: the first) and
+    re-deriving the code.  Tokens are relative ones by n (indices < n_rel), then
+    absolute ones by n, so a group's admissible tokens are two index ranges,
+    first_rel[g]..n_rel-1 and first_abs[g]..C-1: per round, the cheapest active token
+    of every suffix of each range (ws row 10) answers each group in O(1).  ws rows 5-9
+    are scratch for lengths, new lengths, counts, the choice and the per-token cost."""
+    G = g_count.shape[0]
     C = body.shape[0]
-    for g in range(G):
-        if g_count[g] == 0:
-            continue
-        ok = False
-        for a in range(adm_count[g]):
-            if active[adm[g, a]]:
-                ok = True
-                break
-        if not ok:
-            return -1
     for t in range(C):
         ws[5, t] = 0
     best = -1
     for _ in range(4):
         for t in range(C):
             ws[7, t] = 0
-            ws[9, t] = ws[5, t] + body[t] if active[t] else 1 << 40
+            ws[9, t] = ws[5, t] + body[t]
+        ws[10, C] = -1                    # "none" for the absolute range
+        ws[10, C + 1] = -1                # "none" for the relative range
+        for t in range(C - 1, -1, -1):    # suffix minima, the lower index on ties
+            nxt = ws[10, t + 1] if t + 1 != n_rel else -1
+            ws[10, t] = t if active[t] and (nxt < 0 or ws[9, t] <= ws[9, nxt]) else nxt
         for g in range(G):
             ws[8, g] = -1
             if g_count[g] == 0:
                 continue
-            bc = 1 << 40
-            pick = -1
-            for a in range(adm_count[g]):
-                c = ws[9, adm[g, a]]
-                if c < bc:
-                    bc = c
-                    pick = adm[g, a]
+            r = ws[10, first_rel[g]]
+            a = ws[10, first_abs[g]]
+            if r < 0 and a < 0:
+                return -1
+            pick = a if r < 0 or (a >= 0 and ws[9, a] < ws[9, r]) else r
             ws[8, g] = pick
             ws[7, pick] += g_count[g]
-        _recode(active, body, ws, 7, 6)
+        _recode(active, body, ws, pm, 7, 6)
         real = 0
         for t in range(C):
             real += ws[7, t] * (ws[6, t] + body[t])
@@ -460,14 +455,18 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
                 tok_n[c] = n
                 c += 1
     body = k * tok_n + extra * tok_abs
-    adm = np.zeros((G, C), np.int64)
-    adm_count = np.zeros(G, np.int64)
+    n_rel = rel_seen.sum()
+    first_rel = np.full(G, C + 1, np.int64)     # C + 1, C: no admissible token of that kind
+    first_abs = np.full(G, C, np.int64)
     for g in range(G):
-        for t in range(C):
+        for t in range(C - 1, -1, -1):
             if _admissible(tok_abs[t], tok_n[t], g_rel[g], g_abs[g]):
-                adm[g, adm_count[g]] = t
-                adm_count[g] += 1
-    ws = np.zeros((10, max(2 * C, G) + 2), np.int64)
+                if t < n_rel:
+                    first_rel[g] = t
+                else:
+                    first_abs[g] = t
+    ws = np.zeros((11, max(2 * C, G) + 2), np.int64)
+    pm = np.zeros((3, MAX_TAG_BITS, 2 * C + 2), np.int64)
     active = np.ones(C, np.bool_)
     lengths = np.zeros(C, np.int64)
     choice = np.full(G, -1, np.int64)
@@ -478,7 +477,7 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
     b_len = np.zeros(C, np.int64)
     b_choice = np.full(G, -1, np.int64)
     b_counts = np.zeros(C, np.int64)
-    cost = _evaluate(active, adm, adm_count, body, g_count, ws, lengths, choice, counts)
+    cost = _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, lengths, choice, counts)
     if cost < 0:
         return cost, tok_abs, tok_n, active, lengths, choice, counts
     n_active = C
@@ -491,7 +490,7 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
             if not active[j]:
                 continue
             active[j] = False
-            r = _evaluate(active, adm, adm_count, body, g_count, ws, t_len, t_choice, t_counts)
+            r = _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, t_len, t_choice, t_counts)
             active[j] = True
             if r >= 0 and r < cost and (best_j < 0 or r < best_cost):
                 best_j = j
@@ -539,7 +538,7 @@ def _cost_under_kernel(tok_abs, tok_n, tag_len, g_rel, g_abs, g_count, k, extra,
         return total
     ws = np.zeros((8, 2 * C + 2), np.int64)
     ws[7, :C] = counts
-    _recode(np.ones(C, np.bool_), body, ws, 7, 6)
+    _recode(np.ones(C, np.bool_), body, ws, np.zeros((3, MAX_TAG_BITS, 2 * C + 2), np.int64), 7, 6)
     total = 0
     for t in range(C):
         total += counts[t] * (ws[6, t] + body[t])
