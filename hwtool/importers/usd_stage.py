@@ -167,7 +167,7 @@ def needs_probe(path: Path) -> bool:
         with open(path, "rb") as f:
             head = f.read(len(CRATE_MAGIC))
             if head == CRATE_MAGIC:
-                return True
+                return not _bootstrap_refused(f, path.stat().st_size)
             tail = head
             while True:  # in 1 MiB chunks, overlapping by 4 KiB (asset paths are short)
                 chunk = f.read(1 << 20)
@@ -179,6 +179,33 @@ def needs_probe(path: Path) -> bool:
                 tail = text[-4096:]
     except OSError:
         return False  # the parent's own open reports it
+
+
+CRATE_BOOTSTRAP_BYTES = 88  # ident[8], version[8], tocOffset int64, reserved int64[8]
+_TOC_CHECK_SINCE = (26, 11)  # the oldest usd-core seen refusing a TOC offset past the end
+
+
+def _bootstrap_refused(f, size: int) -> bool:
+    """Whether the crate reader refuses the file in its bootstrap check, before reading anything
+    else (crateFile.cpp `_ReadStructuralSections`: each later section only on a clean error mark):
+    a file shorter than the bootstrap structure, or one whose table of contents lies past its end
+    (truncated files; checked since `_TOC_CHECK_SINCE`).  Such files need no child."""
+    if size < CRATE_BOOTSTRAP_BYTES:
+        return True
+    f.seek(16)
+    toc_offset = int.from_bytes(f.read(8), "little", signed=True)
+    return toc_offset >= size and _usd_core_version() >= _TOC_CHECK_SINCE
+
+
+@functools.cache
+def _usd_core_version() -> tuple[int, ...]:
+    """usd-core's (major, minor) from its package metadata, without importing pxr; (0,) if unknown."""
+    import importlib.metadata
+
+    try:
+        return tuple(int(part) for part in importlib.metadata.version("usd-core").split(".")[:2])
+    except (importlib.metadata.PackageNotFoundError, ValueError):
+        return (0,)
 
 
 class CrateGuard:

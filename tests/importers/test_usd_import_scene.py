@@ -427,3 +427,37 @@ def test_a_child_that_cannot_import_pxr_without_site_is_restarted_with_it(monkey
         usd_stage.read(FUZZ_USD / "crate_word_0x80000000_segfault.usdc", None, None)
     assert err.value.code == "HW-E-USD-CRASH"
     assert [c.returncode for c in started] == [usd_stage._NO_PXR_WITHOUT_SITE, -11]
+
+
+def test_crate_files_left_unprobed_are_refused_by_the_bootstrap_check(tmp_path):
+    """Every truncation of a crate file that skips the child must be one usd-core refuses in its
+    bootstrap check (too small, table of contents past the end) -- opened in one child Python,
+    so a wrong skip crashes that process, not pytest."""
+    from hwtool.importers.usd_stage import CRATE_MAGIC, needs_probe
+
+    data = (USD / "tinyusdz/models/translated-cube.usdc").read_bytes()
+    unprobed = []
+    for size in range(len(CRATE_MAGIC), len(data) + 1):
+        path = tmp_path / f"t{size}.usdc"
+        path.write_bytes(data[:size])
+        if needs_probe(path):
+            path.unlink()
+        else:
+            unprobed.append(path)
+    assert needs_probe(USD / "tinyusdz/models/translated-cube.usdc")
+    assert len(unprobed) > len(data) // 2
+    script = (
+        "import sys\n"
+        "from pxr import Tf, Usd\n"
+        "for path in sys.argv[1:]:\n"
+        "    try:\n"
+        "        stage = Usd.Stage.Open(path, Usd.Stage.LoadAll)\n"
+        "    except Tf.ErrorException as exc:\n"
+        "        text = str(exc)\n"
+        "        print('refused' if 'too small' in text or 'table of contents' in text else text)\n"
+        "    else:\n"
+        "        print('opened', path)\n")
+    run = subprocess.run([sys.executable, "-c", script, *map(str, unprobed)], capture_output=True,
+                         text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-500:]
+    assert set(run.stdout.split("\n")[:-1]) == {"refused"}, run.stdout[:500]
