@@ -11,7 +11,8 @@ optional extension module ``hwtool.compress._aot`` (see setup.py).
   other kernels: numba cannot call the wrapper).  The wrapper runs the compiled
   twin when the argument types match a compiled signature exactly, and the
   numba dispatcher otherwise: when the extension is missing, when an argument
-  type was never compiled (a read-only array is copied when that matches), or
+  type was never compiled (a read-only array is copied when only a writable
+  twin exists), or
   when the kernel sources changed since the build
   (the extension's `manifest()` holds their digest, so an edited kernel is
   never run stale).  ``HWTOOL_NO_AOT=1`` in the environment turns the
@@ -111,11 +112,10 @@ class Entry:
             native = self._variants.get(types)
             if native is not None:
                 return native(*args)
-            if any(t.endswith("r]") for t in types):  # read-only input (a file's buffer): copy it
-                native = self._variants.get(tuple(t[:-2] + "]" if t.endswith("r]") else t for t in types))
-                if native is not None:
-                    return native(*(np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable
-                                    else a for a in args))
+            for compiled, native in self._variants.items():  # read-only inputs (a file's buffer)?
+                if len(compiled) == len(types) and all(
+                        c == t or t == c[:-1] + "r]" for c, t in zip(compiled, types)):
+                    return native(*(np.array(a) if c != t else a for a, c, t in zip(args, compiled, types)))
         return self.kernel(*args, **kwargs)
 
 
@@ -183,10 +183,17 @@ def _exercise() -> None:
              dict(triangles=tri, colors=rng.random((40, 4))),
              dict(triangles=tri, normals=nrm, texcoords=rng.random((40, 2)) * 3),
              dict(lines=tri[:, :2], normals=nrm), dict(points=np.arange(40), colors=rng.random((40, 3)))]
+    side = 150  # > RETABLE_BLOCK sent vertices: tables re-chosen mid-stream
+    u, w = (a.ravel() for a in np.meshgrid(np.arange(side), np.arange(side), indexing="ij"))
+    grid = np.stack([u, w, 9 * np.sin(u / 7.0)], axis=1) / side
+    idx = np.arange(side * side).reshape(side, side)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    quads = np.concatenate([np.stack([a, b, d], 1), np.stack([b, c, d], 1)])
     for bits in (16, 11):
         for case in cases:
             mesh = encode_mesh(pos, position_bits=bits, **case)
             decode_bytes(mesh.geometry.data, int(mesh.geometry.buffer_type))
+        encode_mesh(grid, quads, normals=np.tile([0.0, 0.0, 1.0], (len(grid), 1)), position_bits=bits)
     from ..importers.scenebuild_tracks import linearize
     t = np.linspace(0, 1, 50)
     for kind in ({}, {"rotation": True}, {"relative": True}):

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .aot import njit
+from .aot import entry, njit
 from .meshbuilder import _NEVER, BUFFER_SIZE, _incidence, _orientation_ok, _third
 
 # Tuning (measured on the benchmark meshes, BENCHMARKS.md): a row that runs along an
@@ -204,6 +204,7 @@ def _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m,
     return (s3, t3, x3, 3) if total3 <= total2 else (s2, t2, x2, 2)
 
 
+@entry
 @njit(cache=True, nogil=True)
 def greedy_walk(tris, n, order, row_limit):
     """Pass 1: the generalized strip sequence (vertex, replacement code)."""

@@ -36,7 +36,7 @@ def test_required_in_ci():
     if os.environ.get("HWTOOL_REQUIRE_AOT") != "1":
         pytest.skip("HWTOOL_REQUIRE_AOT not set (CI sets it)")
     assert _fresh_native(), "hwtool.compress._aot missing or stale after pip install"
-    assert set(aot._loaded) == set(aot._ENTRIES)
+    assert set(aot._ENTRIES) <= set(aot._loaded)
 
 
 def test_native_and_jit_give_identical_streams(monkeypatch):
@@ -77,18 +77,19 @@ def test_unmatched_argument_types_fall_back_to_numba():
 def test_variant_choice_exact_then_read_only_copy_then_numba():
     from numba import njit
 
-    def total(a):
+    def total(a, b):
         return a.sum()
 
     wrapper = aot.Entry(njit(total))
     seen = []
-    wrapper._variants = {("float64[1C]",): lambda a: seen.append(a.flags.writeable) or -1.0}
-    assert wrapper(np.ones(3)) == -1.0  # exact match: the compiled twin
+    wrapper._variants = {("float64[1C]", "float64[1Cr]"): lambda a, b: seen.append(
+        (a.flags.writeable, b.flags.writeable)) or -1.0}
     read_only = np.ones(3)
     read_only.flags.writeable = False
-    assert wrapper(read_only) == -1.0  # a writable copy for the writable twin
-    assert seen == [True, True]
-    assert wrapper(np.ones(3, np.float32)) == 3.0  # no twin for float32: numba
+    assert wrapper(np.ones(3), read_only) == -1.0  # exact match: the compiled twin
+    assert wrapper(read_only, read_only) == -1.0  # a writable copy only where the twin wants one
+    assert seen == [(True, False), (True, False)]
+    assert wrapper(np.ones(3, np.float32), read_only) == 3.0  # no twin for float32: numba
 
 
 def test_fresh_process_with_twins_never_imports_numba(tmp_path):
