@@ -119,11 +119,18 @@ class Entry:
         return self.kernel(*args, **kwargs)
 
 
+_DTYPE_NAMES: dict = {}
+
+
 def _describe(value) -> str:
     """The numba type of an argument as `typeof` would give it, as a short string."""
     if isinstance(value, np.ndarray):
-        layout = "C" if value.flags.c_contiguous else "F" if value.flags.f_contiguous else "A"
-        return f"{value.dtype.name}[{value.ndim}{layout}{'' if value.flags.writeable else 'r'}]"
+        name = _DTYPE_NAMES.get(value.dtype)
+        if name is None:  # dtype.name is computed in Python each time: 7 us
+            name = _DTYPE_NAMES[value.dtype] = value.dtype.name
+        flags = value.flags
+        layout = "C" if flags.c_contiguous else "F" if flags.f_contiguous else "A"
+        return f"{name}[{value.ndim}{layout}{'' if flags.writeable else 'r'}]"
     if isinstance(value, (bool, np.bool_)):
         return "bool"
     if isinstance(value, int):
