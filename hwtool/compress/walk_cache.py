@@ -34,7 +34,7 @@ from .meshbuilder import build_mesh
 class WalkCache:
     """`build` = `build_mesh(tris, n_vertices, qpos)`, from the cache when it holds that walk."""
 
-    MAX_OUTPUT = 1 << 22           # output vertices held in all walks together (~60 MB)
+    MAX_OUTPUT = 1 << 22           # output vertices plus triangles held in all (~60 MB)
     MAX_MESHES = 8
     MAX_WALKS = 64                 # per triangle set
 
@@ -54,18 +54,21 @@ class WalkCache:
                 self._meshes.move_to_end(fingerprint)
         if mesh is None or not np.array_equal(mesh["tris"], tris):
             walk = build_mesh(tris, n_vertices, qpos)
+            size = count + len(walk[0])       # the triangles' copy and the first walk
             with self._lock:
                 old = self._meshes.pop(fingerprint, None)
                 self._held -= old["held"] if old is not None else 0
-                self._meshes[fingerprint] = {"tris": tris.copy(), "roots": None, "walks": OrderedDict(),
-                                             "first": (qpos.copy(), walk), "held": 0}
-                self._evict()
+                if size <= self.MAX_OUTPUT:       # larger meshes are not kept at all
+                    self._meshes[fingerprint] = {"tris": tris.copy(), "roots": None, "walks": OrderedDict(),
+                                                 "first": (qpos.copy(), walk), "held": size}
+                    self._held += size
+                    self._evict()
             return walk
         with self._lock:
             if mesh["roots"] is None:
                 mesh["roots"] = component_roots(tris, np.int32(n_vertices))
-                first_qpos, first_walk = mesh.pop("first")
-                self._add(mesh, component_starts(tris, mesh["roots"], first_qpos).tobytes(), first_walk)
+                first_qpos, first_walk = mesh.pop("first")     # already counted in "held"
+                mesh["walks"][component_starts(tris, mesh["roots"], first_qpos).tobytes()] = first_walk
             key = component_starts(tris, mesh["roots"], qpos).tobytes()
             walk = mesh["walks"].get(key)
             if walk is not None:

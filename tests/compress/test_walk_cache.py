@@ -115,7 +115,7 @@ def test_eviction_keeps_results_exact(monkeypatch, limit):
     pos, faces = scene_mesh()
     cache = walk_cache.WalkCache()
     cache.MAX_WALKS = limit
-    cache.MAX_OUTPUT = 200
+    cache.MAX_OUTPUT = 4 * len(faces)               # the first walk and about three more
     anim = frames(pos, 6)
     alone = [fresh_encode(monkeypatch, p, faces) for p in anim]
     monkeypatch.setattr(encoder, "_WALKS", cache)
@@ -123,6 +123,22 @@ def test_eviction_keeps_results_exact(monkeypatch, limit):
         for p, want in zip(anim, alone):
             assert encoder.encode_mesh(p, faces).geometry.data == want
     assert all(len(m["walks"]) <= limit for m in cache._meshes.values())
+    assert cache._held == sum(m["held"] for m in cache._meshes.values())
+
+
+def test_memory_stays_bounded(monkeypatch):
+    pos, faces = scene_mesh()
+    cache = walk_cache.WalkCache()
+    cache.MAX_OUTPUT = 3 * len(faces)
+    monkeypatch.setattr(encoder, "_WALKS", cache)
+    for p in frames(pos, 8):
+        encoder.encode_mesh(p, faces)
+        assert cache._held <= cache.MAX_OUTPUT
+        assert cache._held == sum(m["held"] for m in cache._meshes.values())
+    monkeypatch.setattr(encoder, "_WALKS", walk_cache.WalkCache())   # a mesh larger than the budget
+    encoder._WALKS.MAX_OUTPUT = len(faces)
+    encoder.encode_mesh(pos, faces)
+    assert not encoder._WALKS._meshes and encoder._WALKS._held == 0
 
 
 def test_frames_given_one_walk_pose_build_once(monkeypatch):
