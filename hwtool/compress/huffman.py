@@ -13,7 +13,9 @@ every delta to its cheapest admissible token, and greedily drops the token
 whose removal saves most bits, re-deriving the optimal code each time, until
 nothing saves.  A tag may have to be longer than optimal so that the 6-bit
 header holds no spare bits (tag + k*n >= 6; Java 3D's decoder needs it),
-which the cost accounts for.
+which the cost accounts for.  The search runs in numba (`_optimize_kernel`, ~10^5
+small evaluations per table) and chooses exactly what the former pure-Python search
+chose on recorded statistics (tests/compress/test_token_search.py).
 """
 
 from __future__ import annotations
