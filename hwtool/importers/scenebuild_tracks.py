@@ -136,11 +136,21 @@ def slerp(q0: np.ndarray, q1: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def align_quaternions(q: np.ndarray) -> np.ndarray:
     """Flip signs so consecutive quaternions are in the same hemisphere."""
-    q = np.array(q, dtype=np.float64)
-    for i in range(1, len(q)):
-        if np.dot(q[i - 1], q[i]) < 0:
-            q[i] = -q[i]
+    q = np.array(q, dtype=np.float64).reshape(-1, 4)
+    _align(q)
     return q
+
+
+@entry
+@njit(cache=True, nogil=True)
+def _align(q):
+    for i in range(1, q.shape[0]):
+        dot = 0.0
+        for c in range(4):
+            dot += q[i - 1, c] * q[i, c]
+        if dot < 0:
+            for c in range(4):
+                q[i, c] = -q[i, c]
 
 
 def linearize(times: np.ndarray, values: np.ndarray, tolerance: float, *,
