@@ -531,8 +531,12 @@ class _Builder:
             out[:] = [m for n in out for m in (fills.get(id(n), []) if isinstance(n, _Slot) else [n])]
         return prototypes
 
-    def _mesh_nodes(self, mesh: SourceMesh, residual: np.ndarray, where: str) -> list:
-        """One Geom per primitive (in Colorer/Opacator groups when its color is animated)."""
+    def _mesh_nodes(self, mesh: SourceMesh, residual: np.ndarray, where: str,
+                    walk: SourceMesh | None = None) -> list:
+        """One Geom per primitive (in Colorer/Opacator groups when its color is animated).
+
+        `walk`: a baked animation's first frame, whose positions order every frame's
+        generalized mesh, so the frames share one mesh built once (`encode_mesh`)."""
         if mesh.extras:
             self.dropped_extras += 1
         linear = residual @ self.conv[:3, :3]
@@ -555,8 +559,13 @@ class _Builder:
                                f"colors or texture coordinates, and it is textured", where)
             if tex_index and prim.texcoords is not None:
                 prim = self._fit_texcoords(prim, tex, mesh.name, where)
+            walk_positions = None
+            if walk is not None and i < len(walk.primitives) \
+                    and np.shape(walk.primitives[i].positions) == np.shape(prim.positions):
+                walk_positions = walk.primitives[i].positions
             node = hw.geom(bake_linear(prim, linear), name, self.src.materials, self.options,
-                           mat_index, tex_index, self._texcoord_bits(tex if tex_index else None))
+                           mat_index, tex_index, self._texcoord_bits(tex if tex_index else None),
+                           walk_positions=walk_positions)
             for g in reversed(self._attribute_groups(prim, name)):
                 g.children.append(node)
                 node = g
@@ -618,7 +627,7 @@ class _Builder:
         length = self.clip_length if self.clip_length > 0 else 1.0
         group = hw.group(f"{node.name}#frames", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
         for i, mesh in enumerate(baked.frames):
-            nodes = self._mesh_nodes(mesh, residual, where)
+            nodes = self._mesh_nodes(mesh, residual, where, walk=baked.frames[0])
             group.children.append(hw.group(f"{node.name}#frame{i}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0),
                                            None, nodes))
         if len(baked.frames) > 1:

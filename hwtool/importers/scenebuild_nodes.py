@@ -97,9 +97,10 @@ def lod(name: str, distances: list[float]) -> LOD:
 
 
 def geom(prim: SourcePrimitive, name: str, materials: list[SourceMaterial], options: ConvertOptions,
-         material_index: int, texture_index: int, texcoord_bits: int = 12) -> Geom:
+         material_index: int, texture_index: int, texcoord_bits: int = 12, walk_positions=None) -> Geom:
     """Encode one primitive through the codec (spec 12) into a Geom with its base color;
-    `texcoord_bits`: bits per unit of the stream's texture coordinates."""
+    `texcoord_bits`: bits per unit of the stream's texture coordinates; `walk_positions`:
+    what orders the mesh builder (`encode_mesh`), shared by the frames of a baked animation."""
     from ..compress.geom import make_geom
     color, opacity = (1.0, 1.0, 1.0), 1.0
     mat = materials[prim.material] if prim.material is not None and prim.material < len(materials) else None
@@ -122,7 +123,8 @@ def geom(prim: SourcePrimitive, name: str, materials: list[SourceMaterial], opti
                      color=color, opacity=opacity, material_index=material_index,
                      texture_index=texture_index if texcoords is not None else 0,
                      position_bits=options.position_bits, normal_bits=options.normal_bits,
-                     color_bits=options.color_bits, texcoord_bits=texcoord_bits)
+                     color_bits=options.color_bits, texcoord_bits=texcoord_bits,
+                     walk_positions=walk_positions)
 
 
 def material(mat: SourceMaterial, index: int) -> Material:
