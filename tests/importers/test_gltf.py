@@ -281,6 +281,19 @@ def test_morph_animation_is_baked_in_place():
     assert np.abs(np.sort(first, 0) - np.sort(middle, 0)).max() > 1.0  # the cube deforms (cm)
 
 
+def test_baked_frames_share_one_generalized_mesh(monkeypatch):
+    """Every frame of a baked animation is ordered by the first frame's positions, so the
+    mesh builder runs once per primitive, not once per frame (compress.walk_cache)."""
+    from hwtool.compress import encoder, walk_cache
+    encoder.forget_walks()
+    builds = []
+    real = walk_cache.build_mesh
+    monkeypatch.setattr(walk_cache, "build_mesh", lambda *a, **k: builds.append(1) or real(*a, **k))
+    scene, _ = read(GLTF / "khronos/RiggedSimple/glTF-Binary/RiggedSimple.glb", bake_fps=10)
+    geoms = [g for g in iter_nodes(scene.roots) if g.KIND == "Geom"]
+    assert len(geoms) > 10 and len(builds) == 1
+
+
 def _json(path: Path) -> dict:
     data = path.read_bytes()
     if data[:4] == b"glTF":
