@@ -114,15 +114,19 @@ def best_of(fn, repeat=3):
 def throughput(v, f, n):
     import DracoPy
     from hwtool.compress.decoder import decode
-    from hwtool.compress.encoder import encode_mesh
+    from hwtool.compress.encoder import encode_mesh, forget_walks
     tris = len(f)
+
+    def encode():
+        forget_walks()  # a repeated mesh would come from the walk cache: time the whole encode
+        return encode_mesh(v, f, normals=n)
     geometry = encode_mesh(v, f, normals=n).geometry
     decode(geometry)
     draco = DracoPy.encode(v, f.astype(np.uint32), quantization_bits=16, compression_level=7,
                            normals=n, normal_quantization_bits=10)
     DracoPy.decode(draco)
     rows = {
-        "hwtool_encode": best_of(lambda: encode_mesh(v, f, normals=n)),
+        "hwtool_encode": best_of(encode),
         "hwtool_decode": best_of(lambda: decode(geometry)),
         "draco_encode": best_of(lambda: DracoPy.encode(v, f.astype(np.uint32), quantization_bits=16,
                                                        compression_level=7, normals=n,
