@@ -48,7 +48,6 @@ read = lambda: entry(path, ConvertOptions(), Diagnostics(echo=False))
 read()
 first = best(read, memo.clear)
 again = best(read)
-needs = usd_stage.needs_probe
 usd_stage.needs_probe = lambda p: False
 off = best(read)
 print(json.dumps({"first": first, "again": again, "off": off}))

@@ -10,6 +10,10 @@ Composition may pull in other layers (sublayers, references, payloads).  After
 the stage is opened every layer it used is checked: one outside the input's
 folder is refused unless `options.allow_external` (CONTRACT.md, "Hostile and
 broken input"); no network access is possible because only file paths resolve.
+
+Files that may reach usd-core's crate reader, which segfaults on some corrupt
+input, are opened in a child Python first (`CrateGuard`), started before the
+importer imports pxr so the two run side by side.
 """
 
 from __future__ import annotations
@@ -240,8 +244,8 @@ class CrateGuard:
 
     def _spawn(self, flags: list[str]) -> None:
         try:
-            self.child = subprocess.Popen([sys.executable, *flags, "-c", _PROBE, str(self.path), _pxr_home()],
-                                          stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            command = [sys.executable, *flags, "-c", _PROBE, str(self.path), _pxr_home()]
+            self.child = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL)
         except OSError:  # no way to start a child: open in-process as before
             self.child = self.digest = None
@@ -290,7 +294,8 @@ class CrateGuard:
 
 
 def probe_in_child(path: Path) -> None:
-    """Run the guard's child for `path` and wait for its verdict (no parent open, no memo)."""
+    """Run the guard's child for `path` (if it needs one) and wait for its verdict (no parent open,
+    no memo); for benchmarks."""
     with CrateGuard(path) as guard:
         guard.digest = None
         guard.wait()
