@@ -1,16 +1,13 @@
-"""Issue 4 follow-ups: GPU-instancing export beside `gltfpack -mi`, and the USD crate probe's cost.
+"""GPU-instancing export beside `gltfpack -mi` (the USD crate probe: bench_usd_probe.py).
 
-1. A forest: one 960-triangle Prototype drawn by N still Instances with random
-   translation, rotation and uniform scale.  hwtool writes it as glTF with
-   EXT_mesh_gpu_instancing (one node) and, for comparison, with the fold
-   switched off (one node per Instance sharing the mesh); gltfpack 1.3
-   (`-mi -noq`: instancing on, no quantization, so sizes compare) packs the
-   shared-mesh file in the same run.
-2. The child-process probe that guards usd-core's crate reader
-   (`hwtool.importers.usd_stage.probe_in_child`): wall and child CPU time on
-   small crate files, and `usd.read` in-process with and without it.
+A forest: one 960-triangle Prototype drawn by N still Instances with random
+translation, rotation and uniform scale.  hwtool writes it as glTF with
+EXT_mesh_gpu_instancing (one node) and, for comparison, with the fold
+switched off (one node per Instance sharing the mesh); gltfpack 1.3
+(`-mi -noq`: instancing on, no quantization, so sizes compare) packs the
+shared-mesh file in the same run.
 
-    python benchmarks/bench_instancing_probe.py [--gltfpack path/to/cli.js] [--instances 1000]
+    python benchmarks/bench_instancing.py [--gltfpack path/to/cli.js] [--instances 1000]
 
 Prints Markdown tables (for BENCHMARKS.md).
 """
@@ -20,7 +17,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import resource
 import shutil
 import struct
 import subprocess
@@ -104,47 +100,10 @@ def bench_instancing(count: int, gltfpack: list[str] | None, scratch: Path) -> N
               f"{len(doc['nodes'])} | {instanced} |")
 
 
-def child_cpu() -> float:
-    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
-    return usage.ru_utime + usage.ru_stime
-
-
-def bench_probe(repeat: int) -> None:
-    from hwtool.diagnostics import Diagnostics
-    from hwtool.importers import usd, usd_stage
-    from hwtool.options import ConvertOptions
-
-    files = ["tinyusdz/models/translated-cube.usdc", "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz",
-             "tinyusdz/models/texture-cat-plane.usdz"]
-    print("\n| file | bytes | probe wall s | probe child CPU s | usd.read with probe s | without s |")
-    print("|---|---:|---:|---:|---:|---:|")
-    for name in files:
-        path = ROOT / "fixtures" / "usd" / name
-        usd_stage.probe_in_child(path)   # warm the page cache
-        walls, cpus = [], []
-        for _ in range(repeat):
-            c0, t0 = child_cpu(), time.perf_counter()
-            usd_stage.probe_in_child(path)
-            walls.append(time.perf_counter() - t0)
-            cpus.append(child_cpu() - c0)
-        read = lambda: usd.read(path, ConvertOptions(), Diagnostics(echo=False))  # noqa: E731
-        read()
-        with_probe = best(read, repeat)
-        needs = usd_stage.needs_probe
-        usd_stage.needs_probe = lambda p: False
-        try:
-            without = best(read, repeat)
-        finally:
-            usd_stage.needs_probe = needs
-        print(f"| {name} | {path.stat().st_size:,} | {min(walls):.3f} | {min(cpus):.3f} | "
-              f"{with_probe:.3f} | {without:.3f} |")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--gltfpack", default=None, help="gltfpack binary or its npm cli.js")
     ap.add_argument("--instances", type=int, default=1000)
-    ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     gltfpack = None
     if args.gltfpack:
@@ -153,7 +112,6 @@ def main() -> None:
         gltfpack = ["gltfpack"]
     with tempfile.TemporaryDirectory() as scratch:
         bench_instancing(args.instances, gltfpack, Path(scratch))
-    bench_probe(args.repeat)
 
 
 if __name__ == "__main__":
