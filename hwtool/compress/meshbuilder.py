@@ -555,12 +555,8 @@ def _row_walk(tris, n, row_cap):
             out_v[nout] = v
             out_c[nout] = (1 if ccw else 0) if i == 0 else 3
             nout += 1
-            if rowid[v] != cur_row - 1 and rowid[v] != cur_row:
-                rowid[v] = cur_row
-                row_new += 1
-                pidx[v] = nrow
-                rowlist[nrow] = v
-                nrow += 1
+            nrow, joined = _join_row(v, rowid, pidx, rowlist, nrow, cur_row)
+            row_new += joined
         o, m, nn = a, b, c
         cur = t
         # ---- the strip: fan around the P vertex of the rung edge, move on when its fan ends
@@ -612,14 +608,21 @@ def _row_walk(tris, n, row_cap):
             out_v[nout] = best_x
             out_c[nout] = best_code
             nout += 1
-            v = best_x
-            if rowid[v] != cur_row - 1 and rowid[v] != cur_row:
-                rowid[v] = cur_row
-                row_new += 1
-                pidx[v] = nrow
-                rowlist[nrow] = v
-                nrow += 1
+            nrow, joined = _join_row(best_x, rowid, pidx, rowlist, nrow, cur_row)
+            row_new += joined
     return out_v[:nout].copy(), out_c[:nout].copy()
+
+
+@njit(cache=True, nogil=True)
+def _join_row(v, rowid, pidx, rowlist, nrow, cur_row):
+    """`v` joins the row being built unless it is in it or in the previous row:
+    (the row's new length, 1 if it joined)."""
+    if rowid[v] != cur_row - 1 and rowid[v] != cur_row:
+        rowid[v] = cur_row
+        pidx[v] = nrow
+        rowlist[nrow] = v
+        return nrow + 1, 1
+    return nrow, 0
 
 
 @njit(cache=True, nogil=True)

@@ -121,45 +121,18 @@ def _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p,
 @njit(cache=True, nogil=True)
 def _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur):
     """The best continuation of window (o, m, n) = triangle `cur`: (score, triangle, third vertex, code)."""
-    best_score = 1 << 30
-    best_t = -1
-    best_x = -1
-    best_code = 3
-    for code in (3, 2):
-        a = m if code == 3 else o
-        # orientation the strip would give the next triangle (compressed-geometry.md 10)
-        if code == 3:
-            p, q = (m, n) if not ccw else (n, m)
-        else:
-            p, q = (o, n) if ccw else (n, o)
-        across = -2
-        for k in range(3):
-            e0 = tris[cur, k]
-            e1 = tris[cur, (k + 1) % 3]
-            if (e0 == a and e1 == n) or (e0 == n and e1 == a):
-                across = adj[cur, k]
-        if across >= 0:
-            score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, across, a, n, p, q, code)
-            if x >= 0 and score < best_score:
-                best_score, best_t, best_x, best_code = score, across, x, code
-        elif across == -2:          # several triangles on this edge: look at all of them
-            for j in range(off[n], off[n + 1]):
-                t = lst[j]
-                score, x = _candidate(tris, adj, off, lst, visited, sent, pushed_at, npush, t, a, n, p, q, code)
-                if x >= 0 and score < best_score:
-                    best_score, best_t, best_x, best_code = score, t, x, code
-    return best_score, best_t, best_x, best_code
+    return _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, 0)
 
 
 @njit(cache=True, nogil=True)
 def _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m, n, ccw, cur, only):
-    """`_best_step` restricted to one replacement code."""
+    """`_best_step` restricted to replacement code `only` (0: either)."""
     best_score = 1 << 30
     best_t = -1
     best_x = -1
     best_code = 3
     for code in (3, 2):
-        if code != only:
+        if only and code != only:
             continue
         a = m if code == 3 else o
         # orientation the strip would give the next triangle (compressed-geometry.md 10)
