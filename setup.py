@@ -1,6 +1,7 @@
 """Builds the optional ahead-of-time compiled codec kernels (hwtool/compress/aot.py).
 
-Everything else about the package is in pyproject.toml.  When the build fails
+Everything else about the package is in pyproject.toml.  The kernels are compiled
+for this machine's CPU (numba's "host" target).  When the build fails
 (no C compiler, say), the install still succeeds and the kernels run through
 numba's just-in-time compiler instead.
 """
