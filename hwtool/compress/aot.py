@@ -11,8 +11,8 @@ optional extension module ``hwtool.compress._aot`` (see setup.py).
   other kernels: numba cannot call the wrapper).  The wrapper runs the compiled
   twin when the argument types match a compiled signature exactly, and the
   numba dispatcher otherwise: when the extension is missing, when an argument
-  type was never compiled (a read-only array is copied when only a writable
-  twin exists), or
+  type was never compiled (a read-only array is copied when only a twin for
+  writable ones exists), or
   when the kernel sources changed since the build
   (the extension's `manifest()` holds their digest, so an edited kernel is
   never run stale).  ``HWTOOL_NO_AOT=1`` in the environment turns the
@@ -112,11 +112,24 @@ class Entry:
             native = self._variants.get(types)
             if native is not None:
                 return native(*args)
-            for compiled, native in self._variants.items():  # read-only inputs (a file's buffer)?
-                if len(compiled) == len(types) and all(
-                        c == t or t == c[:-1] + "r]" for c, t in zip(compiled, types)):
-                    return native(*(np.array(a) if c != t else a for a, c, t in zip(args, compiled, types)))
+            for compiled, native in self._variants.items():  # a file's read-only buffer?
+                fits = [_fits(c, t) for c, t in zip(compiled, types)] if len(compiled) == len(types) else [None]
+                if None not in fits:
+                    return native(*(np.array(a) if f == "copy" else a for a, f in zip(args, fits)))
         return self.kernel(*args, **kwargs)
+
+
+def _fits(compiled: str, actual: str) -> str | None:
+    """How an argument of type `actual` can go to a twin compiled for `compiled`: as it is
+    ("same": equal, or writable where read-only is wanted), as a writable copy ("copy":
+    read-only where writable is wanted), or not at all (None)."""
+    if compiled == actual:
+        return "same"
+    if actual.endswith("r]") and compiled == actual[:-2] + "]":
+        return "copy"
+    if compiled.endswith("r]") and actual == compiled[:-2] + "]":
+        return "same"
+    return None
 
 
 _DTYPE_NAMES: dict = {}

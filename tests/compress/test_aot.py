@@ -74,7 +74,7 @@ def test_unmatched_argument_types_fall_back_to_numba():
     np.testing.assert_array_equal(wrapper(normal_table(), codes), wrapper.kernel(normal_table(), codes))
 
 
-def test_variant_choice_exact_then_read_only_copy_then_numba():
+def test_variant_choice_exact_then_copy_then_numba():
     from numba import njit
 
     def total(a, b):
@@ -90,6 +90,8 @@ def test_variant_choice_exact_then_read_only_copy_then_numba():
     assert wrapper(read_only, read_only) == -1.0  # a writable copy only where the twin wants one
     assert seen == [(True, False), (True, False)]
     assert wrapper(np.ones(3, np.float32), read_only) == 3.0  # no twin for float32: numba
+    assert wrapper(np.ones(3), np.ones(3)) == -1.0  # a writable array where read-only is wanted
+    assert seen[-1] == (True, True)
 
 
 def test_fresh_process_with_twins_never_imports_numba(tmp_path):
