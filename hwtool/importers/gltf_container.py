@@ -135,61 +135,81 @@ def _parse_json(text: str) -> dict:
 def check_schema(raw: dict) -> None:
     """Check every value's JSON type against pygltflib's GLTF2 dataclass annotations."""
     from pygltflib import GLTF2
-    stack = [(raw, GLTF2, "")]
+    stack = [(raw, GLTF2, None, "")]
     while stack:
-        value, kind, where = stack.pop()
-        stack.extend(_check_value(value, kind, where))
+        value, kind, parent, key = stack.pop()
+        rule, sub = _rule(kind)
+        if rule == "optional":
+            if value is not None:
+                stack.append((value, sub, parent, key))
+        elif rule == "list":
+            _expect(isinstance(value, list), "an array", parent, key)
+            if sub is not None:
+                here = (parent, key)
+                stack.extend((v, sub, here, i) for i, v in enumerate(value))
+        elif rule == "object":
+            _expect(isinstance(value, dict), "an object", parent, key)
+            if sub is not None:  # a dataclass: its fields' hints
+                here = (parent, key)
+                stack.extend((value[k], sub[k], here, k) for k in value if k in sub)
+        elif rule == "attributes":  # pygltflib.Attributes: semantic name -> accessor index
+            _expect(isinstance(value, dict), "an object", parent, key)
+            for k, v in value.items():
+                _expect(isinstance(v, int) and not isinstance(v, bool), "an accessor index", (parent, key), k)
+        elif rule is not None:
+            ok, what = rule(value)
+            _expect(ok, what, parent, key)
 
 
-def _check_value(value, kind, where: str) -> list:
-    """Problems raise; returns the nested (value, kind, where) items still to check."""
-    import dataclasses
-    import typing
-    origin, args = typing.get_origin(kind), typing.get_args(kind)
-    if kind is typing.Any:
-        return []
-    if origin is typing.Union:  # Optional[X]
-        if value is None:
-            return []
-        return _check_value(value, next(a for a in args if a is not type(None)), where)
-    if origin is list:
-        _expect(isinstance(value, list), "an array", where)
-        return [(v, args[0], f"{where}/{i}") for i, v in enumerate(value)] if args else []
-    if origin is dict:
-        _expect(isinstance(value, dict), "an object", where)
-        return []
-    if kind is bool:
-        _expect(isinstance(value, bool), "true or false", where)
-    elif kind is int:
-        _expect(isinstance(value, int) and not isinstance(value, bool), "an integer", where)
-    elif kind is float:
-        _expect(isinstance(value, (int, float)) and not isinstance(value, bool), "a number", where)
-    elif kind is str:
-        _expect(isinstance(value, str), "a string", where)
-    elif dataclasses.is_dataclass(kind):
-        _expect(isinstance(value, dict), "an object", where)
-        hints = _hints(kind)
-        return [(value[k], hints[k], f"{where}/{k}") for k in value if k in hints and k != "extras"]
-    elif isinstance(kind, type):  # pygltflib.Attributes: semantic name -> accessor index
-        _expect(isinstance(value, dict), "an object", where)
-        for k, v in value.items():
-            _expect(isinstance(v, int) and not isinstance(v, bool), "an accessor index", f"{where}/{k}")
-    return []
+_RULES: dict = {}
+_SCALARS = {
+    bool: lambda v: (isinstance(v, bool), "true or false"),
+    int: lambda v: (isinstance(v, int) and not isinstance(v, bool), "an integer"),
+    float: lambda v: (isinstance(v, (int, float)) and not isinstance(v, bool), "a number"),
+    str: lambda v: (isinstance(v, str), "a string"),
+}
 
 
-_HINTS: dict = {}
-
-
-def _hints(kind) -> dict:
-    if kind not in _HINTS:
+def _rule(kind):
+    """(rule, detail) for a type hint, worked out once per hint."""
+    rule = _RULES.get(kind)
+    if rule is None:
+        import dataclasses
         import typing
-        _HINTS[kind] = typing.get_type_hints(kind)
-    return _HINTS[kind]
+        origin, args = typing.get_origin(kind), typing.get_args(kind)
+        if kind is typing.Any:
+            rule = (None, None)
+        elif origin is typing.Union:  # Optional[X]
+            rule = ("optional", next(a for a in args if a is not type(None)))
+        elif origin is list:
+            rule = ("list", args[0] if args else None)
+        elif origin is dict:
+            rule = ("object", None)
+        elif kind in _SCALARS:
+            rule = (_SCALARS[kind], None)
+        elif dataclasses.is_dataclass(kind):
+            hints = {k: v for k, v in typing.get_type_hints(kind).items() if k != "extras"}
+            rule = ("object", hints)
+        elif isinstance(kind, type):
+            rule = ("attributes", None)
+        else:
+            rule = (None, None)
+        _RULES[kind] = rule
+    return rule
 
 
-def _expect(ok: bool, what: str, where: str) -> None:
+def _where(parent, key) -> str:
+    """The JSON pointer of a checked value, made only for an error message."""
+    parts = []
+    while parent is not None:
+        parts.append(str(key))
+        parent, key = parent
+    return "".join(f"/{p}" for p in reversed(parts))
+
+
+def _expect(ok: bool, what: str, parent, key) -> None:
     if not ok:
-        raise FormatError(f"expected {what}", code="HW-E-GLTF-SCHEMA", where=where or "/")
+        raise FormatError(f"expected {what}", code="HW-E-GLTF-SCHEMA", where=_where(parent, key) or "/")
 
 
 def _load_buffer(asset: Asset, index: int, buf: dict, bin_chunk: bytes | None,
