@@ -146,9 +146,12 @@ def bake_linear(prim: SourcePrimitive, linear: np.ndarray) -> SourcePrimitive:
     normals = prim.normals
     if normals is not None:
         inv_t = np.linalg.inv(linear).T
-        normals = np.asarray(normals, dtype=np.float64) @ inv_t.T
-        length = np.linalg.norm(normals, axis=1, keepdims=True)
-        normals = normals / np.where(length > 0, length, 1.0)
+        with np.errstate(over="ignore", invalid="ignore"):  # an extreme matrix: the encoder refuses
+            normals = np.asarray(normals, dtype=np.float64) @ inv_t.T  # what is not finite
+            big = np.abs(normals).max(axis=1, keepdims=True)
+            normals = normals / np.where(big > 0, big, 1.0)  # so the length cannot overflow
+            length = np.linalg.norm(normals, axis=1, keepdims=True)
+            normals = normals / np.where(length > 0, length, 1.0)
     triangles = prim.triangles
     if triangles is not None and np.linalg.det(linear) < 0:
         triangles = np.asarray(triangles)[:, [0, 2, 1]]

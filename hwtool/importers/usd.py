@@ -571,6 +571,9 @@ def read(path: Path, options, diag: Diagnostics, guard=None):
             source = _UsdReader(stage, path, options, diag).build()
     except HwError:
         raise
+    except UnicodeDecodeError:  # pxr hands back a corrupt name or string as undecodable bytes
+        raise FormatError("USD: a name or string in the file is not valid UTF-8",
+                          code="HW-E-USD") from None
     except Exception as exc:  # pxr raises Tf errors (RuntimeError) from deep inside traversal
         if isinstance(exc, Tf.ErrorException):
             raise ensure_hw_error(exc) from None

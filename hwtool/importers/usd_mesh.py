@@ -39,7 +39,8 @@ def _array(value, width: int | None = None) -> np.ndarray | None:
     if value is None:
         return None
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        with np.errstate(invalid="ignore", over="ignore"):  # corrupt values: checked downstream
+            arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError):
         return None
     if width is not None:

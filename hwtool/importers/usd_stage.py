@@ -144,7 +144,7 @@ def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None 
 
 
 CRATE_MAGIC = b"PXR-USDC"
-PROBE_TIMEOUT = 120.0  # seconds for the child to open the stage
+PROBE_TIMEOUT = 120.0  # seconds for the child to open the stage and read its values
 MEMO_MAX_BYTES = 16 << 20  # larger files are probed every time (hashing them costs more)
 _CRATE_REFERENCE = re.compile(rb"@[^@\n]*\.usd[cz]?(\[[^@\n]*\])?@", re.IGNORECASE)
 _PROBE = """
@@ -155,7 +155,17 @@ try:
     from pxr import Usd
 except ImportError:
     sys.exit(3)
-Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadAll)
+stage = Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadAll)
+# the importer then walks every prim and reads its values: so does the child, so that a
+# corrupt file usd-core aborts on while reading values aborts here
+for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
+    for attr in prim.GetAttributes():
+        attr.GetTimeSamples()
+        attr.Get()
+    for rel in prim.GetRelationships():
+        rel.GetTargets()
+for layer in stage.GetUsedLayers():  # as _self_contained does
+    layer.GetCompositionAssetDependencies()
 """
 _NO_PXR_WITHOUT_SITE = 3  # the child's exit code when `-S` left pxr unimportable
 _safe_digests: dict[str, bytes] = {}  # resolved path -> digest of bytes that opened cleanly
