@@ -94,11 +94,6 @@ def _grid(p, center, scale, bits, low, high):
     return out
 
 
-def dequantize_positions(stream, center, scale) -> np.ndarray:
-    """Model coordinates of s.15 stream positions."""
-    return np.asarray(stream, dtype=np.float64) / 32768.0 * scale + np.asarray(center)
-
-
 def quantum(bits: int, scale: float) -> float:
     """Model-space size of one position step at `bits` bits."""
     return (1 << (16 - bits)) / 32768.0 * scale

@@ -4,13 +4,14 @@ HoloWeb operators interpolate linearly between (alpha, value) control points;
 source formats use STEP, LINEAR (slerp for rotations) and CUBICSPLINE keys.
 Every track is therefore first evaluated by the *source* format's rules on a
 dense time grid, then reduced greedily to the fewest linear segments whose
-chords stay within a stated tolerance of the dense curve:
+chords stay within a stated tolerance of the dense curve (the values are
+scenebuild's: POSITION_TOLERANCE, ROTATION_TOLERANCE, ...):
 
-- positions: ``tolerance.position`` (model units of the track's frame),
-- rotations: ``tolerance.degrees`` measured as the angle between the true
-  (slerped) orientation and the normalized linear blend of the kept
-  quaternions, so browsers that lerp and browsers that slerp agree,
-- scales: relative ``tolerance.scale``, colors/opacities: ``tolerance.color``.
+- positions: in model units of the track's frame,
+- rotations: the angle between the true (slerped) orientation and the
+  normalized linear blend of the kept quaternions, so browsers that lerp and
+  browsers that slerp agree,
+- scales: relative; colors/opacities: absolute.
 
 STEP keys become a near-vertical ramp of width `STEP_RAMP` seconds so alpha
 stays strictly increasing.  Quaternions are sign-aligned first (q and -q are
@@ -53,16 +54,6 @@ class Track:
         """(K, D) values at the keys (the middle element of CUBICSPLINE triples)."""
         v = np.asarray(self.values, dtype=np.float64)
         return v[:, 1, :] if self.interpolation == "CUBICSPLINE" else v
-
-
-@dataclasses.dataclass(frozen=True)
-class Tolerance:
-    """Largest allowed deviation of the linear segments from the source curve."""
-
-    position: float = 1e-4
-    degrees: float = 0.1
-    scale: float = 1e-4
-    color: float = 1.0 / 512
 
 
 def dense_times(tracks: list[Track], start: float, end: float) -> np.ndarray:

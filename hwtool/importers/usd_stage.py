@@ -303,14 +303,6 @@ class CrateGuard:
             _safe_digests[self.key] = self.digest
 
 
-def probe_in_child(path: Path) -> None:
-    """Run the guard's child for `path` (if it needs one) and wait for its verdict (no parent open,
-    no memo); for benchmarks."""
-    with CrateGuard(path) as guard:
-        guard.digest = None
-        guard.wait()
-
-
 def _identity(path: Path) -> tuple[str, bytes | None]:
     """(resolved path, digest of the bytes) -- no digest for files too large to hash cheaply."""
     try:
