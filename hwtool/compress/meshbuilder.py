@@ -573,10 +573,12 @@ def _row_walk(tris, n, row_cap):
                 continue
             a, b, c = ca, cb, cc
             break
+        # a buffered vertex first: a sent one is then coded relative to its neighbour,
+        # not to where the last strip ended (about 14 edges away at a row's start)
         if rowid[a] != cur_row - 1 and rowid[b] == cur_row - 1:
-            # a buffered vertex first: a sent one is then coded relative to its neighbour,
-            # not to where the last row ended (the strip then leaves by code 2, same window)
-            a, b = b, a
+            a, b = b, a         # the strip leaves (b, c) by code 2, same window
+        elif rowid[a] != cur_row - 1 and rowid[a] != cur_row and rowid[c] == cur_row - 1:
+            a, b, c = c, a, b   # (c, a, b): code 2 keeps the edge (b, c) too
         kk = 0
         for k in range(3):
             if tris[t, k] == a:

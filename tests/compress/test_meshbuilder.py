@@ -55,6 +55,17 @@ def test_scanned_mesh_vertex_commands(fixtures_dir):
     assert (~is_ref).sum() / len(mesh.faces) < 0.58
 
 
+def test_restarts_begin_with_a_buffered_vertex(fixtures_dir):
+    """A restart puts a buffered corner first where it has one, so a sent corner is coded
+    relative to its neighbour, not to where the last strip ended: on bunny 39 % of the
+    restarts began with a sent vertex before (a far position delta each), now almost none."""
+    mesh = trimesh.load(fixtures_dir / "meshes" / "bun_zipper.ply", process=False)
+    mesh.merge_vertices()
+    vertex, code, is_ref = check(mesh.faces, len(mesh.vertices))
+    restarts = code <= 1
+    assert (restarts & ~is_ref).sum() < 0.02 * restarts.sum()
+
+
 def test_cad_mesh_leftovers_and_step_rule(fixtures_dir):
     """Triangles whose corners are all still buffered when the row scan passes them are
     emitted then, inside the strip, not left for a later band that re-sends them, and the
