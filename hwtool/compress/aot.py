@@ -196,7 +196,7 @@ def _variants(key: str) -> dict[tuple, object]:
 
 def _exercise() -> None:
     """Real calls of every entry kernel (the signatures to compile): the codec's,
-    and the animation resampler's."""
+    the glTF posing's and the animation resampler's."""
     from .decoder import decode_bytes
     from .encoder import encode_mesh
     rng = np.random.default_rng(1)
@@ -219,6 +219,12 @@ def _exercise() -> None:
             mesh = encode_mesh(pos, position_bits=bits, **case)
             decode_bytes(mesh.geometry.data, int(mesh.geometry.buffer_type))
         encode_mesh(grid, quads, normals=np.tile([0.0, 0.0, 1.0], (len(grid), 1)), position_bits=bits)
+    from ..importers.gltf_mesh import Deform, pose
+    from ..importers.scenebuild_source import SourcePrimitive
+    morph = Deform([nrm, nrm], [nrm, nrm])
+    skin = Deform(joints=np.zeros((40, 4), np.int64), weights=np.ones((40, 4)))
+    for deform, weights, matrices in ((morph, [0.5, 0.5], None), (skin, None, np.tile(np.eye(4), (2, 1, 1)))):
+        pose(SourcePrimitive(positions=pos, normals=nrm), deform, weights, matrices)
     from ..importers.scenebuild_tracks import linearize
     t = np.linspace(0, 1, 50)
     for kind in ({}, {"rotation": True}, {"relative": True}):

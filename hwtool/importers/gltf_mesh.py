@@ -23,6 +23,7 @@ import dataclasses
 import numpy as np
 
 from ..diagnostics import Diagnostics
+from ..compress.aot import entry, njit
 from ..errors import FormatError, UnsupportedError
 from .gltf_accessors import normalized_to_float, read_accessor, ref
 from .scenebuild_source import SourcePrimitive
@@ -40,10 +41,42 @@ class Deform:
     target_normals: list[np.ndarray | None] = dataclasses.field(default_factory=list)
     joints: np.ndarray | None = None    # (N, 4k) joint indices into the skin's joints
     weights: np.ndarray | None = None   # (N, 4k)
+    _frame_invariant: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     @property
     def morphs(self) -> bool:
         return bool(self.target_positions)
+
+    def morph_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The targets' position deltas as one (T, N * 3) array and the normal deltas ((0, 0)
+        unless every target has them): stacked once, not per posed frame."""
+        if "morph" not in self._frame_invariant:
+            n = len(self.target_positions[0])
+            if any(np.shape(t) != (n, 3) for t in self.target_positions + [t for t in self.target_normals
+                                                                            if t is not None]):
+                raise FormatError("morph target POSITION or NORMAL is not VEC3", code="HW-E-GLTF-ACCESSOR")
+            dp = np.stack(self.target_positions).reshape(len(self.target_positions), 3 * n)
+            dn = np.zeros((0, 0))
+            if all(t is not None for t in self.target_normals):
+                dn = np.stack(self.target_normals).reshape(len(self.target_normals), 3 * n)
+            self._frame_invariant["morph"] = (np.ascontiguousarray(dp, np.float64),
+                                              np.ascontiguousarray(dn, np.float64))
+        return self._frame_invariant["morph"]
+
+    def skin_arrays(self, joint_count: int) -> tuple[np.ndarray, np.ndarray]:
+        """(joints, weights normalized to sum 1 per vertex; all zero stays zero), once per
+        skin size; FormatError when a joint index is not one of the skin's."""
+        key = ("skin", joint_count)
+        if key not in self._frame_invariant:
+            if self.weights.shape != self.joints.shape:
+                raise FormatError("WEIGHTS_0 and JOINTS_0 differ in shape", code="HW-E-GLTF-SKIN")
+            if self.joints.max(initial=0) >= joint_count or self.joints.min(initial=0) < 0:
+                raise FormatError("JOINTS_0 names a joint the skin does not have", code="HW-E-GLTF-SKIN")
+            total = self.weights.sum(axis=1, keepdims=True)
+            self._frame_invariant[key] = (np.ascontiguousarray(self.joints, np.int64),
+                                          np.ascontiguousarray(self.weights / np.where(total > 0, total, 1.0),
+                                                               np.float64))
+        return self._frame_invariant[key]
 
 
 def read_primitive(asset, mesh_index: int, prim_index: int, uv_transforms: list,
@@ -192,29 +225,85 @@ def _draco(asset, ext: dict, where: str) -> tuple[dict, np.ndarray]:
 
 def pose(prim: SourcePrimitive, deform: Deform, weights: np.ndarray | None,
          joint_matrices: np.ndarray | None) -> SourcePrimitive:
-    """The primitive with morph `weights` applied, then skinned by (J, 4, 4) `joint_matrices`."""
-    positions = np.asarray(prim.positions, dtype=np.float64)
-    normals = prim.normals
+    """The primitive with morph `weights` applied, then skinned by (J, 4, 4) `joint_matrices`
+    (glTF 2.0 sections 3.7.2.2, 3.7.3.3); normals renormalized.
+
+    Called once per baked frame: what does not change between frames (stacked targets,
+    normalized weights, the joint index check) is kept on `deform`, and the posing is
+    one kernel pass over the vertices (`_posed`; numpy's gathers and broadcasts took
+    ~100 us a frame for 1,200 vertices)."""
+    positions = np.ascontiguousarray(prim.positions, dtype=np.float64)
+    normals = None if prim.normals is None else np.ascontiguousarray(prim.normals, dtype=np.float64)
+    w, dp, dn = _NONE_1D, _NONE_2D, _NONE_2D
     if deform.morphs and weights is not None:
-        w = np.zeros(len(deform.target_positions))
+        dp, dn = deform.morph_arrays()
+        w = np.zeros(len(dp))
         w[:min(len(w), len(weights))] = np.asarray(weights, dtype=np.float64)[:len(w)]
-        positions = positions + np.tensordot(w, np.stack(deform.target_positions), axes=1)
-        if normals is not None and all(n is not None for n in deform.target_normals):
-            normals = normals + np.tensordot(w, np.stack(deform.target_normals), axes=1)
+    joints, wts, rows = _NONE_JOINTS, _NONE_2D, _NONE_2D
     if joint_matrices is not None and deform.joints is not None:
-        joints, wts = deform.joints, deform.weights
-        if joints.max(initial=0) >= len(joint_matrices) or joints.min(initial=0) < 0:
-            raise FormatError("JOINTS_0 names a joint the skin does not have", code="HW-E-GLTF-SKIN")
-        total = wts.sum(axis=1, keepdims=True)
-        wts = wts / np.where(total > 0, total, 1.0)
-        blend = np.einsum("nk,nkij->nij", wts, joint_matrices[joints])  # (N, 4, 4)
-        positions = np.einsum("nij,nj->ni", blend[:, :3, :3], positions) + blend[:, :3, 3]
-        if normals is not None:
-            normals = np.einsum("nij,nj->ni", blend[:, :3, :3], normals)
-    if normals is not None:
-        length = np.linalg.norm(normals, axis=1, keepdims=True)
-        normals = normals / np.where(length > 0, length, 1.0)
-    return dataclasses.replace(prim, positions=positions, normals=normals)
+        joints, wts = deform.skin_arrays(len(joint_matrices))
+        rows = np.ascontiguousarray(np.asarray(joint_matrices, dtype=np.float64)[:, :3, :]).reshape(-1, 12)
+    if normals is None and not len(w) and not len(rows):
+        return dataclasses.replace(prim, positions=positions)
+    out_p, out_n = _posed(positions, _NONE_2D if normals is None else normals, w, dp, dn, joints, wts, rows)
+    return dataclasses.replace(prim, positions=out_p, normals=None if normals is None else out_n)
+
+
+_NONE_1D = np.zeros(0)
+_NONE_2D = np.zeros((0, 0))
+_NONE_JOINTS = np.zeros((0, 0), np.int64)
+
+
+@entry
+@njit(cache=True, nogil=True)
+def _posed(positions, normals, w, dp, dn, joints, weights, rows):
+    """Positions (N, 3) plus the morph deltas dp (T, 3N) weighted by w (T,), then skinned
+    by the weighted sum of the rows (J, 12) (the joints' 3x4 matrices) named by joints
+    (N, K); normals (N, 3, or 0 rows: none) the same with dn (T, 3N, or 0 rows: not
+    morphed) and the linear part only, then renormalized (zero stays zero)."""
+    count = positions.shape[0]
+    with_normals = normals.shape[0] == count and count > 0
+    morph_normals = dn.shape[0] == w.shape[0] and w.shape[0] > 0
+    skinned = rows.shape[0] > 0
+    out_p = np.empty((count, 3))
+    out_n = np.empty((count, 3) if with_normals else (0, 3))
+    m = np.empty(12)
+    for i in range(count):
+        px, py, pz = positions[i, 0], positions[i, 1], positions[i, 2]
+        nx = ny = nz = 0.0
+        if with_normals:
+            nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+        for t in range(w.shape[0]):
+            px += w[t] * dp[t, 3 * i]
+            py += w[t] * dp[t, 3 * i + 1]
+            pz += w[t] * dp[t, 3 * i + 2]
+            if with_normals and morph_normals:
+                nx += w[t] * dn[t, 3 * i]
+                ny += w[t] * dn[t, 3 * i + 1]
+                nz += w[t] * dn[t, 3 * i + 2]
+        if skinned:
+            for c in range(12):
+                m[c] = 0.0
+            for k in range(joints.shape[1]):
+                wk = weights[i, k]
+                j = joints[i, k]
+                for c in range(12):
+                    m[c] += wk * rows[j, c]
+            px, py, pz = (m[0] * px + m[1] * py + m[2] * pz + m[3], m[4] * px + m[5] * py + m[6] * pz + m[7],
+                          m[8] * px + m[9] * py + m[10] * pz + m[11])
+            nx, ny, nz = (m[0] * nx + m[1] * ny + m[2] * nz, m[4] * nx + m[5] * ny + m[6] * nz,
+                          m[8] * nx + m[9] * ny + m[10] * nz)
+        out_p[i, 0] = px
+        out_p[i, 1] = py
+        out_p[i, 2] = pz
+        if with_normals:
+            length = np.sqrt(nx * nx + ny * ny + nz * nz)
+            if length > 0:
+                nx, ny, nz = nx / length, ny / length, nz / length
+            out_n[i, 0] = nx
+            out_n[i, 1] = ny
+            out_n[i, 2] = nz
+    return out_p, out_n
 
 
 def require_supported(raw: dict, supported: set[str]) -> None:

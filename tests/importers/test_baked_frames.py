@@ -142,3 +142,43 @@ def test_frames_that_are_not_posed_alike_are_encoded_one_by_one():
                                    Diagnostics(echo=False))
     geoms = [g for g in iter_nodes(scene.roots) if g.KIND == "Geom"]
     assert len(geoms) == 3 and geoms[1].geometry.data != geoms[0].geometry.data
+
+
+def _reference_pose(prim, deform, weights, matrices):
+    """glTF 2.0 3.7.2.2 / 3.7.3.3 written out: morph, then the weighted sum of joint matrices."""
+    p, n = prim.positions.copy(), prim.normals.copy()
+    for w, dp, dn in zip(weights if weights is not None else [], deform.target_positions, deform.target_normals):
+        p, n = p + w * dp, n + w * dn
+    if matrices is not None:
+        wts = deform.weights / deform.weights.sum(axis=1, keepdims=True)
+        blend = np.einsum("nk,nkij->nij", wts, matrices[deform.joints])
+        p = np.einsum("nij,nj->ni", blend[:, :3, :3], p) + blend[:, :3, 3]
+        n = np.einsum("nij,nj->ni", blend[:, :3, :3], n)
+    return p, n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def test_pose_is_the_gltf_formula_and_checks_its_arrays():
+    from hwtool.errors import FormatError
+    from hwtool.importers.gltf_mesh import Deform, pose
+    from hwtool.importers.scenebuild_source import SourcePrimitive
+    rng = np.random.default_rng(3)
+    n = 50
+    prim = SourcePrimitive(positions=rng.random((n, 3)), normals=rng.random((n, 3)) + 0.1)
+    deform = Deform([rng.random((n, 3)), rng.random((n, 3))], [rng.random((n, 3)), rng.random((n, 3))],
+                    joints=rng.integers(0, 5, (n, 4)), weights=rng.random((n, 4)) + 0.01)
+    matrices = np.tile(np.eye(4), (5, 1, 1))
+    matrices[:, :3, :] += rng.random((5, 3, 4))
+    for weights, mats in (([0.3, -0.7], None), (None, matrices), ([0.2, 0.5], matrices)):
+        for _ in range(2):   # the second time from the frame-invariant arrays kept on the deform
+            posed = pose(prim, deform, weights, mats)
+            p, nrm = _reference_pose(prim, deform, weights, mats)
+            assert np.allclose(posed.positions, p, rtol=0, atol=1e-12)
+            assert np.allclose(posed.normals, nrm, rtol=0, atol=1e-12)
+    with pytest.raises(FormatError, match="joint"):
+        pose(prim, deform, None, matrices[:3])
+    bad = Deform([rng.random((n, 2))], [None])
+    with pytest.raises(FormatError, match="VEC3"):
+        pose(prim, bad, [1.0], None)
+    bad = Deform(joints=deform.joints, weights=deform.weights[:, :2])
+    with pytest.raises(FormatError, match="shape"):
+        pose(prim, bad, None, matrices)
