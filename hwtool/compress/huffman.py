@@ -84,26 +84,34 @@ def canonical_tags(lengths: list[int]) -> list[int]:
 def _group(need_rel, need_abs, bounds):
     """Elements grouped by (need_rel, need_abs) (both -1..126), groups in key order:
     (groups (G, 2), group index per element, per-block group counts (B, G)) for the
-    blocks between consecutive `bounds`."""
-    count = np.zeros(128 * 128, np.int64)
+    blocks between consecutive `bounds`.  The key table spans only the needs that occur
+    (a 128 x 128 one cost 30 us a call to clear and scan)."""
+    top_rel = -1
+    top_abs = -1
     for i in range(need_rel.shape[0]):
-        count[(need_rel[i] + 1) * 128 + need_abs[i] + 1] += 1
-    lookup = np.full(128 * 128, -1, np.int64)
+        top_rel = max(top_rel, need_rel[i])
+        top_abs = max(top_abs, need_abs[i])
+    width = top_abs + 2
+    size = (top_rel + 2) * width
+    count = np.zeros(size, np.int64)
+    for i in range(need_rel.shape[0]):
+        count[(need_rel[i] + 1) * width + need_abs[i] + 1] += 1
+    lookup = np.full(size, -1, np.int64)
     G = 0
-    for key in range(128 * 128):
+    for key in range(size):
         if count[key] > 0:
             lookup[key] = G
             G += 1
     groups = np.empty((G, 2), np.int64)
-    for key in range(128 * 128):
+    for key in range(size):
         if lookup[key] >= 0:
-            groups[lookup[key], 0] = key // 128 - 1
-            groups[lookup[key], 1] = key % 128 - 1
+            groups[lookup[key], 0] = key // width - 1
+            groups[lookup[key], 1] = key % width - 1
     inverse = np.empty(need_rel.shape[0], np.int64)
     hist = np.zeros((bounds.shape[0] - 1, G), np.int64)
     for b in range(bounds.shape[0] - 1):
         for i in range(bounds[b], bounds[b + 1]):
-            g = lookup[(need_rel[i] + 1) * 128 + need_abs[i] + 1]
+            g = lookup[(need_rel[i] + 1) * width + need_abs[i] + 1]
             inverse[i] = g
             hist[b, g] += 1
     return groups, inverse, hist
@@ -414,6 +422,14 @@ def _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, length
             pick = a if r < 0 or (a >= 0 and ws[9, a] < ws[9, r]) else r
             ws[8, g] = pick
             ws[7, pick] += g_count[g]
+        if best >= 0:
+            same = True
+            for t in range(C):
+                if ws[7, t] != counts_out[t]:
+                    same = False
+                    break
+            if same:   # the counts of the round before: the same code and cost, no gain
+                break
         _recode(active, body, ws, pm, 7, 6)
         real = 0
         for t in range(C):
