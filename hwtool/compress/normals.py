@@ -161,12 +161,40 @@ def encode_normal_rows(normals, bits: int = 6) -> np.ndarray:
     if not 0 <= bits <= 6:
         raise ValueError("normal bits must be 0..6")
     n = np.ascontiguousarray(np.asarray(normals, dtype=np.float64).reshape(-1, 3))
-    return _nearest_normals(n, unit_normal_table(), bits)
+    window, winner = _search_windows(bits)
+    return _nearest_normals(n, unit_normal_table(), window, winner, bits)
+
+
+WINDOW_MARGIN = 2   # window cells beyond the grid on each side (the centre can fall just outside)
+
+
+@functools.lru_cache(maxsize=7)
+def _search_windows(bits: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per window centre (i0, j0), the 16 table entries the nearest-normal search compares,
+    in its order: unit vectors (cells, cells, 3, 16) and their grid points i * 65 + j
+    (cells, cells, 16), cells = 2^bits + 1 + 2 * WINDOW_MARGIN.  The search then reads
+    its 16 candidates from one contiguous row, without clamping each one."""
+    steps = 1 << bits
+    step = GRID // steps
+    unit = unit_normal_table()
+    cells = steps + 1 + 2 * WINDOW_MARGIN
+    window = np.zeros((cells, cells, 3, 16))
+    winner = np.zeros((cells, cells, 16), np.int64)
+    centre = np.arange(cells) - WINDOW_MARGIN
+    for k, (di, dj) in enumerate((di, dj) for di in range(-1, 3) for dj in range(-1, 3)):
+        i = np.clip(centre[:, None] + di, 0, steps) + 0 * centre[None, :]
+        j = np.clip(centre[None, :] + dj, 0, steps) + 0 * centre[:, None]
+        i = np.where(i + j > steps, steps - j, i)
+        window[:, :, :, k] = unit[i * step, j * step]
+        winner[:, :, k] = i * (GRID + 1) + j
+    window.setflags(write=False)
+    winner.setflags(write=False)
+    return window, winner
 
 
 @entry
 @njit(cache=True, nogil=True)
-def _nearest_normals(normals, unit, bits):
+def _nearest_normals(normals, unit, window, winner, bits):
     count = normals.shape[0]
     out = np.empty((count, 4), np.int64)
     steps = 1 << bits
@@ -207,17 +235,28 @@ def _nearest_normals(normals, unit, bits):
         best = -np.inf
         bi = 0
         bj = 0
-        for di in range(-1, 3):
-            for dj in range(-1, 3):
-                i = min(max(i0 + di, 0), steps)
-                j = min(max(j0 + dj, 0), steps)
-                if i + j > steps:
-                    i = steps - j
-                a = i * step
-                b = j * step
-                dot = unit[a, b, 0] * x + unit[a, b, 1] * y + unit[a, b, 2] * z
+        ci = i0 + WINDOW_MARGIN
+        cj = j0 + WINDOW_MARGIN
+        if 0 <= ci < window.shape[0] and 0 <= cj < window.shape[1]:
+            bk = 0
+            for c in range(16):
+                dot = window[ci, cj, 0, c] * x + window[ci, cj, 1, c] * y + window[ci, cj, 2, c] * z
                 if dot > best:
-                    best, bi, bj = dot, i, j
+                    best, bk = dot, c
+            bi = winner[ci, cj, bk] // (GRID + 1)
+            bj = winner[ci, cj, bk] % (GRID + 1)
+        else:                               # not reached (the centre is within a cell of the grid)
+            for di in range(-1, 3):
+                for dj in range(-1, 3):
+                    i = min(max(i0 + di, 0), steps)
+                    j = min(max(j0 + dj, 0), steps)
+                    if i + j > steps:
+                        i = steps - j
+                    a = i * step
+                    b = j * step
+                    dot = unit[a, b, 0] * x + unit[a, b, 1] * y + unit[a, b, 2] * z
+                    if dot > best:
+                        best, bi, bj = dot, i, j
         u = bi * step
         v = bj * step
         if u == GRID and v == 0:            # an axis (compressed-geometry.md 8.2)
