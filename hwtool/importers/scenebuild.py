@@ -614,7 +614,7 @@ class _Builder:
             self.diag.warn("HW-W-EMPTY-PRIMITIVE",
                            f"primitive {i} of mesh '{mesh.name}' draws nothing; dropped", where)
             return None
-        name = mesh.name if len(mesh.primitives) == 1 else f"{mesh.name}#{i}"
+        name = prim.name or (mesh.name if len(mesh.primitives) == 1 else f"{mesh.name}#{i}")
         mat = prim.material if prim.material is not None and prim.material < len(self.mat_index) else None
         mat_index = self.mat_index[mat] if mat is not None else 0
         tex = self.src.materials[mat].texture if mat is not None else None

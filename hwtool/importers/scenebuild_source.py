@@ -32,7 +32,9 @@ class SourcePrimitive:
     they index `positions` (N, 3).  Per-vertex `normals` (N, 3), `colors`
     (N, 3 or 4), `texcoords` (N, 2) are optional.  `material` indexes
     `SourceScene.materials`; `tracks` are ``color``/``opacity`` tracks of this
-    primitive (become a Colorer/Opacator around its Geom).
+    primitive (become a Colorer/Opacator around its Geom).  `name`: the Geom's
+    name when set (a prototype gathering several source meshes keeps theirs),
+    else the mesh's (``<mesh>#<i>`` when it has several primitives).
     """
 
     positions: np.ndarray
@@ -44,6 +46,7 @@ class SourcePrimitive:
     texcoords: np.ndarray | None = None
     material: int | None = None
     tracks: list[Track] = dataclasses.field(default_factory=list)
+    name: str = ""
 
     def primitive_count(self) -> int:
         for arr in (self.triangles, self.lines, self.points):

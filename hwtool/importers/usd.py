@@ -17,14 +17,17 @@ HoloWeb mapping rules then live in `scenebuild` (docs/import-mapping.md, "USD"):
   stage's startTimeCode (else the first sample); seconds = codes /
   timeCodesPerSecond; the clip is start..endTimeCode when authored.
 - Mesh, Points, BasisCurves and implicit gprims: `usd_mesh`; materials:
-  `usd_material`.  A mesh reached through several instance proxies
-  (instanceable prims) is read once and shared, so scenebuild makes it one
-  Prototype with an Instance per use.  A PointInstancer draws its prototypes
-  once per instance (shared meshes again; a prototype that is only transforms
-  over one mesh is drawn by each instance's group directly, as glTF's
-  EXT_mesh_gpu_instancing is); instances keep the names hwtool's export puts
-  in ``customData["holoweb:instanceNames"]``; its own children are
-  prototypes, not drawn themselves.
+  `usd_material`.  A USD prototype is one HoloWeb Prototype with an Instance
+  per use (spec 9.1; `usd_prototypes`): the meshes below an instanceable prim
+  (read once, through its instance proxies) or below a PointInstancer
+  prototype are gathered, with their transforms relative to the prototype
+  root, into one mesh that every use draws, and each use becomes one Instance
+  node with the use's name and transform.  A prototype holding animation,
+  lights, cameras, baked frames or nested instances keeps its nodes under
+  each use instead, each mesh still read once and shared.  PointInstancer
+  instances keep the names hwtool's export puts in
+  ``customData["holoweb:instanceNames"]``; its own children are prototypes,
+  not drawn themselves.
 - UsdLux: DistantLight -> directional, SphereLight/CylinderLight -> point,
   ShapingAPI cone -> spot, DiskLight/RectLight -> a 90 degree spot (area lights
   are approximated, with a warning), DomeLight -> ambient.  Intensity is
@@ -54,7 +57,7 @@ import re
 from pathlib import Path
 
 import numpy as np
-from pxr import Tf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel  # this module is imported only to read USD
+from pxr import Pcp, Tf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel  # this module is imported only to read USD
 
 from ..diagnostics import Diagnostics
 from ..errors import FormatError, HwError, LimitError
@@ -65,6 +68,7 @@ from .scenebuild_tracks import Track, align_quaternions
 from .usd_frames import share_frames
 from .usd_material import MaterialTable
 from .usd_mesh import MeshReader
+from .usd_prototypes import collapse_instance_groups, gather_meshes, prototype_mesh
 from .usd_skel import SkelPoser, has_skel_binding, in_template, pose, time_samples, to_local
 from .usd_stage import attr_value, ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
 
@@ -105,25 +109,16 @@ class _UsdReader:
         self.skel_targets: dict[str, list] = {}  # SkelRoot path -> targets, during one session
         self.posed: dict[str, tuple] = {}  # skinned template mesh -> (mesh, baked), read once
         self.copied_frames = False  # a PointInstancer prototype holds baked frames (`usd_frames`)
+        self.nested: set[int] = set()  # nodes of native instances (their meshes are shared beyond them)
+        self.gathered: dict = {}  # a prototype's meshes gathered into one (`usd_prototypes.gather_meshes`)
+        self.prototype_names: dict[str, str] = {}  # native instance prototype -> the name it is known by
         self.node_count = 0
         self.warned: set[str] = set()
 
     # -- the walk ------------------------------------------------------------------------------
     def build(self):
-        roots: list = []
         predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
-        stack = [(child, roots) for child in reversed(self.stage.GetPseudoRoot().GetFilteredChildren(predicate))]
-        while stack:
-            prim, out = stack.pop()
-            node = self._node(prim)
-            if node is None:
-                continue
-            out.append(node)
-            if prim.GetTypeName() != "PointInstancer" and not node.lod_levels:
-                kids = prim.GetFilteredChildren(predicate)
-                if kids:
-                    self.containers.add(id(node))
-                stack.extend((c, node.children) for c in reversed(kids))
+        roots = self._walk(self.stage.GetPseudoRoot().GetFilteredChildren(predicate), predicate)
         roots = _prune(roots + self.skinned_roots, self.containers)
         up = self.meta["up_axis"]
         if up == "X":  # turn X-up to Y-up here; scenebuild knows Y and Z
@@ -135,6 +130,61 @@ class _UsdReader:
                            textures=self.materials.textures,
                            meters_per_unit=self.meta["meters_per_unit"], up_axis=up,
                            clip_length=clip, extras={"usd": {"timeCodesPerSecond": self.meta["tcps"]}})
+
+    def _walk(self, prims, predicate) -> list:
+        """The SourceNodes of `prims` and of the prims below them (spec 6.4), parents first.
+
+        A PointInstancer's children are its prototypes and an LOD variant set's children its
+        levels (read by `_point_instancer` and `_variants`); a native instance's subtree, read
+        through its instance proxies, is then made one shared mesh where it can be (`_share`)."""
+        top: list = []
+        stack = [(prim, top, None) for prim in reversed(prims)]
+        while stack:
+            prim, out, instance = stack.pop()
+            if instance is not None:   # the whole subtree of the native instance is read
+                self._share(*instance)
+                continue
+            node = self._node(prim)
+            if node is None:
+                continue
+            out.append(node)
+            if prim.GetTypeName() == "PointInstancer" or node.lod_levels:
+                continue
+            kids = prim.GetFilteredChildren(predicate)
+            if kids:
+                self.containers.add(id(node))
+            if prim.IsInstance():
+                self.nested.add(id(node))
+                stack.append((None, None, (node, prim)))
+            stack.extend((c, node.children, None) for c in reversed(kids))
+        return top
+
+    def _share(self, node, prim) -> None:
+        """A native instance's prototype as one mesh shared by every instance: one Prototype, one
+        Instance per use (spec 9.1; `usd_prototypes`).  A prototype holding more than still
+        transforms over meshes keeps its nodes under each instance, each mesh shared by itself."""
+        mesh = gather_meshes(node, self._prototype_name(prim), self.nested, self.gathered)
+        if mesh is not None:
+            node.mesh, node.children = mesh, []
+        elif node.children:
+            self._once(f"prototype {prim.GetPrototype().GetPath()}", "HW-I-USD-PROTOTYPE",
+                       "the prototype of an instanceable prim holds animation, lights, cameras, nested "
+                       "instances or baked frames: its nodes are kept under each instance, each mesh "
+                       "shared by itself", prim, info=True)
+
+    def _prototype_name(self, prim) -> str:
+        """What a native instance's prototype is called: the prim its reference or payload targets
+        (``/World/Prototypes/tree`` -> ``tree``, as hwtool writes them), else the instance's name."""
+        key = str(prim.GetPrototype().GetPath())
+        if key not in self.prototype_names:
+            name = prim.GetName()
+            for arc in Usd.PrimCompositionQuery(prim).GetCompositionArcs():
+                if not arc.IsAncestral() and arc.GetArcType() in (Pcp.ArcTypeReference, Pcp.ArcTypePayload):
+                    target = arc.GetTargetPrimPath()
+                    name = target.name if not target.isEmpty and target.name else name
+                    break
+            self.prototype_names[key] = name
+        return self.prototype_names[key]
 
     def _node(self, prim):
         """The SourceNode of one prim (None: skipped), without its children (spec 6.4.2)."""
@@ -437,8 +487,10 @@ class _UsdReader:
 
     # -- PointInstancer ------------------------------------------------------------------------
     def _point_instancer(self, prim, node) -> None:
-        """One holder per instance: the prototype's mesh, or a copy of its subtree; meshes shared
-        (spec 9.1).  Holders are named ``<instancer>#<i>``, or by the instancer's
+        """One holder per instance drawing the prototype's meshes gathered into one shared mesh (so
+        one Prototype and an Instance per instance, spec 9.1; `usd_prototypes`), or a copy of the
+        prototype's subtree when it holds more than still transforms over meshes (meshes shared one
+        by one).  Holders are named ``<instancer>#<i>``, or by the instancer's
         ``customData["holoweb:instanceNames"]`` (hwtool's USD export)."""
         pi = UsdGeom.PointInstancer(prim)
         targets = pi.GetPrototypesRel().GetTargets()
@@ -447,7 +499,7 @@ class _UsdReader:
         indices = np.asarray(attr_value(pi.GetProtoIndicesAttr(), self.rest_time) or [], dtype=np.int64)
         if not len(indices):
             return
-        # the prototype's own transform is on its copied root (or folded by `_mesh_only`); the
+        # the prototype's own transform is on its copied root (or on each holder); the
         # mask is applied below, so the transforms stay aligned with protoIndices
         xforms = pi.ComputeInstanceTransformsAtTime(self.rest_time, self.rest_time,
                                                     UsdGeom.PointInstancer.ExcludeProtoXform,
@@ -458,9 +510,9 @@ class _UsdReader:
                            "protoIndices; instancer skipped", str(prim.GetPath()))
             return
         mask = pi.ComputeMaskAtTime(self.rest_time)
-        self.copied_frames |= any(n.baked is not None for p in protos if p is not None for n in _walk(p))
+        self.copied_frames |= any(n.baked is not None for p in protos if p is not None for n in _descendants(p))
         names = _instance_names(prim)
-        meshes = [_mesh_only(p) for p in protos]
+        meshes = [None if p is None else prototype_mesh(p, self.nested, self.gathered) for p in protos]
         for i, (proto, m) in enumerate(zip(indices, mats)):
             if proto < 0 or proto >= len(protos) or protos[proto] is None:
                 continue
@@ -483,19 +535,11 @@ class _UsdReader:
         # prototypes are often `over`s (not defined), so: active, loaded, not abstract
         predicate = Usd.TraverseInstanceProxies(Usd.PrimIsActive & Usd.PrimIsLoaded
                                                 & ~Usd.PrimIsAbstract)
-        holder: list = []
-        stack = [(prim, holder)]
         self.templates += 1
         if instanced:
             self.instanced.append(prim.GetPath())
         try:
-            while stack:
-                p, out = stack.pop()
-                node = self._node(p)
-                if node is None:
-                    continue
-                out.append(node)
-                stack.extend((c, node.children) for c in reversed(p.GetFilteredChildren(predicate)))
+            holder = self._walk([prim], predicate)
         finally:
             self.templates -= 1
             if instanced:
@@ -681,26 +725,7 @@ def _instance_names(prim) -> list[str]:
     return names if all(isinstance(n, str) for n in names) else []
 
 
-def _mesh_only(template):
-    """(matrix, mesh) when a prototype is only transforms over one mesh: its root draws nothing
-    itself and each node down to the mesh has one child and no animation, light or camera (an
-    instanceable prim referencing a shared mesh, as hwtool writes them).  Each instance then draws
-    that mesh directly, as EXT_mesh_gpu_instancing does; else None (the subtree is copied)."""
-    if template is None or template.mesh is not None:
-        return None
-    matrix, node = np.eye(4), template
-    while True:
-        if node.tracks or node.light or node.camera or node.baked or node.lod_levels or node.instances:
-            return None
-        matrix = matrix @ node.matrix
-        if node.mesh is not None:
-            return (matrix, node.mesh) if not node.children else None
-        if len(node.children) != 1:
-            return None
-        node = node.children[0]
-
-
-def _walk(node):
+def _descendants(node):
     stack = [node]
     while stack:
         n = stack.pop()
@@ -751,4 +776,5 @@ def read(path: Path, options, diag: Diagnostics, guard=None):
         if shared:
             diag.info("HW-I-USD-SHARED-FRAMES", f"baked frames of PointInstancer prototypes drawn by "
                       f"{shared} instances through one Prototype each")
+    collapse_instance_groups(scene)
     return scene

@@ -235,11 +235,13 @@ def test_box_animated_usdz_clip():
 
 
 def test_point_instancer_shares_one_mesh():
+    """A prototype that is itself a Mesh prim: each instance is one node drawing the shared mesh
+    (no node for the prototype below it); see test_usd_import_scene for the Instances it makes."""
     src, _ = load(USD / "tinyusdz/tests/usda/pointinstancer-001.usda")
     pi = src.roots[0]
-    assert len(pi.children) == 4
-    meshes = {id(c.children[0].mesh) for c in pi.children}
-    assert len(meshes) == 1
+    assert [c.name for c in pi.children] == [f"PointInstancer#{k}" for k in range(4)]
+    assert all(not c.children for c in pi.children)
+    assert len({id(c.mesh) for c in pi.children}) == 1 and pi.children[0].mesh.name == "Box"
     offsets = sorted(tuple(np.round(c.matrix[:3, 3], 6)) for c in pi.children)
     assert offsets == [(-1, 0, -1), (-1, 0, 1), (1, 0, -1), (1, 0, 1)]
 
@@ -264,7 +266,9 @@ def Xform "b" (instanceable = true
 """)
     src, _ = load(path)
     a, b = by_name(src, "a"), by_name(src, "b")
-    assert a.children[0].mesh is b.children[0].mesh
+    # each instance draws the prototype's meshes as one shared mesh, named like what it references
+    assert a.mesh is b.mesh and not a.children and not b.children
+    assert a.mesh.name == "proto" and [p.name for p in a.mesh.primitives] == ["tri"]
     assert a.matrix[0, 3] == 5
 
 
@@ -544,7 +548,7 @@ def Xform "c" (instanceable = true
 }
 """)
     src, _ = load(path)
-    a, b, c = (by_name(src, n).children[0].mesh for n in "abc")
+    a, b, c = (by_name(src, n).mesh for n in "abc")
     assert b is c and a is not b
     assert src.materials[a.primitives[0].material].base_color[:3] == (1.0, 0.0, 0.0)
 

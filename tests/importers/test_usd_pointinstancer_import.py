@@ -64,15 +64,24 @@ def test_one_mesh_prototype_is_drawn_by_each_instance(tmp_path):
     assert len({id(c.mesh) for c in pi.children}) == 1 and pi.children[0].mesh.name == "m"
 
 
-def test_a_prototype_with_more_than_one_mesh_is_copied(tmp_path):
-    body = f'def Mesh "m" {{{TRIANGLE}}}\n def Mesh "n" {{{TRIANGLE}}}'
+def test_a_prototype_of_several_meshes_is_one_shared_mesh(tmp_path):
+    """Meshes below the prototype root are gathered, with their transforms relative to it, into one
+    mesh that every instance draws (one Prototype, its Geoms named like the meshes, spec 9.1); the
+    root's own transform stays on each instance."""
+    body = f"""def Mesh "m" {{{TRIANGLE}}}
+            def Xform "up" {{
+                double3 xformOp:translate = (0, 0, 7)
+                uniform token[] xformOpOrder = ["xformOp:translate"]
+                def Mesh "n" {{{TRIANGLE}}}
+            }}"""
     src, _ = load(write(tmp_path, _instancer(body)))
     pi = by_name(src, "pi")
     assert [c.name for c in pi.children] == ["pi#0", "beta", "pi#2"]
-    copies = [c.children[0] for c in pi.children]
-    assert [[k.name for k in c.children] for c in copies] == [["m", "n"]] * 3
-    assert len({id(c.children[0].mesh) for c in copies}) == 1
-    assert np.allclose(copies[1].matrix[:3, 3], (0, 5, 0)) and np.allclose(pi.children[1].matrix[:3, 3], (20, 0, 0))
+    assert all(not c.children for c in pi.children) and len({id(c.mesh) for c in pi.children}) == 1
+    mesh = pi.children[0].mesh
+    assert mesh.name == "a" and [p.name for p in mesh.primitives] == ["m", "n"]
+    assert np.allclose(mesh.primitives[1].positions, np.array(mesh.primitives[0].positions) + (0, 0, 7))
+    assert np.allclose(pi.children[1].matrix[:3, 3], (20, 5, 0))
 
 
 def test_instancer_comes_out_of_gltf_as_gpu_instancing(tmp_path):

@@ -1,0 +1,350 @@
+"""USD prototypes of several meshes -> one HoloWeb Prototype and one Instance per use (spec 9.1).
+
+Native instances (instanceable prims) and PointInstancer prototypes whose subtree holds several
+meshes: the meshes are gathered, with their transforms relative to the prototype root, into one
+Prototype; each use is one Instance.  Every drawing of every Geom is checked against usd-core's
+own evaluation (`UsdGeom.XformCache`, `PointInstancer.ComputeInstanceTransformsAtTime`): world
+positions, front faces, triangle counts, and that no mesh is encoded twice.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hwtool.diagnostics import Diagnostics
+from hwtool.importers import usd
+from hwtool.importers.scenebuild import conversion_matrix
+from hwtool.model import GenOri, Geom, Group, HRoot, Instance, LOD, Prototype, TLoop, children_of
+from hwtool.options import ConvertOptions
+
+from .test_usd_import import write
+
+pytest.importorskip("pxr")
+
+
+def _mesh(name: str, points, xform: str = "") -> str:
+    """A mesh of two quads (a right angle: the faces look down -Z and +X)."""
+    pts = ", ".join(f"({x:g}, {y:g}, {z:g})" for x, y, z in points)
+    return f"""
+        def Mesh "{name}" {{
+            {xform}
+            int[] faceVertexCounts = [4, 4]
+            int[] faceVertexIndices = [0, 1, 2, 3, 1, 4, 5, 2]
+            point3f[] points = [{pts}]
+        }}"""
+
+
+def _ops(**ops) -> str:
+    """xformOps in the order given: _ops(translate="(1, 0, 0)", rotateY="90")."""
+    kinds = {"translate": "double3", "scale": "float3", "rotateXYZ": "float3", "rotateY": "float"}
+    lines = [f"{kinds[k]} xformOp:{k} = {v}" for k, v in ops.items()]
+    order = ", ".join(f'"xformOp:{k}"' for k in ops)
+    return "\n".join(lines + [f"uniform token[] xformOpOrder = [{order}]"])
+
+
+QUADS = [(0, 0, 0), (2, 0, 0), (2, 1, 0), (0, 1, 0), (2, 0, 3), (2, 1, 3)]
+TREE = f"""
+class Xform "Tree" {{
+    {_mesh("trunk", QUADS, _ops(translate="(0, 0, 4)"))}
+    def Xform "top" {{
+        double3 xformOp:translate = (1, 5, 0)
+        float3 xformOp:rotateXYZ = (30, 0, 45)
+        float3 xformOp:scale = (1, 2, 0.5)
+        uniform token[] xformOpOrder = ["xformOp:translate", "xformOp:rotateXYZ", "xformOp:scale"]
+        {_mesh("crown", [(x, y + 1, z) for x, y, z in QUADS])}
+        {_mesh("mirror", QUADS, _ops(scale="(-1, 1, 1)"))}
+    }}
+}}
+"""
+PLACED_TREE = TREE.replace("class Xform", "def Xform").replace('"Tree" {', '"Tree" {\n' + _ops(translate="(0, 2, 0)"), 1)
+HEADER = '(\n    metersPerUnit = 0.01\n    upAxis = "Y"\n)\n'
+
+
+def _use(name: str, ops: str = "") -> str:
+    return f"""
+    def Xform "{name}" (instanceable = true
+                        references = </Tree>) {{
+        {ops}
+    }}"""
+
+
+def _read(path, **options):
+    diag = Diagnostics(echo=False)
+    return usd.read(path, ConvertOptions(**options), diag), diag
+
+
+# -- what usd-core draws, and what the HoloWeb scene draws, in world centimetres (+Y up) --------------
+
+def usd_drawn(stage, code=None) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
+    """Mesh prim name -> (world points (N, 3) cm, triangles (T, 3) front faces counter-clockwise) of
+    each drawing at time `code`, by usd-core: native instances through their proxies, PointInstancer
+    instances by ComputeInstanceTransformsAtTime (prototype transform and mask applied)."""
+    from pxr import Usd, UsdGeom
+
+    code = Usd.TimeCode.EarliestTime() if code is None else Usd.TimeCode(code)
+    cache = UsdGeom.XformCache(code)
+    conv = conversion_matrix(UsdGeom.GetStageMetersPerUnit(stage), UsdGeom.GetStageUpAxis(stage))
+    out: dict = {}
+    every = Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)
+    walk = iter(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
+    for prim in walk:
+        if prim.IsA(UsdGeom.PointInstancer):
+            walk.PruneChildren()
+            pi = UsdGeom.PointInstancer(prim)
+            targets = pi.GetPrototypesRel().GetTargets()
+            world = np.array(cache.GetLocalToWorldTransform(prim))
+            indices = pi.GetProtoIndicesAttr().Get(code)
+            mask = pi.ComputeMaskAtTime(code)
+            for k, m in enumerate(pi.ComputeInstanceTransformsAtTime(code, code, UsdGeom.PointInstancer.IncludeProtoXform,
+                                                                     UsdGeom.PointInstancer.IgnoreMask)):
+                if mask is not None and len(mask) and not mask[k]:
+                    continue
+                root = stage.GetPrimAtPath(targets[indices[k]])
+                for sub in Usd.PrimRange(root, every):
+                    if sub.IsA(UsdGeom.Mesh):
+                        rel = np.array(cache.ComputeRelativeTransform(sub, root)[0])
+                        out.setdefault(sub.GetName(), []).append(_world_mesh(sub, rel @ np.array(m) @ world,
+                                                                             conv, code))
+            continue
+        if prim.IsA(UsdGeom.Mesh):
+            matrix = np.array(cache.GetLocalToWorldTransform(prim))
+            out.setdefault(prim.GetName(), []).append(_world_mesh(prim, matrix, conv, code))
+    return out
+
+
+def _world_mesh(prim, matrix, conv, code):
+    """Points by a Gf (row-vector) matrix, then into centimetres; faces fanned, winding kept as drawn
+    (a mirroring matrix turns the front face, as USD renders it)."""
+    from pxr import UsdGeom
+
+    mesh = UsdGeom.Mesh(prim)
+    points = np.array(mesh.GetPointsAttr().Get(code), dtype=np.float64)
+    world = points @ matrix[:3, :3] + matrix[3, :3]
+    world = world @ conv[:3, :3].T + conv[:3, 3]
+    counts, indices = mesh.GetFaceVertexCountsAttr().Get(), list(mesh.GetFaceVertexIndicesAttr().Get())
+    tris, at = [], 0
+    for n in counts:
+        face = indices[at:at + n]
+        tris += [(face[0], face[i], face[i + 1]) for i in range(1, n - 1)]
+        at += n
+    tris = np.array(tris, dtype=np.int64)
+    if np.linalg.det(matrix[:3, :3]) * np.linalg.det(conv[:3, :3]) < 0:
+        tris = tris[:, [0, 2, 1]]
+    return world, tris
+
+
+def hw_drawn(scene) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
+    """Geom name -> (world positions, triangles) of each drawing at rest: Prototypes drawn through
+    their Instances only, the finest LOD level and a TLoop's first frame."""
+    out: dict = {}
+    stack = [(root, np.eye(4)) for root in scene.roots]
+    while stack:
+        node, m = stack.pop()
+        if isinstance(node, Prototype):
+            continue
+        if isinstance(node, Geom):
+            decoded = node.geometry.decode()
+            local = node.transform.apply_points(decoded.positions)
+            out.setdefault(node.name, []).append((local @ m[:3, :3].T + m[:3, 3],
+                                                  np.asarray(decoded.triangles, dtype=np.int64)))
+            continue
+        if not isinstance(node, (HRoot, Group, Instance)):
+            continue
+        if not isinstance(node, HRoot):
+            m = m @ node.transform.to_matrix()
+        kids = list(children_of(node))
+        if kids and isinstance(kids[0], LOD):
+            kids = kids[-1:]
+        elif kids and isinstance(kids[0], TLoop):
+            kids = kids[1:2]
+        if isinstance(node, Instance):
+            kids += list(children_of(node.prototype))
+        stack.extend((k, m) for k in kids)
+    return out
+
+
+def assert_same_drawings(hw: dict, ref: dict, tolerance: float) -> None:
+    """The same meshes drawn as often, each drawing within `tolerance` (cm) of one of the reference's
+    (nearest points both ways: the codec orders vertices anew), with the same triangle count and
+    every front face turned the same way."""
+    from scipy.spatial import cKDTree
+
+    assert {k: len(v) for k, v in hw.items()} == {k: len(v) for k, v in ref.items()}
+    for name, uses in hw.items():
+        for points, tris in uses:
+            def distance(other):
+                return max(cKDTree(points).query(other[0])[0].max(), cKDTree(other[0]).query(points)[0].max())
+            best = min(ref[name], key=distance)
+            assert distance(best) < tolerance, name
+            assert len(tris) == len(best[1]), name
+            centres, normals = _faces(points, tris)
+            ref_centres, ref_normals = _faces(*best)
+            _, nearest = cKDTree(ref_centres).query(centres)
+            assert np.all(np.einsum("ij,ij->i", normals, ref_normals[nearest]) > 0.99), name
+
+
+def _faces(points, tris):
+    a, b, c = (points[tris[:, i]] for i in range(3))
+    n = np.cross(b - a, c - a)
+    return (a + b + c) / 3, n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def _kinds(scene, kind):
+    found, stack = [], list(scene.roots)
+    while stack:
+        node = stack.pop()
+        if type(node) is kind:
+            found.append(node)
+        stack.extend(children_of(node))
+    return found
+
+
+def _parent_of(scene, target):
+    stack = list(scene.roots)
+    while stack:
+        node = stack.pop()
+        if any(k is target for k in children_of(node)):
+            return node
+        stack.extend(children_of(node))
+    return None
+
+
+# -- the tests -------------------------------------------------------------------------------------
+
+def test_instanceable_prims_of_a_several_mesh_asset_are_one_prototype(tmp_path):
+    from pxr import Usd
+
+    path = write(tmp_path, HEADER + TREE + f"""
+def Xform "World" {{
+    {_use("Tree_1", _ops(translate="(10, 0, 0)"))}
+    {_use("Tree_2", _ops(rotateY="90", scale="(2, 2, 2)"))}
+    def Xform "Grove" {{
+        double3 xformOp:translate = (0, 0, -30)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+        {_use("Tree_3")}
+    }}
+}}
+""")
+    scene, diag = _read(path)
+    assert not diag.errors and "HW-I-USD-PROTOTYPE" not in {i.code for i in diag.issues}
+    protos, instances = _kinds(scene, Prototype), _kinds(scene, Instance)
+    assert [p.name for p in protos] == ["Tree"]
+    assert [g.name for g in children_of(protos[0])] == ["trunk", "crown", "mirror"]
+    assert sorted(i.name for i in instances) == ["Tree_1", "Tree_2", "Tree_3"]
+    assert all(i.prototype is protos[0] for i in instances)
+    assert len(_kinds(scene, Geom)) == 3                     # each mesh encoded once
+    # the instance is the use itself: the prim's node, with its transform, right in its parent
+    tree_2 = next(i for i in instances if i.name == "Tree_2")
+    assert _parent_of(scene, tree_2).name == "World" and tree_2.transform.scale == pytest.approx(2.0)
+    drawn = hw_drawn(scene)
+    assert sum(len(t) for uses in drawn.values() for _, t in uses) == 3 * 3 * 4
+    assert_same_drawings(drawn, usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
+
+
+def test_point_instancer_prototypes_of_several_meshes_are_one_prototype_each(tmp_path):
+    """Two prototypes -- an Xform over three meshes, and a Mesh prim itself -- chosen per instance;
+    names from customData, a masked instance left out, the prototype root's own transform applied."""
+    from pxr import Usd
+
+    path = write(tmp_path, HEADER + f"""
+def PointInstancer "orchard" (
+    customData = {{ dictionary holoweb = {{ string[] instanceNames = ["", "beta", "", "", ""] }} }}
+) {{
+    double3 xformOp:translate = (0, -10, 0)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+    point3f[] positions = [(10, 0, 0), (20, 0, 0), (30, 0, 5), (40, 0, 0), (50, 1, 0)]
+    quath[] orientations = [(1, 0, 0, 0), (0.5, 0.5, 0.5, 0.5), (1, 0, 0, 0), (1, 0, 0, 0), (0, 1, 0, 0)]
+    float3[] scales = [(1, 1, 1), (1, 1, 1), (3, 3, 3), (1, 1, 1), (1, 1, 1)]
+    int[] protoIndices = [0, 0, 1, 0, 1]
+    int64[] invisibleIds = [3]
+    rel prototypes = [</orchard/P/Tree>, </orchard/P/stone>]
+    def Scope "P" {{
+        {PLACED_TREE}
+        {_mesh("stone", QUADS, _ops(translate="(0, 0, 1)"))}
+    }}
+}}
+""")
+    scene, diag = _read(path)
+    assert not diag.errors
+    protos = {p.name: p for p in _kinds(scene, Prototype)}
+    assert sorted(protos) == ["Tree", "stone"]
+    assert [g.name for g in children_of(protos["Tree"])] == ["trunk", "crown", "mirror"]
+    instances = _kinds(scene, Instance)
+    assert sorted(i.name for i in instances) == ["beta", "orchard#0", "orchard#2", "orchard#4"]
+    # each instance is one node, an Instance, right under the instancer's group
+    assert all(_parent_of(scene, i).name == "orchard" for i in instances)
+    assert len(_kinds(scene, Geom)) == 4
+    assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
+
+
+def test_a_prototype_that_moves_inside_keeps_its_nodes(tmp_path):
+    """Animation inside the prototype cannot be one still mesh: the instance keeps the prototype's
+    nodes (said once, HW-I-USD-PROTOTYPE) and each mesh is still encoded once and shared."""
+    from pxr import Usd
+
+    moving = TREE.replace('float3 xformOp:rotateXYZ = (30, 0, 45)',
+                          'float3 xformOp:rotateXYZ.timeSamples = { 0: (30, 0, 45), 24: (30, 90, 45) }')
+    path = write(tmp_path, HEADER + moving + f"""
+def Xform "World" {{
+    {_use("Tree_1", _ops(translate="(10, 0, 0)"))}
+    {_use("Tree_2")}
+}}
+""")
+    scene, diag = _read(path)
+    assert [i.code for i in diag.issues].count("HW-I-USD-PROTOTYPE") == 1
+    assert len(_kinds(scene, Geom)) == 3 and len(_kinds(scene, Instance)) == 6
+    assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path)), 0), 1e-3)
+
+
+def test_nested_instances_stay_shared(tmp_path):
+    """A car asset holding two instanced wheels: the wheel is one Prototype drawn four times; the car
+    keeps its nodes (gathering it would encode the wheel again inside it)."""
+    from pxr import Usd
+
+    path = write(tmp_path, HEADER + f"""
+class Xform "Wheel" {{
+    {_mesh("rim", QUADS)}
+}}
+class Xform "Car" {{
+    {_mesh("body", QUADS)}
+    def Xform "front" (instanceable = true
+                       references = </Wheel>) {{
+        double3 xformOp:translate = (3, 0, 0)
+        uniform token[] xformOpOrder = ["xformOp:translate"]
+    }}
+    def Xform "back" (instanceable = true
+                      references = </Wheel>) {{
+    }}
+}}
+def Xform "car_1" (instanceable = true
+                   references = </Car>) {{
+}}
+def Xform "car_2" (instanceable = true
+                   references = </Car>) {{
+    double3 xformOp:translate = (0, 0, 10)
+    uniform token[] xformOpOrder = ["xformOp:translate"]
+}}
+""")
+    scene, _ = _read(path)
+    protos = {p.name: p for p in _kinds(scene, Prototype)}
+    assert [g.name for g in children_of(protos["Wheel"])] == ["rim"]
+    assert sum(1 for i in _kinds(scene, Instance) if i.prototype is protos["Wheel"]) == 4
+    assert len(_kinds(scene, Geom)) == 2
+    assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
+
+
+def test_instance_holding_a_light_keeps_it_and_shares_its_meshes(tmp_path):
+    """A light inside the prototype: the instance keeps its nodes (the light's too), meshes shared."""
+    with_light = TREE.replace('def Xform "top" {', 'def SphereLight "lamp" {\n}\n    def Xform "top" {')
+    path = write(tmp_path, HEADER + with_light + f"""
+def Xform "World" {{
+    {_use("Tree_1")}
+    {_use("Tree_2", _ops(translate="(10, 0, 0)"))}
+}}
+""")
+    scene, diag = _read(path)
+    assert "HW-I-USD-PROTOTYPE" in {i.code for i in diag.issues}
+    assert len(_kinds(scene, Geom)) == 3
+    from hwtool.model import Light
+    assert len(_kinds(scene, Light)) == 2
