@@ -16,8 +16,11 @@ The node tree comes from `scenetree.export_tree`.  Mapping:
   as for glTF, emissive; texture images written beside the layer and read
   by a UsdUVTexture); lines become BasisCurves, points Points; a Colorer /
   Opacator becomes time samples of ``displayColor`` / ``displayOpacity``;
-- a shared mesh (Prototype/Instance) is written once under `/World/Prototypes`
-  (a ``class`` prim) and referenced by each use, marked instanceable;
+- a shared mesh (Prototype/Instance, spec 9.1: the Prototype's Geoms, one Mesh
+  each) is written once under `/World/Prototypes` (a ``class`` prim) and
+  referenced by each use, marked instanceable; an Instance that draws nothing
+  else is that instanceable prim itself (its name and xform ops), which the
+  USD importer reads back as one Instance of one Prototype;
 - still uses of one Prototype side by side (the runs `gpu_instancing` folds
   for glTF's EXT_mesh_gpu_instancing, named uses included) become one
   PointInstancer (spec 9.1): its prototype a child prim referencing that
@@ -120,6 +123,17 @@ def _fits_float(node: ExportNode) -> bool:
     return bool(np.all(np.abs(values) < 1e38))
 
 
+def _is_plain_use(node: ExportNode) -> bool:
+    """Whether the node is an Instance that only draws its Prototype's shared mesh: its prim is then
+    the instanceable reference itself (with the instance's name and transform), which the USD
+    importer reads back as that one Instance (spec 9.1)."""
+    from ..model import Instance
+
+    return (isinstance(node.source, Instance) and isinstance(node.mesh_key, tuple)
+            and node.mesh_key[:1] == ("prototype",) and not (node.children or node.light or node.camera
+                                                           or node.lod_levels or node.instances))
+
+
 def _identifier(name: str) -> str:
     from pxr import Tf
 
@@ -175,6 +189,8 @@ class _UsdWriter:
         prim_path = parent.AppendChild(_unique(node.name, names))
         if node.instances and _fits_float(node) and not (node.children or node.light or node.camera):
             xform = self.point_instancer(node, prim_path)   # the node is its instancer
+        elif _is_plain_use(node):
+            xform = UsdGeom.Xformable(self.shared_use(node, prim_path))   # the node is the reference
         else:
             xform = UsdGeom.Xform.Define(self.stage, prim_path)
         self.stats["prims"] += 1
@@ -182,7 +198,7 @@ class _UsdWriter:
         child_names: dict[str, int] = {}
         if node.lod_levels:
             self.lod(node, xform, child_names)
-        elif xform.GetPrim().GetTypeName() != "PointInstancer":
+        elif xform.GetPrim().GetTypeName() != "PointInstancer" and not xform.GetPrim().IsInstance():
             self.content(node, prim_path, child_names)
         if node.switch is not None:
             attr = xform.CreateVisibilityAttr()

@@ -53,7 +53,7 @@ def test_which_uses_become_point_instancers(forest_usd):
         targets = pi.GetPrototypesRel().GetTargets()
         assert [str(t) for t in targets] == [f"{key}/Prototypes/tree"]
         proto = stage.GetPrimAtPath(targets[0])
-        assert proto.IsInstance() and proto.GetPrototype() == stage.GetPrimAtPath("/forest/single/tree/tree") \
+        assert proto.IsInstance() and proto.GetPrototype() == stage.GetPrimAtPath("/forest/single/tree") \
             .GetPrototype()
         assert set(pi.GetProtoIndicesAttr().Get()) == {0}
     names = stage.GetPrimAtPath("/forest/named").GetCustomDataByKey("holoweb:instanceNames")
@@ -61,7 +61,9 @@ def test_which_uses_become_point_instancers(forest_usd):
     assert stage.GetPrimAtPath("/forest/grove").GetCustomDataByKey("holoweb:instanceNames") is None
     # the tree's box is written once, the fountain once
     assert stats["meshes"] == 2
-    assert stage.GetPrimAtPath("/forest/swaying/swaying_0/tree/tree").IsInstance()
+    # a use that draws nothing else is the instanceable reference itself (its name, its transform)
+    assert stage.GetPrimAtPath("/forest/swaying/swaying_0/tree").IsInstance()
+    assert stage.GetPrimAtPath("/forest/single/tree").GetAttribute("xformOp:scale").Get()[0] != 1.0
 
 
 def test_validators_report_no_errors(forest_usd):
@@ -152,8 +154,9 @@ def test_hwb_usda_hwb_round_trip(tmp_path):
     assert len(b[Instance]) == len(a[Instance]) == 14
     assert len(b[Prototype]) == 1 and all(i.prototype is b[Prototype][0] for i in b[Instance])
     assert sorted(g.name for g in b[Geom]) == sorted(g.name for g in a[Geom]) == ["fountain", "trunk"]
-    groups = {g.name for g in b[Group]}
-    assert {"oak_a", "oak_b"} <= groups and {f"grove#{k}" for k in range(6)} <= groups
+    # each use is one Instance again, named as it was (anonymous ones of an instancer: <node>#<k>)
+    assert {"oak_a", "oak_b"} | {f"grove#{k}" for k in range(6)} <= {i.name for i in b[Instance]}
+    assert b[Prototype][0].name == "tree"
     diagonal = None
     for t in (0.0, 0.55, 1.3):
         ref, got = reference.drawn_geoms(original, t), reference.drawn_geoms(back, t)

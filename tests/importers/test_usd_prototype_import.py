@@ -79,37 +79,41 @@ def _read(path, **options):
 def usd_drawn(stage, code=None) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
     """Mesh prim name -> (world points (N, 3) cm, triangles (T, 3) front faces counter-clockwise) of
     each drawing at time `code`, by usd-core: native instances through their proxies, PointInstancer
-    instances by ComputeInstanceTransformsAtTime (prototype transform and mask applied)."""
+    instances by ComputeInstanceTransformsAtTime (prototype transform and mask applied; instancers
+    inside prototypes too), an instancer's own children not drawn."""
     from pxr import Usd, UsdGeom
 
     code = Usd.TimeCode.EarliestTime() if code is None else Usd.TimeCode(code)
     cache = UsdGeom.XformCache(code)
     conv = conversion_matrix(UsdGeom.GetStageMetersPerUnit(stage), UsdGeom.GetStageUpAxis(stage))
     out: dict = {}
-    every = Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)
-    walk = iter(Usd.PrimRange(stage.GetPseudoRoot(), Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)))
-    for prim in walk:
-        if prim.IsA(UsdGeom.PointInstancer):
-            walk.PruneChildren()
-            pi = UsdGeom.PointInstancer(prim)
-            targets = pi.GetPrototypesRel().GetTargets()
-            world = np.array(cache.GetLocalToWorldTransform(prim))
-            indices = pi.GetProtoIndicesAttr().Get(code)
-            mask = pi.ComputeMaskAtTime(code)
-            for k, m in enumerate(pi.ComputeInstanceTransformsAtTime(code, code, UsdGeom.PointInstancer.IncludeProtoXform,
-                                                                     UsdGeom.PointInstancer.IgnoreMask)):
-                if mask is not None and len(mask) and not mask[k]:
-                    continue
-                root = stage.GetPrimAtPath(targets[indices[k]])
-                for sub in Usd.PrimRange(root, every):
-                    if sub.IsA(UsdGeom.Mesh):
-                        rel = np.array(cache.ComputeRelativeTransform(sub, root)[0])
-                        out.setdefault(sub.GetName(), []).append(_world_mesh(sub, rel @ np.array(m) @ world,
-                                                                             conv, code))
-            continue
-        if prim.IsA(UsdGeom.Mesh):
-            matrix = np.array(cache.GetLocalToWorldTransform(prim))
-            out.setdefault(prim.GetName(), []).append(_world_mesh(prim, matrix, conv, code))
+    pending = [(stage.GetPseudoRoot(), None)]   # (root, matrix from the root's local space to world)
+    while pending:
+        root, base = pending.pop()
+        predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate if base is None
+                                                else Usd.PrimAllPrimsPredicate)
+
+        def world(prim):
+            if base is None:
+                return np.array(cache.GetLocalToWorldTransform(prim))
+            return np.array(cache.ComputeRelativeTransform(prim, root)[0]) @ base if prim != root else base
+
+        walk = iter(Usd.PrimRange(root, predicate))
+        for prim in walk:
+            if prim.IsA(UsdGeom.PointInstancer):
+                walk.PruneChildren()
+                pi = UsdGeom.PointInstancer(prim)
+                targets = pi.GetPrototypesRel().GetTargets()
+                indices = pi.GetProtoIndicesAttr().Get(code)
+                mask = pi.ComputeMaskAtTime(code)
+                placed = pi.ComputeInstanceTransformsAtTime(code, code, UsdGeom.PointInstancer.IncludeProtoXform,
+                                                            UsdGeom.PointInstancer.IgnoreMask)
+                for k, m in enumerate(placed):
+                    if mask is None or not len(mask) or mask[k]:
+                        pending.append((stage.GetPrimAtPath(targets[indices[k]]), np.array(m) @ world(prim)))
+            elif prim.IsA(UsdGeom.Mesh):
+                # a prototype root's own xform is in its instance's matrix: its mesh sits at `base`
+                out.setdefault(prim.GetName(), []).append(_world_mesh(prim, world(prim), conv, code))
     return out
 
 
@@ -348,3 +352,32 @@ def Xform "World" {{
     assert len(_kinds(scene, Geom)) == 3
     from hwtool.model import Light
     assert len(_kinds(scene, Light)) == 2
+
+
+def test_a_point_instancer_inside_a_prototype_draws_only_its_instances(tmp_path):
+    """A PointInstancer prototype holding a PointInstancer: the inner one's prototypes are drawn by
+    its instances only (its children are not drawn themselves, inside a prototype too)."""
+    from pxr import Usd
+
+    path = write(tmp_path, HEADER + f"""
+def PointInstancer "outer" {{
+    point3f[] positions = [(0, 0, 0), (0, 0, 20)]
+    int[] protoIndices = [0, 0]
+    rel prototypes = </outer/P/cluster>
+    def Scope "P" {{
+        def Xform "cluster" {{
+            def PointInstancer "inner" {{
+                point3f[] positions = [(0, 0, 0), (5, 0, 0), (10, 0, 0)]
+                int[] protoIndices = [0, 0, 0]
+                rel prototypes = </outer/P/cluster/inner/Q/pebble>
+                def Scope "Q" {{
+                    {_mesh("pebble", QUADS)}
+                }}
+            }}
+        }}
+    }}
+}}
+""")
+    scene, _ = _read(path)
+    assert len(_kinds(scene, Geom)) == 1
+    assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
