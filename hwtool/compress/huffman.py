@@ -318,12 +318,15 @@ def _code_lengths_into(m, limit, ws, pm):
 def _package_merge(m, limit, ws, pm):
     """Length-limited lengths of the weights ws[0, :m] into ws[1] (package-merge, Larmore
     & Hirschberg 1990), leaves in the stable weight order ws[2] (ties: leaves before
-    packages).  Items are kept as references, not leaf-count vectors: pm[0, L, s] is
-    -1 - j for leaf j (sorted) or the package p of items 2p, 2p+1 of level L - 1;
-    pm[1] the weights; pm[2] how often an item is taken.  Allocation-free: this runs
-    in most rounds of the token search."""
+    packages).  Level L's list merges the sorted leaves with the packages of items
+    2p, 2p+1 of level L - 1; pm[0, L, s] says whether item s is a leaf, pm[1, L, s] is
+    its weight.  The code takes the first 2m - 2 items of the top level, and the items
+    a taken package holds are a prefix of the level below (packages keep their order),
+    so a leaf's length is the number of levels whose taken prefix holds it: only the
+    leaves per prefix are counted, no item is followed to its parts.  Allocation-free:
+    this runs in most rounds of the token search."""
     for j in range(m):
-        pm[0, 0, j] = -1 - j
+        pm[0, 0, j] = 1
         pm[1, 0, j] = ws[0, ws[2, j]]
     sizes = ws[4]                      # parents are no longer needed
     sizes[0] = m
@@ -335,31 +338,25 @@ def _package_merge(m, limit, ws, pm):
         while i < m or p < packages:
             pw = pm[1, level - 1, 2 * p] + pm[1, level - 1, 2 * p + 1] if p < packages else 0
             if p >= packages or (i < m and pm[1, 0, i] <= pw):
-                pm[0, level, s] = -1 - i
+                pm[0, level, s] = 1
                 pm[1, level, s] = pm[1, 0, i]
                 i += 1
             else:
-                pm[0, level, s] = p
+                pm[0, level, s] = 0
                 pm[1, level, s] = pw
                 p += 1
             s += 1
         sizes[level] = s
-    for level in range(limit):
-        for s in range(sizes[level]):
-            pm[2, level, s] = 1 if level == limit - 1 and s < 2 * m - 2 else 0
     for i in range(m):
         ws[1, i] = 0
+    taken = 2 * m - 2
     for level in range(limit - 1, -1, -1):
-        for s in range(sizes[level]):
-            taken = pm[2, level, s]
-            if taken == 0:
-                continue
-            kind = pm[0, level, s]
-            if kind < 0:
-                ws[1, ws[2, -1 - kind]] += taken
-            else:
-                pm[2, level - 1, 2 * kind] += taken
-                pm[2, level - 1, 2 * kind + 1] += taken
+        leaves = 0
+        for s in range(taken):
+            leaves += pm[0, level, s]
+        for j in range(leaves):        # the first `leaves` leaves (sorted) are one longer
+            ws[1, ws[2, j]] += 1
+        taken = 2 * (taken - leaves)
 
 
 @njit(cache=True, nogil=True)
