@@ -22,6 +22,7 @@ for the encoder's throughput target.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 from dataclasses import dataclass, field
 
@@ -187,6 +188,17 @@ class _Topology:
     def n_sent(self) -> int:
         return len(self.sent_at)
 
+    @functools.cached_property
+    def no_absolute(self) -> np.ndarray:
+        """-1 per sent vertex: the `need_abs` of tables without absolute tokens."""
+        return np.full(self.n_sent, -1, np.int64)
+
+    @functools.cached_property
+    def counts(self) -> tuple[int, int]:
+        """(pushes, restarts) for the stats, counted once for all frames."""
+        restarts = int((self.code[:len(self.vertex)] <= 1).sum()) if self.buffer_type == BufferType.TRIANGLE else 0
+        return int(self.push.sum()), restarts
+
 
 def _topology(triangles, lines, points, nverts: int, walk_q) -> _Topology:
     """Generalized mesh (triangles, ordered by `walk_q`), polylines or points of the stream."""
@@ -254,7 +266,7 @@ def _attribute_stream(colors, texcoords, color_bits, texcoord_bits, nverts,
         bits = min(int(color_bits), 15)
     ncomp = qcol.shape[1]
     ccomp, c_need = _sent_deltas(np.ascontiguousarray(qcol), top.vertex, top.sent_at, cshift)
-    tables, tokens = huffman.choose_segment_tables(c_need, np.full(top.n_sent, -1), top.starts, k=ncomp,
+    tables, tokens = huffman.choose_segment_tables(c_need, top.no_absolute, top.starts, k=ncomp,
                                                    shift=cshift, max_n=16 - cshift)
     return _AttributeStream(present, ncomp == 4 and texcoords is None, texcoords is not None, tables, tokens,
                             ccomp, ncomp, bits)
@@ -269,7 +281,7 @@ def _finish(top: _Topology, qpos, center, scale, position_bits, normal_codes, no
     # int64 arguments go as Python ints (aot types an int in 0.3 us, a numpy scalar in 7 us)
     pshift = 16 - position_bits
     pcomp, p_need = _sent_deltas(qpos, top.vertex, sent_at, pshift)
-    pos_tables, pos_tok = huffman.choose_segment_tables(p_need, np.full(n_sent, -1), top.starts, k=3,
+    pos_tables, pos_tok = huffman.choose_segment_tables(p_need, top.no_absolute, top.starts, k=3,
                                                         shift=pshift, max_n=position_bits)
     present = attrs.present
     bnv = normal_codes is not None
@@ -302,8 +314,8 @@ def _finish(top: _Topology, qpos, center, scale, position_bits, normal_codes, no
         "bits_per_primitive": 8.0 * len(data) / n_prims if n_prims else 0.0,
         "vertex_commands": n_sent,
         "mesh_references": n_refs,
-        "pushes": int(top.push.sum()),
-        "restarts": int((top.code[:len(top.vertex)] <= 1).sum()) if triangles else 0,
+        "pushes": top.counts[0],
+        "restarts": top.counts[1],
         "vertex_commands_per_primitive": n_sent / n_prims if n_prims else 0.0,
         "mesh_references_per_primitive": n_refs / n_prims if n_prims else 0.0,
         "dropped_degenerate": int(top.dropped),

@@ -20,6 +20,7 @@ chose on recorded statistics (tests/compress/test_token_search.py).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -138,7 +139,7 @@ class _Search:
                 raise ValueError("an element fits no token (need_rel and need_abs both -1)")
             keep = active & (used > 0)
             remap = np.cumsum(keep) - 1
-            tokens = [Token(bool(a), int(n), self.shift) for a, n in zip(tok_abs[keep], tok_n[keep])]
+            tokens = [_token(bool(a), n, self.shift) for a, n in zip(tok_abs[keep].tolist(), tok_n[keep].tolist())]
             tag_lengths = lengths[keep].tolist()
             table = Table(tokens, tag_lengths, canonical_tags(tag_lengths))
             self.memo[key] = (int(cost), table, np.where(choice >= 0, remap[np.maximum(choice, 0)], -1))
@@ -161,6 +162,12 @@ class _Search:
         tok_abs, tok_n, lengths = self._table_arrays(table)
         return int(_cost_under_kernel(tok_abs, tok_n, lengths, self.g_rel, self.g_abs,
                                       np.ascontiguousarray(counts, dtype=np.int64), self.k, self.extra, True))
+
+
+@functools.lru_cache(maxsize=None)
+def _token(absolute: bool, n: int, shift: int) -> Token:
+    """The Token, made once (a frozen dataclass costs ~1 us to make; ~20 per encoded frame)."""
+    return Token(absolute, n, shift)
 
 
 def choose_tokens(need_rel: np.ndarray, need_abs: np.ndarray, *, k: int, shift: int,
@@ -202,6 +209,9 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     groups, inverse, hist = _group(np.ascontiguousarray(need_rel), np.ascontiguousarray(need_abs),
                                    np.array(bounds, dtype=np.int64))
     search = _Search(groups, k, shift, extra_abs_bits)
+    if n_blocks == 1:      # what the segment logic below gives one block, without its steps
+        _, table, choice = search.optimize(hist[0])
+        return [(0, table)], choice[inverse]
     segment_blocks = [[0]]
     _, current, _ = search.optimize(hist[0])
     for b in range(1, n_blocks):
