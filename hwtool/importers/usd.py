@@ -61,11 +61,12 @@ from pxr import Pcp, Tf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel  # this module 
 
 from ..diagnostics import Diagnostics
 from ..errors import FormatError, HwError, LimitError
-from .scenebuild import build_scene, matrix_to_trs
+from .scenebuild import build_scene
 from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMesh, SourceNode,
                                 SourceScene)
-from .scenebuild_tracks import Track, align_quaternions
 from .usd_frames import share_frames
+from .usd_instancer import MAX_MATRICES as MAX_INSTANCE_MATRICES
+from .usd_instancer import instance_matrices, matrix_tracks, sample_times
 from .usd_material import MaterialTable
 from .usd_mesh import MeshReader
 from .usd_prototypes import collapse_instance_groups, gather_meshes, prototype_mesh
@@ -452,15 +453,7 @@ class _UsdReader:
             self.diag.warn("HW-W-USD-XFORM", "animated transform has non-finite samples; "
                            "imported without its animation", str(prim.GetPath()))
             return rest, []
-        trs = [matrix_to_trs(m) for m in mats]
-        trans = np.array([t[0] for t in trs])
-        quats = np.array([t[1] for t in trs])
-        scales = np.array([t[2] for t in trs])
-        tracks = []
-        quats = align_quaternions(quats)
-        for path, values in (("translation", trans), ("rotation", quats), ("scale", scales)):
-            if np.ptp(values, axis=0).max() > 1e-9 * max(1.0, np.abs(values).max()):
-                tracks.append(Track(path, times.copy(), values, "LINEAR"))
+        tracks = matrix_tracks(times, np.array(mats))
         self.tracks.extend(tracks)
         return rest, tracks
 
@@ -501,15 +494,13 @@ class _UsdReader:
             return
         # the prototype's own transform is on its copied root (or on each holder); the
         # mask is applied below, so the transforms stay aligned with protoIndices
-        xforms = pi.ComputeInstanceTransformsAtTime(self.rest_time, self.rest_time,
-                                                    UsdGeom.PointInstancer.ExcludeProtoXform,
-                                                    UsdGeom.PointInstancer.IgnoreMask)
-        mats = [_matrix(m) for m in xforms] if xforms else []
+        mats = instance_matrices(pi, self.rest_time)
         if len(mats) != len(indices):
             self.diag.warn("HW-W-USD-INSTANCER", "PointInstancer transforms do not match its "
                            "protoIndices; instancer skipped", str(prim.GetPath()))
             return
         mask = pi.ComputeMaskAtTime(self.rest_time)
+        moves = self._instance_motion(pi, indices, mask)
         self.copied_frames |= any(n.baked is not None for p in protos if p is not None for n in _descendants(p))
         names = _instance_names(prim)
         meshes = [None if p is None else prototype_mesh(p, self.nested, self.gathered) for p in protos]
@@ -520,12 +511,50 @@ class _UsdReader:
                 continue
             name = names[i] if i < len(names) and names[i] else f"{prim.GetName()}#{i}"
             holder = SourceNode(name=name, matrix=m, path=f"{prim.GetPath()}[{i}]")
+            inner = np.eye(4)
             if meshes[proto] is not None:
-                holder.matrix = m @ meshes[proto][0]
-                holder.mesh = meshes[proto][1]
+                inner, holder.mesh = meshes[proto]
+                holder.matrix = m @ inner
             else:
                 holder.children.append(_copy_tree(protos[proto]))
+            if moves is not None:
+                holder.tracks = matrix_tracks(moves[0], moves[1][:, i] @ inner)
+                self.tracks.extend(holder.tracks)
             node.children.append(holder)
+
+    def _instance_motion(self, pi, indices, mask):
+        """(time codes, (K, N, 4, 4) matrices) of an instancer whose instances move (spec 7.4-7.7),
+        else None.  Instances that appear, vanish or change prototype over time cannot be
+        expressed (a HoloWeb scene's nodes are fixed): they keep the rest pose, with a warning."""
+        times = sample_times(pi)
+        if not len(times):
+            return None
+        where = str(pi.GetPath())
+        if len(times) * len(indices) > MAX_INSTANCE_MATRICES:
+            self.diag.warn("HW-W-USD-INSTANCER", f"{len(times)} samples of {len(indices)} moving instances "
+                           f"exceed {MAX_INSTANCE_MATRICES} matrices; imported in the rest pose", where)
+            return None
+        frames = []
+        for code in times:
+            t = Usd.TimeCode(float(code))
+            now = np.asarray(attr_value(pi.GetProtoIndicesAttr(), t) or [], dtype=np.int64)
+            shown = pi.ComputeMaskAtTime(t)
+            mats = instance_matrices(pi, t)
+            if (len(mats) != len(indices) or not np.array_equal(now, indices)
+                    or not np.array_equal(np.asarray(shown if shown is not None else [], dtype=bool),
+                                          np.asarray(mask if mask is not None else [], dtype=bool))):
+                self.diag.warn("HW-W-USD-INSTANCER", "PointInstancer instances appear, vanish or change "
+                               "prototype over time; imported in the rest pose", where)
+                return None
+            frames.append(mats)
+        stacked = np.array(frames, dtype=np.float64)
+        if not np.all(np.isfinite(stacked)):
+            self.diag.warn("HW-W-USD-XFORM", "PointInstancer has non-finite instance transforms over time; "
+                           "imported without its animation", where)
+            return None
+        self.diag.info("HW-I-USD-INSTANCER", f"{len(indices)} moving instances sampled at {len(times)} "
+                       "time codes", where)
+        return times, stacked
 
     def _template(self, prim, instanced: bool = False):
         """A prototype subtree as SourceNodes (meshes shared through the cache); `instanced`: the

@@ -104,3 +104,98 @@ def test_names_of_the_wrong_type_are_ignored(tmp_path, value):
     src, diag = load(write(tmp_path, text))
     names = [c.name for c in by_name(src, "pi").children]
     assert len(names) == 3 and names[0] == "pi#0" and not diag.errors
+
+
+HALF_TURNS = [(0.7071068, 0, 0.7071068, 0), (0.9238795, 0.3826834, 0, 0), (0.5, 0.5, 0.5, 0.5)]
+
+
+def _quath_instancer(extra: str = "") -> str:
+    orientations = ", ".join(f"({w}, {x}, {y}, {z})" for w, x, y, z in HALF_TURNS)
+    return f"""(
+    metersPerUnit = 0.01
+    startTimeCode = 0
+    endTimeCode = 24
+    timeCodesPerSecond = 24
+)
+def PointInstancer "pi" {{
+    point3f[] positions = [(10, 0, 0), (20, 0, 0), (30, 0, 0)]
+    quath[] orientations = [{orientations}]
+    float3[] scales = [(1, 1, 1), (2, 2, 2), (1, 1, 1)]
+    int[] protoIndices = [0, 0, 0]
+    {extra}
+    rel prototypes = </pi/P/m>
+    def Scope "P" {{
+        def Mesh "m" {{{TRIANGLE}}}
+    }}
+}}
+"""
+
+
+def test_half_precision_orientations_are_unit_rotations(tmp_path):
+    """usd-core builds instance matrices from quath orientations as stored (|q|^2 off 1 by ~1e-4):
+    the importer makes them rotations again, so no scale is baked and the mesh is shared."""
+    from hwtool.importers import usd
+    from hwtool.importers.scenebuild import trs_matrices
+    from hwtool.model import Geom, Instance
+
+    from .scene_helpers import walk
+
+    path = write(tmp_path, _quath_instancer())
+    diag = Diagnostics(echo=False)
+    scene = usd.read(path, ConvertOptions(), diag)
+    assert not {"HW-W-NONUNIFORM-SCALE", "HW-W-SHEAR"} & codes(diag)
+    instances = sorted((n for n in walk(scene) if isinstance(n, Instance)), key=lambda n: n.name)
+    assert [n.name for n in instances] == ["pi#0", "pi#1", "pi#2"]
+    assert sum(1 for n in walk(scene) if isinstance(n, Geom)) == 1
+    triangle = np.array([(0, 0, 0), (1, 0, 0), (0, 1, 0)], dtype=np.float64)
+    for inst, (w, x, y, z), s, at in zip(instances, HALF_TURNS, (1, 2, 1), (10, 20, 30)):
+        q = np.array([x, y, z, w], dtype=np.float16).astype(np.float64)   # what the file holds
+        rot = trs_matrices(np.zeros((1, 3)), (q / np.linalg.norm(q))[None], np.ones((1, 3)))[0, :3, :3]
+        geom = inst.prototype.children[0]
+        drawn = inst.transform.apply_points(geom.transform.apply_points(geom.geometry.decode().positions))
+        want = (triangle * s) @ rot.T + (at, 0, 0)
+        assert min(np.abs(drawn - np.roll(want, k, axis=0)).max() for k in range(3)) < 1e-4
+        assert abs(float(np.linalg.norm(inst.transform.rotation)) - 1.0) < 1e-6
+
+
+def test_moving_instances_are_animated(tmp_path):
+    """Time-sampled positions and orientations: each instance gets its own path (spec 7.4-7.6),
+    drawn where usd-core puts it at every time checked."""
+    from pxr import Usd
+
+    from hwtool.importers import usd
+
+    from exporters import reference
+    from .test_usd_prototype_import import usd_drawn
+
+    moving = _quath_instancer().replace(
+        "point3f[] positions = [(10, 0, 0), (20, 0, 0), (30, 0, 0)]",
+        "point3f[] positions.timeSamples = { 0: [(10, 0, 0), (20, 0, 0), (30, 0, 0)], "
+        "24: [(10, 40, 0), (20, 0, 30), (30, 0, 0)] }").replace(
+        "quath[] orientations = [", "quath[] orientations.timeSamples = { 0: [(1, 0, 0, 0), (1, 0, 0, 0), "
+        "(1, 0, 0, 0)], 24: [").replace("(0.5, 0.5, 0.5, 0.5)]", "(0.5, 0.5, 0.5, 0.5)] }")
+    path = write(tmp_path, moving)
+    diag = Diagnostics(echo=False)
+    scene = usd.read(path, ConvertOptions(), diag)
+    assert "HW-I-USD-INSTANCER" in codes(diag) and "HW-W-USD-INSTANCER" not in codes(diag)
+    stage = Usd.Stage.Open(str(path))
+    for t in (0.0, 0.3, 0.5, 0.9, 0.99):   # (1.0 s: the looped clip starts again)
+        ours = reference.drawn_geoms(scene, t)["m"]
+        theirs = [points for points, _ in usd_drawn(stage, t * 24)["m"]]
+        assert len(ours) == len(theirs) == 3
+        for points in ours:   # usd-core's own (non-unit) half-quaternion matrices: within 1e-2 cm
+            assert min(np.abs(np.sort(points, 0) - np.sort(p, 0)).max() for p in theirs) < 1e-2, t
+
+
+def test_instances_changing_prototype_over_time_keep_the_rest_pose(tmp_path):
+    from hwtool.importers import usd
+
+    text = _quath_instancer().replace("int[] protoIndices = [0, 0, 0]",
+                                      "int[] protoIndices.timeSamples = { 0: [0, 0, 0], 12: [0, 1, 0] }")
+    diag = Diagnostics(echo=False)
+    scene = usd.read(write(tmp_path, text), ConvertOptions(), diag)
+    assert "HW-W-USD-INSTANCER" in codes(diag)
+    from hwtool.model import PPath, PRPath, RPath
+
+    from .scene_helpers import walk
+    assert not [n for n in walk(scene) if isinstance(n, (PPath, RPath, PRPath))]
