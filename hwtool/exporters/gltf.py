@@ -52,6 +52,7 @@ from ..model import LightType
 from .gpu_instancing import fold_gpu_instances
 from .meshdata import as_png, image_mime, mesh_data, sampled_texcoords
 from .pbr import metallic_roughness
+from .placement import GLTF_RANGE
 from .scenetree import (ExportNode, ExportTree, base_color_at, export_tree, keyframe_times, operator_keys,
                         sample_node, visibility_keys)
 
@@ -105,7 +106,7 @@ def glb_bytes(document: dict, binary: bytes) -> bytes:
 
 def build(scene, diag: Diagnostics) -> tuple[dict, bytes, dict]:
     """The glTF JSON document, its binary buffer and statistics."""
-    tree = export_tree(scene, diag)
+    tree = export_tree(scene, diag, GLTF_RANGE)
     instances = fold_gpu_instances(tree)
     writer = _Writer(tree, diag)
     writer.stats["gpu_instances"] = instances

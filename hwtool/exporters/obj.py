@@ -32,13 +32,14 @@ from ..atomic import write_bytes, write_text
 from ..diagnostics import Diagnostics
 from ..model import Geom
 from .meshdata import ImageFiles, mesh_data, sampled_texcoords
+from .placement import OBJ_RANGE
 from .scenetree import ExportNode, export_tree, visibility_keys
 
 
 def write(scene, path, options, diag: Diagnostics) -> dict:
     """Write `scene` at time 0 as `path` (.obj) plus a .mtl (and texture images) beside it."""
     path = Path(path)
-    tree = export_tree(scene, diag)
+    tree = export_tree(scene, diag, OBJ_RANGE)
     unit = _unit_cm(scene, options)
     writer = _ObjWriter(path, unit, diag)
     for root in tree.roots:

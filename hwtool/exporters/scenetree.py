@@ -49,6 +49,7 @@ from ..model import (ATTRIBUTE_OPERATORS, LOD, TRANSFORM_OPERATORS, AvatarSoul, 
                      EnvironmentProximitySphere, GenOri, Geom, Group, HRoot, Instance, Light,
                      Material, Prototype, TeleportTarget, Texture, TLoop, children_of)
 from ..model import animation as anim
+from .placement import ExportRange, check_placement
 
 MAX_EXPORT_DEPTH = 1000  # levels; the walk is recursive (about 4 frames a level), deeper scenes fail
                          # with a LimitError instead of a RecursionError
@@ -113,14 +114,18 @@ class ExportTree:
             yield from root.walk()
 
 
-def export_tree(scene, diag: Diagnostics) -> ExportTree:
-    """Map `scene` to an `ExportTree` by the rules in the module docstring."""
+def export_tree(scene, diag: Diagnostics, limits: ExportRange = ExportRange()) -> ExportTree:
+    """Map `scene` to an `ExportTree` by the rules in the module docstring.
+
+    Raises when its placement or timing does not fit the target's `limits` (`placement`)."""
     limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(limit, 5 * MAX_EXPORT_DEPTH + 500))
     try:
-        return _export_tree(scene, diag)
+        tree = _export_tree(scene, diag)
     finally:
         sys.setrecursionlimit(limit)
+    check_placement(tree, limits)
+    return tree
 
 
 def _export_tree(scene, diag: Diagnostics) -> ExportTree:
