@@ -43,6 +43,8 @@ def write_scene(scene: Scene, path: str | Path, options: ConvertOptions | None =
         return formats.load(fmt.writer)(scene, path, options, diag) or {}
     except HwError as exc:
         raise exc.with_file(str(path))
+    except OSError as exc:  # a writer's own temporary file (usd-core's), as atomic_write says it
+        raise HwIOError(f"cannot write: {exc.strerror or exc}", code="HW-E-IO-WRITE", file=str(path)) from exc
 
 
 def convert(source: str | Path, target: str | Path, options: ConvertOptions | None = None,

@@ -103,3 +103,16 @@ def test_fuzz_corpus_inputs_that_are_rejected_say_so_in_one_line(tmp_path):
     for line in proc.stderr.splitlines():
         assert line.startswith(("error: ", "warning: ")) and "[HW-" in line, line
     assert proc.returncode in (0, 1, 3, 4), proc.stderr[-2000:]
+
+
+@pytest.mark.parametrize("extension", [".hwb", ".hwt", ".glb", ".gltf", ".obj", ".usda", ".usdc", ".usd", ".cg"])
+def test_output_into_a_missing_folder_is_an_io_error(tmp_path, extension):
+    """usd-core's .usdc export goes through its own temporary file: a missing folder was
+    FileNotFoundError, HW-E-INTERNAL; every writer now says HW-E-IO-WRITE, exit 3."""
+    from hwtool.api import convert
+    from hwtool.errors import ExitCode, HwError
+
+    with pytest.raises(HwError) as info:
+        convert(FIXTURES / "scenes" / "every_kind.hwt", tmp_path / "missing" / f"out{extension}")
+    assert (info.value.code, info.value.exit_code) == ("HW-E-IO-WRITE", ExitCode.IO), info.value.one_line()
+    assert not (tmp_path / "missing").exists()
