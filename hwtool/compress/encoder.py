@@ -82,16 +82,20 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
 def encode_frames(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
                   lines=None, points=None, position_bits: int = 16, normal_bits: int = 6,
                   color_bits: int = 8, texcoord_bits: int = 12, walk_positions=None) -> list[EncodedMesh]:
-    """`encode_mesh` of each frame of an animation, byte for byte: frame f has positions
-    ``positions[f]`` and normals ``normals[f]`` (a sequence of (N, 3) arrays, or None);
-    the primitives, colors or texture coordinates and bit counts are the same for all.
+    """`encode_mesh` of each frame of an animation: frame f has positions ``positions[f]``
+    and normals ``normals[f]`` (a sequence of (N, 3) arrays, or None); the primitives,
+    colors or texture coordinates and bit counts are the same for all.
 
     What the frames share is done once, not per frame: the argument checks, the
     generalized mesh (when it does not depend on the frame's positions: lines, points,
     or triangles ordered by `walk_positions`) and the whole color or texture coordinate
     stream (deltas, tables).  A baked animation's hundreds of frames spend their time
     in the per-frame work only: quantization, normals, position and normal tables, the
-    bit layout.  (Frames on threads did not pay: docs/encoder.md.)
+    bit layout.  The first frame is `encode_mesh`'s byte for byte; each later frame's
+    position and normal token searches start from the frame before's tables (a local
+    search, `huffman.choose_segment_tables`), so its tables may differ from what a lone
+    encode would choose, never what it decodes to (docs/encoder.md: 4x fewer search
+    steps, 0.1 % smaller on 24_animation_pointer).  (Frames on threads did not pay.)
     """
     if normals is not None and len(normals) != len(positions):
         raise EncodeError(f"{len(normals)} normal arrays for {len(positions)} frames",
@@ -99,6 +103,7 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
     _check_arguments(triangles, lines, points, colors, texcoords, normal_bits)
     positional = triangles is not None and walk_positions is None   # each frame walks its own way
     shared = []
+    seeds: dict = {}      # the last frame's position and normal tables: where the next one's search starts
 
     def frame(f: int) -> EncodedMesh:
         t_start = time.perf_counter()
@@ -118,7 +123,7 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
             if not positional and not shared:
                 shared.append((topology, attributes))
         return _finish(topology, qpos, center, scale, position_bits, normal_codes, normal_bits,
-                       attributes, t_start, t_built)
+                       attributes, t_start, t_built, seeds)
 
     out: list[EncodedMesh] = []
     for f in range(len(positions)):
@@ -273,8 +278,10 @@ def _attribute_stream(colors, texcoords, color_bits, texcoord_bits, nverts,
 
 
 def _finish(top: _Topology, qpos, center, scale, position_bits, normal_codes, normal_bits,
-            attrs: _AttributeStream, t_start: float, t_built: float) -> EncodedMesh:
-    """Position and normal deltas and tables, the stream's layout and its stats."""
+            attrs: _AttributeStream, t_start: float, t_built: float, seeds: dict) -> EncodedMesh:
+    """Position and normal deltas and tables, the stream's layout and its stats.  `seeds`
+    holds the frame before's position and normal tables (the token searches start from
+    them, `huffman.choose_segment_tables`) and gets this frame's."""
     sent_at = top.sent_at
     n_sent = top.n_sent
     # positions: relative to the previous output vertex, 16-bit wrap (section 6); the kernels'
@@ -282,7 +289,9 @@ def _finish(top: _Topology, qpos, center, scale, position_bits, normal_codes, no
     pshift = 16 - position_bits
     pcomp, p_need = _sent_deltas(qpos, top.vertex, sent_at, pshift)
     pos_tables, pos_tok = huffman.choose_segment_tables(p_need, top.no_absolute, top.starts, k=3,
-                                                        shift=pshift, max_n=position_bits)
+                                                        shift=pshift, max_n=position_bits,
+                                                        seed=seeds.get("position"))
+    seeds["position"] = pos_tables[0][1] if len(pos_tables) == 1 else None
     present = attrs.present
     bnv = normal_codes is not None
     n_tables = []
@@ -290,7 +299,9 @@ def _finish(top: _Topology, qpos, center, scale, position_bits, normal_codes, no
     n_fields = np.zeros((1, 6), np.int64)      # read by the writer only with normals
     if bnv:
         present |= DataPresent.NORMALS
-        n_tables, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, top.vertex, sent_at, top.starts)
+        n_tables, n_tok, n_fields = _normal_deltas(normal_codes, normal_bits, top.vertex, sent_at, top.starts,
+                                                   seeds.get("normal"))
+        seeds["normal"] = n_tables[0][1] if len(n_tables) == 1 else None
     bcv = attrs.ncomp > 0
     t_tables = time.perf_counter()
 
@@ -371,13 +382,14 @@ def _block_starts(count: int) -> list[int]:
     return list(range(0, count, block))
 
 
-def _normal_deltas(codes, normal_bits, vertex, sent_at, starts):
+def _normal_deltas(codes, normal_bits, vertex, sent_at, starts, seed=None):
     """Tables, token per sent vertex and fields (sextant, octant, u, v, du, dv) >> shift;
-    the writer takes (u, v) or (du, dv) by the token (section 8)."""
+    the writer takes (u, v) or (du, dv) by the token (section 8).  `seed`: where the
+    token search starts (`huffman.choose_segment_tables`)."""
     nshift = 6 - normal_bits
     fields, need_rel, need_abs = _normal_fields(codes, vertex, sent_at, nshift)
     tables, tok = huffman.choose_segment_tables(need_rel, need_abs, starts, k=2, shift=nshift, max_n=7,
-                                                extra_abs_bits=NORMAL_ABS_EXTRA)
+                                                extra_abs_bits=NORMAL_ABS_EXTRA, seed=seed)
     return tables, tok, fields
 
 

@@ -15,7 +15,9 @@ nothing saves.  A tag may have to be longer than optimal so that the 6-bit
 header holds no spare bits (tag + k*n >= 6; Java 3D's decoder needs it),
 which the cost accounts for.  The search runs in numba (`_optimize_kernel`, ~10^5
 small evaluations per table) and chooses exactly what the former pure-Python search
-chose on recorded statistics (tests/compress/test_token_search.py).
+chose on recorded statistics (tests/compress/test_token_search.py).  Given the table
+of a similar stream (an animation's frame before), it is a local search from that
+table's tokens instead: take or drop one token at a time while that saves.
 """
 
 from __future__ import annotations
@@ -128,13 +130,16 @@ class _Search:
         self.k, self.shift, self.extra = np.int64(k), shift, np.int64(extra_abs_bits)
         self.memo: dict[bytes, tuple] = {}
 
-    def optimize(self, counts):
-        """(cost in bits, table, token index per group, -1 where the count is 0)."""
+    def optimize(self, counts, seed: Table | None = None):
+        """(cost in bits, table, token index per group, -1 where the count is 0); with a
+        `seed`, the local search from its tokens (`_optimize_kernel`)."""
         counts = np.ascontiguousarray(counts, dtype=np.int64)
-        key = counts.tobytes()
+        seed_abs = np.array([t.absolute for t in seed.tokens] if seed else [], np.int64)
+        seed_n = np.array([t.n for t in seed.tokens] if seed else [], np.int64)
+        key = counts.tobytes() + seed_abs.tobytes() + seed_n.tobytes()
         if key not in self.memo:
             cost, tok_abs, tok_n, active, lengths, choice, used = _optimize_kernel(
-                self.g_rel, self.g_abs, counts, self.k, self.extra)
+                self.g_rel, self.g_abs, counts, self.k, self.extra, seed_abs, seed_n)
             if cost < 0:
                 raise ValueError("an element fits no token (need_rel and need_abs both -1)")
             keep = active & (used > 0)
@@ -189,7 +194,7 @@ SET_TABLE_BITS = 23
 
 
 def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max_n: int,
-                          extra_abs_bits: int = 0):
+                          extra_abs_bits: int = 0, seed: Table | None = None):
     """Tables re-chosen mid-stream where that pays (spec 12.8: SET_TABLE anywhere).
 
     `starts` are the element indices where a new table may begin (0 first).  A
@@ -197,7 +202,9 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     commands (23 bits each) beats its cost under the table in force; each
     segment's table is then re-optimized over the whole segment.  Returns
     ``([(start, Table), ...], token index per element)``, the indices counting
-    through the tables' tokens concatenated in segment order.
+    through the tables' tokens concatenated in segment order.  `seed`, the table
+    of a similar stream (the frame before), starts a local search instead of the
+    full one when the stream is one block (`_optimize_kernel`).
     """
     need_rel = np.asarray(need_rel, dtype=np.int64)
     need_abs = np.asarray(need_abs, dtype=np.int64)
@@ -210,7 +217,7 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
                                    np.array(bounds, dtype=np.int64))
     search = _Search(groups, k, shift, extra_abs_bits)
     if n_blocks == 1:      # what the segment logic below gives one block, without its steps
-        _, table, choice = search.optimize(hist[0])
+        _, table, choice = search.optimize(hist[0], seed)
         return [(0, table)], choice[inverse]
     segment_blocks = [[0]]
     _, current, _ = search.optimize(hist[0])
@@ -455,10 +462,14 @@ def _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, length
 
 @entry
 @njit(cache=True, nogil=True)
-def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
-    """Start with one token per need that occurs (relative by n, then absolute by n),
-    drop the token whose removal saves most until nothing saves.  Returns (cost, token
-    absolute flags, token n, active mask, tag lengths, token per group, count per token)."""
+def _optimize_kernel(g_rel, g_abs, g_count, k, extra, seed_abs, seed_n):
+    """Tokens: one per need that occurs (relative by n, then absolute by n).  Unseeded
+    (`seed_abs` empty): start with all of them and drop the token whose removal saves
+    most until nothing saves.  Seeded: start with the seed's tokens that occur plus the
+    widest of each kind (so every element fits) and take or drop, one token at a time,
+    whichever saves most until nothing saves (a local search from the table of a similar
+    stream: about a quarter of the evaluations).  Returns (cost, token absolute flags,
+    token n, active mask, tag lengths, token per group, count per token)."""
     G = g_rel.shape[0]
     rel_seen = np.zeros(128, np.bool_)
     abs_seen = np.zeros(128, np.bool_)
@@ -492,7 +503,14 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
                     first_abs[g] = t
     ws = np.zeros((11, max(2 * C, G) + 2), np.int64)
     pm = np.zeros((3, MAX_TAG_BITS, 2 * C + 2), np.int64)
+    seeded = seed_abs.shape[0] > 0
     active = np.ones(C, np.bool_)
+    if seeded:
+        for t in range(C):
+            active[t] = t == n_rel - 1 or t == C - 1     # the widest relative and absolute ones
+            for s in range(seed_abs.shape[0]):
+                if seed_abs[s] == tok_abs[t] and seed_n[s] == tok_n[t]:
+                    active[t] = True
     lengths = np.zeros(C, np.int64)
     choice = np.full(G, -1, np.int64)
     counts = np.zeros(C, np.int64)
@@ -505,18 +523,18 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
     cost = _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, lengths, choice, counts)
     if cost < 0:
         return cost, tok_abs, tok_n, active, lengths, choice, counts
-    n_active = C
+    n_active = active.sum()
     improved = True
-    while improved and n_active > 1:
+    while improved:
         improved = False
         best_j = -1
         best_cost = 0
         for j in range(C):
-            if not active[j]:
+            if (not active[j] and not seeded) or (active[j] and n_active <= 1):
                 continue
-            active[j] = False
+            active[j] = not active[j]
             r = _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, t_len, t_choice, t_counts)
-            active[j] = True
+            active[j] = not active[j]
             if r >= 0 and r < cost and (best_j < 0 or r < best_cost):
                 best_j = j
                 best_cost = r
@@ -524,8 +542,8 @@ def _optimize_kernel(g_rel, g_abs, g_count, k, extra):
                 b_choice[:] = t_choice
                 b_counts[:] = t_counts
         if best_j >= 0:
-            active[best_j] = False
-            n_active -= 1
+            active[best_j] = not active[best_j]
+            n_active += 1 if active[best_j] else -1
             cost = best_cost
             lengths[:] = b_len
             choice[:] = b_choice

@@ -47,3 +47,43 @@ def test_cost_is_the_bits_of_the_chosen_tokens():
     cost, _, _ = _Search(keys, 2, 0, 6).optimize(np.bincount(inverse.ravel()))
     assert start == 0 and bits == cost
     assert max(table.tag_lengths) <= MAX_TAG_BITS
+
+
+def _bits(case, table, choice) -> int:
+    """What the case's elements cost under `table` with tokens `choice` (asserting each fits)."""
+    total = 0
+    for (rel, ab), count, t in zip(np.array(case["groups"]).reshape(-1, 2), case["counts"], choice):
+        if count == 0:
+            continue
+        token = table.tokens[t]
+        assert token.n >= (ab if token.absolute else rel) >= 0
+        total += count * (table.tag_lengths[t] + case["k"] * token.n + case["extra"] * token.absolute)
+    return total
+
+
+def _search(case):
+    groups = np.array(case["groups"], dtype=np.int64).reshape(-1, 2)
+    return _Search(groups, case["k"], case["shift"], case["extra"]), np.array(case["counts"])
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{i}-{c['src']}" for i, c in enumerate(CASES)])
+def test_search_seeded_by_its_own_table_reports_its_bits(case):
+    """The local search (`seed`): a table every element fits, at the cost it reports."""
+    search, counts = _search(case)
+    _, own, _ = search.optimize(counts)
+    cost, table, choice = search.optimize(counts, own)
+    assert cost == _bits(case, table, choice)
+    assert max(table.tag_lengths) <= MAX_TAG_BITS
+
+
+def test_frames_searched_from_the_frame_before():
+    """24_animation_pointer's recorded frames, each search started from the table of the
+    frame before (`encode_frames`): at most 0.3 % over the full searches."""
+    seed, full, seeded = None, 0, 0
+    for case in (c for c in CASES if c["src"] == "24_animation_pointer"):
+        search, counts = _search(case)
+        cost, seed, choice = search.optimize(counts, seed)
+        assert cost == _bits(case, seed, choice)
+        full += case["cost"]
+        seeded += cost
+    assert seeded <= 1.003 * full

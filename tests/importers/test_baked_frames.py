@@ -1,6 +1,8 @@
 """Baked animation frames encoded together (`encode_frames`, scenebuild `_frame_nodes`) give
-the bytes of encoding each frame alone: the shared work changes the speed, never the output
-(CONTRACT: deterministic)."""
+the streams of encoding each frame alone, except for the tables of frames after the first
+(their token searches start from the frame before's tables): the first frame's bytes are
+encode_mesh's, every frame decodes to exactly what its own encode decodes to, and the
+whole is deterministic (CONTRACT)."""
 
 from __future__ import annotations
 
@@ -10,10 +12,12 @@ import numpy as np
 import pytest
 
 from hwtool.binary.writer import to_bytes
+from hwtool.compress.decoder import decode
 from hwtool.compress.encoder import encode_frames, encode_mesh
 from hwtool.compress.quantize import EncodeError
 from hwtool.diagnostics import Diagnostics
 from hwtool.importers import gltf, scenebuild
+from hwtool.model import Geom
 from hwtool.model.walk import iter_nodes
 from hwtool.options import ConvertOptions
 
@@ -35,12 +39,25 @@ def _alone(frames, normals=None, **kw):
             for k, p in enumerate(frames)]
 
 
-def _same(a, b):
-    assert len(a) == len(b)
-    for x, y in zip(a, b):
-        assert x.geometry.data == y.geometry.data
-        assert x.geometry.data_present == y.geometry.data_present
-        assert x.geometry.buffer_type == y.geometry.buffer_type
+def _same_geometry(a, b) -> None:
+    """Two Geoms' or EncodedMeshes' streams decode to the same primitives and attributes."""
+    assert a.geometry.data_present == b.geometry.data_present
+    assert a.geometry.buffer_type == b.geometry.buffer_type
+    da, db = decode(a.geometry), decode(b.geometry)
+    for name in ("positions", "normals", "colors", "texcoords", "triangles", "lines", "points"):
+        x, y = getattr(da, name), getattr(db, name)
+        assert (x is None) == (y is None), name
+        assert x is None or np.array_equal(x, y), name
+
+
+def _same(together, alone):
+    """`encode_frames` against one `encode_mesh` per frame: the first frame byte for byte,
+    every frame the same decoded geometry and transform."""
+    assert len(together) == len(alone)
+    if together:
+        assert together[0].geometry.data == alone[0].geometry.data
+    for x, y in zip(together, alone):
+        _same_geometry(x, y)
         assert np.array_equal(x.center, y.center) and x.scale == y.scale
 
 
@@ -103,9 +120,8 @@ def test_bad_frames_are_encode_errors():
     assert encode_frames([], tris) == []
 
 
-def _scene_bytes(path: Path, **options) -> bytes:
-    opts = ConvertOptions(**options)
-    return to_bytes(gltf.read(path, opts, Diagnostics(echo=False)))
+def _scene(path: Path, **options):
+    return gltf.read(path, ConvertOptions(**options), Diagnostics(echo=False))
 
 
 @pytest.mark.parametrize("fixture", ["khronos/RiggedSimple/glTF-Binary/RiggedSimple.glb",
@@ -118,10 +134,16 @@ def test_baked_scene_is_the_frame_by_frame_scene(monkeypatch, fixture):
     real = scenebuild.hw.geoms
     monkeypatch.setattr(scenebuild.hw, "geoms", lambda frames, *a, **k: batches.append(len(frames))
                         or real(frames, *a, **k))
-    together = _scene_bytes(GLTF / fixture, bake_fps=8)
+    batched = _scene(GLTF / fixture, bake_fps=8)
     assert max(batches) > 5                       # the frames were encoded together
     monkeypatch.setattr(scenebuild, "_posed_alike", lambda first, mesh: False)
-    assert _scene_bytes(GLTF / fixture, bake_fps=8) == together
+    alone = _scene(GLTF / fixture, bake_fps=8)
+    geoms = [(a, b) for a, b in zip(iter_nodes(alone.roots), iter_nodes(batched.roots)) if isinstance(a, Geom)]
+    assert len(geoms) == len([n for n in iter_nodes(batched.roots) if isinstance(n, Geom)]) > 5
+    for a, b in geoms:
+        _same_geometry(a, b)
+        a.geometry = b.geometry        # the tables aside, the scenes are the same, byte for byte
+    assert to_bytes(alone) == to_bytes(batched)
 
 
 def test_frames_that_are_not_posed_alike_are_encoded_one_by_one():
