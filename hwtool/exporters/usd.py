@@ -33,8 +33,8 @@ The node tree comes from `scenetree.export_tree`.  Mapping:
   finest ``LOD0`` selected (the importer's convention), distances kept in
   ``customData``;
 - lights: directional -> DistantLight, local -> SphereLight (treatAsPoint),
-  spot -> SphereLight with ShapingAPI (cone angle in degrees), ambient ->
-  DomeLight; switched-off lights are written invisible;
+  spot -> SphereLight with ShapingAPI (cone angle in degrees, focus = the spot
+  exponent), ambient -> DomeLight; switched-off lights are written invisible;
 - cameras: Camera prims with a 60 degree vertical field of view.
 
 Output is written atomically (the layer is exported to a temporary name in
@@ -352,7 +352,7 @@ class _UsdWriter:
                 if data.normals is not None:
                     mesh.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(np.asarray(data.normals, np.float32)))
                     mesh.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
-                gprims.append(mesh)
+                gprims.append((mesh, None))
                 self.stats["meshes"] += 1
                 self.stats["triangles"] += len(data.triangles)
             if len(data.lines):
@@ -363,26 +363,30 @@ class _UsdWriter:
                                                                            dtype=np.float32)))
                 curves.CreateCurveVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(seg), 2, np.int32)))
                 curves.CreateTypeAttr(UsdGeom.Tokens.linear)
-                gprims.append(curves)
+                gprims.append((curves, seg.reshape(-1)))
             if len(data.points):
                 pts = UsdGeom.Points.Define(self.stage, prim_path.AppendChild(_unique(name + "_points", names)))
                 pts.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(
                     np.asarray(data.positions[np.asarray(data.points)], dtype=np.float32)))
-                gprims.append(pts)
-            for gprim in gprims:
-                self.appearance(gprim, prim, data, gprim.GetPrim().GetTypeName() == "Mesh")
+                gprims.append((pts, np.asarray(data.points)))
+            for gprim, order in gprims:
+                self.appearance(gprim, prim, data, order)
 
-    def appearance(self, gprim, prim, data, per_vertex: bool) -> None:
+    def appearance(self, gprim, prim, data, order=None) -> None:
+        """displayColor/displayOpacity, st and the material of one gprim; `order`: which of the
+        Geom's vertices the gprim's points are (lines and points are written vertex by vertex;
+        None: a Mesh, in the Geom's own order, the only kind with texture coordinates)."""
         from pxr import Gf, Sdf, UsdGeom, UsdShade, Vt
 
         api = UsdGeom.PrimvarsAPI(gprim)
         geom = prim.geom
-        if data.colors is not None and per_vertex:
+        if data.colors is not None:
+            colors = data.colors if order is None else data.colors[order]
             gprim.CreateDisplayColorPrimvar(UsdGeom.Tokens.vertex).Set(
-                Vt.Vec3fArray.FromNumpy(np.asarray(data.colors[:, :3], np.float32)))
-            if data.colors.shape[1] == 4:
+                Vt.Vec3fArray.FromNumpy(np.asarray(colors[:, :3], np.float32)))
+            if colors.shape[1] == 4:
                 gprim.CreateDisplayOpacityPrimvar(UsdGeom.Tokens.vertex).Set(
-                    Vt.FloatArray.FromNumpy(np.asarray(data.colors[:, 3], np.float32)))
+                    Vt.FloatArray.FromNumpy(np.asarray(colors[:, 3], np.float32)))
         elif prim.color_operators and self.length > 0:
             # Colorer/Opacator: displayColor/displayOpacity time samples (the USD importer reads them back)
             color = gprim.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant)
@@ -396,7 +400,7 @@ class _UsdWriter:
             gprim.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set([Gf.Vec3f(*map(float, geom.color))])
             if geom.opacity < 1.0:
                 gprim.CreateDisplayOpacityPrimvar(UsdGeom.Tokens.constant).Set([float(geom.opacity)])
-        if data.texcoords is not None and per_vertex:
+        if data.texcoords is not None and order is None:
             api.CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex).Set(
                 Vt.Vec2fArray.FromNumpy(np.asarray(sampled_texcoords(data, prim.texture), np.float32)))
         material = self.material(prim, data)
@@ -466,7 +470,8 @@ class _UsdWriter:
             if kind == LightType.SPOT:
                 shaping = UsdLux.ShapingAPI.Apply(usd.GetPrim())
                 shaping.CreateShapingConeAngleAttr(float(math.degrees(light.angle)))
-                shaping.CreateShapingFocusAttr(float(light.exponent) / 128.0)
+                # UsdLux: focus is "an off-axis cosine power exponent", GL's spot exponent (spec 8.4)
+                shaping.CreateShapingFocusAttr(float(light.exponent))
         usd.CreateColorAttr(Gf.Vec3f(*map(float, light.color)))
         usd.CreateIntensityAttr(1.0)
         if not light.enabled:

@@ -646,6 +646,11 @@ class _UsdReader:
             light.kind = "spot"
             light.outer_cone = math.radians(cone)
             softness = float(get(shaping.GetShapingConeSoftnessAttr(), 0.0))
+            focus = shaping.GetShapingFocusAttr()
+            if softness == 0.0 and focus.HasAuthoredValue():
+                # focus is "an off-axis cosine power exponent" (UsdLux), the spot exponent of spec
+                # 8.4: the inner cone that gives it back (scenebuild: 128 (1 - inner / outer)^2)
+                softness = math.sqrt(min(max(float(get(focus, 0.0)), 0.0), 128.0) / 128.0)
             light.inner_cone = math.radians(cone) * (1.0 - min(max(softness, 0.0), 1.0))
         elif kind in ("DiskLight", "RectLight"):
             light.kind = "spot"

@@ -1,0 +1,82 @@
+"""USD export details that must survive .hwb -> USD -> .hwb: vertex colours of line and point
+Geoms, the spot exponent (spec 8.4, 12)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hwtool.api import read_scene
+from hwtool.compress.encoder import encode_mesh
+from hwtool.diagnostics import Diagnostics
+from hwtool.exporters import usd
+from hwtool.model import GenOri, Geom, Group, HRoot, Light, LightType, Scene, children_of
+
+pxr = pytest.importorskip("pxr")
+
+
+def _geom(name, positions, **kind) -> Geom:
+    enc = encode_mesh(np.asarray(positions, dtype=np.float64), **kind)
+    return Geom(name=name, transform=GenOri(translation=tuple(enc.center), scale=enc.scale), geometry=enc.geometry)
+
+
+def _walk(scene):
+    stack = list(scene.roots)
+    while stack:
+        node = stack.pop()
+        yield node
+        stack.extend(children_of(node))
+
+
+def test_line_and_point_colours_round_trip(tmp_path):
+    from pxr import Usd, UsdGeom
+
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-10, 10, (8, 3))
+    colors = rng.uniform(0, 1, (8, 3))
+    lines = _geom("wire", pts, lines=np.array([(0, 1), (1, 2), (2, 3), (4, 5), (6, 7)]), colors=colors)
+    dots = _geom("dots", pts, points=np.arange(8), colors=colors)
+    scene = Scene([HRoot(name="colours", children=[Group(name="g", children=[lines, dots])])])
+    path = tmp_path / "colours.usda"
+    usd.write(scene, path, None, Diagnostics(echo=False))
+    stage = Usd.Stage.Open(str(path))
+    for prim in stage.Traverse():
+        if prim.GetTypeName() not in ("BasisCurves", "Points"):
+            continue
+        gprim = UsdGeom.PointBased(prim)
+        written = np.array(gprim.GetPointsAttr().Get(), dtype=np.float64)
+        shown = np.array(UsdGeom.Gprim(prim).GetDisplayColorPrimvar().Get(), dtype=np.float64)
+        assert UsdGeom.Gprim(prim).GetDisplayColorPrimvar().GetInterpolation() == UsdGeom.Tokens.vertex
+        assert shown.shape == written.shape
+        for p, c in zip(written, shown):   # each point carries the colour of the vertex it is
+            k = int(np.argmin(np.linalg.norm(pts - p, axis=1)))
+            assert np.abs(c - colors[k]).max() < 2 / 255, prim.GetName()
+    back = read_scene(path, None, Diagnostics(echo=False))
+    for geom in (n for n in _walk(back) if isinstance(n, Geom)):
+        decoded = geom.geometry.decode()
+        assert decoded.colors is not None, geom.name
+        world = geom.transform.apply_points(decoded.positions)
+        for p, c in zip(world, decoded.colors):
+            k = int(np.argmin(np.linalg.norm(pts - p, axis=1)))
+            assert np.abs(np.asarray(c)[:3] - colors[k]).max() < 3 / 255, geom.name
+
+
+@pytest.mark.parametrize("exponent", [0.0, 8.0, 32.0, 128.0])
+def test_spot_exponent_round_trips(tmp_path, exponent):
+    from pxr import Usd, UsdLux
+
+    spot = Light(name="spot", light_type=LightType.SPOT, angle=0.5, exponent=exponent)
+    scene = Scene([HRoot(name="lit", children=[Group(name="lamp", children=[spot]),
+                                               _geom("dot", [(0, 0, 0), (1, 0, 0), (0, 1, 0)],
+                                                     triangles=np.array([(0, 1, 2)]))])])
+    path = tmp_path / "lit.usda"
+    usd.write(scene, path, None, Diagnostics(echo=False))
+    stage = Usd.Stage.Open(str(path))
+    prim = next(p for p in stage.Traverse() if p.GetTypeName() == "SphereLight")
+    assert UsdLux.ShapingAPI(prim).GetShapingFocusAttr().Get() == pytest.approx(exponent)
+    assert UsdLux.ShapingAPI(prim).GetShapingConeAngleAttr().Get() == pytest.approx(math.degrees(0.5), rel=1e-6)
+    back = next(n for n in _walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Light))
+    assert back.light_type == LightType.SPOT and back.angle == pytest.approx(0.5, rel=1e-6)
+    assert back.exponent == pytest.approx(exponent, abs=1e-6)
