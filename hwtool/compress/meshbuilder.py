@@ -28,8 +28,8 @@ compression for real-time rendering", meshification):
    after a rung: on icosphere-7 the rule fires only in the first row, which moves
    the whole spiral (0.5430 -> 0.5437).  Rows never turn back along P, and the
    next row starts again at the inner end of the Q just built, so a vertex waits
-   about |Q| pushes before the next row references it; a row ends at `row_limit` (14) new vertices, which keeps that
-   wait inside the 16 entries.  So the rows sweep a band as wide as the buffer
+   about |Q| pushes before the next row references it; a row ends at most at
+   `row_limit` (14) new vertices, which keeps that wait inside the 16 entries.  So the rows sweep a band as wide as the buffer
    allows, and the band's far border is wherever its rows end (fixed bands of
    BFS levels, as first tried, sent 2-3 % more vertices).
 3. Rungs: when P has nothing open (the sweep came round, a dead end, a pinch,
@@ -48,18 +48,26 @@ compression for real-time rendering", meshification):
    where the strip ended or at the row's end, the early P corners had aged out
    of the buffer (bunny 0.590 -> 0.578, horse 0.595 -> 0.578, fandisk 0.588 ->
    0.575, rocker-arm 0.663 -> 0.636; icosphere-7 has no leftovers).
-5. Buffer: pass 2 (`_assign_buffer`) decides push bits and references from the
+5. Row trials: each row is run with caps of 14, 12 and 13 new vertices and
+   the run of fewest estimated bits per triangle is kept, a P vertex it leaves
+   open counted as a later re-send (bunny 0.573 -> 0.564 vertex commands per
+   triangle, 33.57 -> 33.16 bits; horse 31.41 -> 31.13; fandisk 35.11 -> 34.80).
+   A run on trial keeps undo logs, so the walk goes back to the row's start.
+6. Restarts put a buffered corner first, so a sent one is coded relative to a
+   neighbour, not to where the last strip ended (bunny 33.96 -> 33.57 bits per
+   triangle at 16-bit positions).
+7. Buffer: pass 2 (`_assign_buffer`) decides push bits and references from the
    known future of each vertex: a vertex is pushed only when its next use is
    then a buffer reference.
 
 Every per-vertex search advances a pointer or is bounded (MAX_FAN_SEARCH,
-MAX_RUNG_SCAN), and edge adjacency is linear for any valence, so the walk is
-linear in the number of triangles.  Non-manifold edges are treated as borders;
-inconsistent orientation and isolated or duplicate triangles end a strip (a
+MAX_RUNG_SCAN), a row runs at most four times, and edge adjacency is linear for
+any valence, so the walk is linear in the number of triangles.  Non-manifold
+edges are treated as borders; inconsistent orientation and isolated or duplicate triangles end a strip (a
 restart), so every triangle comes out exactly once with its own orientation.
 
-Measured (BENCHMARKS.md, 16-bit positions): 0.543 vertex commands per triangle
-on icosphere-7, 0.571-0.573 on the scanned meshes (bunny, horse, fandisk).  On
+Measured (docs/encoder.md, 16-bit positions): 0.543 vertex commands per
+triangle on icosphere-7, 0.564-0.566 on the scanned meshes (bunny, horse, fandisk).  On
 CAD meshes (long thin fans, few BFS levels) rows are short, so there, and only
 on meshes of bounded size and valence, the older greedy walk
 (`meshbuilder_greedy`) is tried too and the cheaper sequence kept.  Triangles
@@ -71,6 +79,7 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
+from .meshbuilder_graph import _counting_order, _edge_adjacency, _edge_slot, _incidence, _levels
 
 BUFFER_SIZE = 16
 """Mesh buffer entries (spec 12.4)."""
@@ -94,8 +103,15 @@ GREEDY_MARGIN = 1.01
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32
 MAX_RUNG_SCAN = 64
-# Edge adjacency scans incidence lists while that costs at most this many triangles per edge.
-SCAN_LIMIT = 16
+# Each row is run with the caps row_cap - ROW_TRIES on its new vertices, in this order (the
+# last run is kept as it is when it is the best: on icosphere-7 row_cap - 1 is, in 63 % of
+# the rows), and the run of fewest estimated bits per triangle is kept: SEND_BITS per sent
+# vertex (about 51 at 16-bit positions, 36 at 11), REF_BITS per mesh buffer reference
+# (001 iiii r and a body bit), SEND_BITS for each P vertex the row leaves open (a later
+# re-send).
+ROW_TRIES = (0, 2, 1)
+SEND_BITS = 51
+REF_BITS = 9
 _NEVER = -(1 << 40)
 
 
@@ -185,26 +201,6 @@ def triangles_of(vertex: np.ndarray, code: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _incidence(tris, n, order):
-    """CSR lists of the triangles around each vertex, each list in `order`."""
-    count = np.zeros(n + 1, np.int64)
-    for t in range(tris.shape[0]):
-        for k in range(3):
-            count[tris[t, k] + 1] += 1
-    for v in range(n):
-        count[v + 1] += count[v]
-    fill = count[:-1].copy()
-    lst = np.empty(3 * tris.shape[0], np.int64)
-    for i in range(order.shape[0]):
-        t = order[i]
-        for k in range(3):
-            v = tris[t, k]
-            lst[fill[v]] = t
-            fill[v] += 1
-    return count, lst
-
-
-@njit(cache=True, nogil=True)
 def _orientation_ok(tris, t, p, q):
     """Whether p -> q is an edge of triangle t in its own (counter-clockwise) order."""
     for k in range(3):
@@ -223,164 +219,6 @@ def _third(tris, t, a, b):
 
 
 @njit(cache=True, nogil=True)
-def _counting_order(key, nkeys, order_in):
-    """Stable counting sort of the items `order_in` by `key[item]` (0 <= key < nkeys)."""
-    count = np.zeros(nkeys + 1, np.int64)
-    for i in range(order_in.shape[0]):
-        count[key[order_in[i]] + 1] += 1
-    for k in range(nkeys):
-        count[k + 1] += count[k]
-    out = np.empty_like(order_in)
-    for i in range(order_in.shape[0]):
-        it = order_in[i]
-        k = key[it]
-        out[count[k]] = it
-        count[k] += 1
-    return out
-
-
-@njit(cache=True, nogil=True)
-def _edge_adjacency(tris, n, off, lst):
-    """Triangle across each edge: its index, -1 for a border edge, -2 when more than two share it.
-
-    Each edge looks through the triangles of its endpoint with fewer of them; when
-    that adds up to more than SCAN_LIMIT per edge (thousands of copies of one
-    triangle), the 3T edges are radix-sorted by (low, high) vertex instead, so
-    either way the cost is linear.
-    """
-    T = tris.shape[0]
-    work = 0
-    for t in range(T):
-        for k in range(3):
-            a = tris[t, k]
-            b = tris[t, (k + 1) % 3]
-            work += min(off[a + 1] - off[a], off[b + 1] - off[b])
-    if work > SCAN_LIMIT * 3 * T:
-        return _edge_adjacency_sorted(tris, n)
-    adj = np.full((T, 3), -3, np.int32)
-    for t in range(T):
-        for k in range(3):
-            if adj[t, k] != -3:
-                continue
-            a = tris[t, k]
-            b = tris[t, (k + 1) % 3]
-            u, w = (a, b) if off[a + 1] - off[a] <= off[b + 1] - off[b] else (b, a)
-            found = -1
-            for j in range(off[u], off[u + 1]):
-                s = lst[j]
-                if s != t and (tris[s, 0] == w or tris[s, 1] == w or tris[s, 2] == w):
-                    found = s if found == -1 else -2
-            adj[t, k] = found
-            if found >= 0:
-                adj[found, _edge_slot(tris, found, a, b)] = t
-            elif found == -2:
-                for j in range(off[u], off[u + 1]):
-                    s = lst[j]
-                    if s != t and (tris[s, 0] == w or tris[s, 1] == w or tris[s, 2] == w):
-                        adj[s, _edge_slot(tris, s, a, b)] = -2
-    return adj
-
-
-@njit(cache=True, nogil=True)
-def _edge_adjacency_sorted(tris, n):
-    """`_edge_adjacency` by sorting the edges: two counting sorts, linear for any valence."""
-    T = tris.shape[0]
-    lo = np.empty(3 * T, np.int64)
-    hi = np.empty(3 * T, np.int64)
-    for t in range(T):
-        for k in range(3):
-            a = tris[t, k]
-            b = tris[t, (k + 1) % 3]
-            lo[3 * t + k] = min(a, b)
-            hi[3 * t + k] = max(a, b)
-    order = _counting_order(hi, n, np.arange(3 * T))
-    order = _counting_order(lo, n, order)
-    adj = np.full((T, 3), -1, np.int32)
-    i = 0
-    while i < 3 * T:
-        j = i + 1
-        while j < 3 * T and lo[order[j]] == lo[order[i]] and hi[order[j]] == hi[order[i]]:
-            j += 1
-        if j - i == 2:
-            e, f = order[i], order[i + 1]
-            adj[e // 3, e % 3] = f // 3
-            adj[f // 3, f % 3] = e // 3
-        elif j - i > 2:
-            for q in range(i, j):
-                e = order[q]
-                adj[e // 3, e % 3] = -2
-        i = j
-    return adj
-
-
-@njit(cache=True, nogil=True)
-def _bfs(tris, off, lst, source, level, stamp, mark, queue):
-    """Breadth-first levels from `source` over the vertices joined by triangles.
-
-    Fills `queue` with the vertices reached, in level order; returns how many.
-    """
-    stamp[source] = mark
-    level[source] = 0
-    queue[0] = source
-    head = 0
-    tail = 1
-    while head < tail:
-        v = queue[head]
-        head += 1
-        for j in range(off[v], off[v + 1]):
-            t = lst[j]
-            for k in range(3):
-                w = tris[t, k]
-                if stamp[w] != mark:
-                    stamp[w] = mark
-                    level[w] = level[v] + 1
-                    queue[tail] = w
-                    tail += 1
-    return tail
-
-
-@njit(cache=True, nogil=True)
-def _levels(tris, n, off, lst):
-    """Per vertex its BFS level, per triangle its key (component base + lowest level).
-
-    Per connected component: BFS from its first vertex, then again from the last
-    vertex that reached (a peripheral vertex); components get disjoint key ranges, in
-    the order of their first vertex.  Returns (level, key, number of keys).
-    """
-    T = tris.shape[0]
-    level = np.zeros(n, np.int64)
-    stamp = np.zeros(n, np.int64)
-    comp_base = np.zeros(n, np.int64)
-    queue = np.empty(n, np.int64)
-    base = 0
-    mark = 0
-    for v in range(n):
-        if stamp[v] != 0 or off[v + 1] == off[v]:
-            continue
-        mark += 1
-        count = _bfs(tris, off, lst, v, level, stamp, mark, queue)
-        mark += 1
-        count = _bfs(tris, off, lst, queue[count - 1], level, stamp, mark, queue)
-        for i in range(count):
-            comp_base[queue[i]] = base
-        base += level[queue[count - 1]] + 1
-    key = np.empty(T, np.int64)
-    for t in range(T):
-        key[t] = comp_base[tris[t, 0]] + min(level[tris[t, 0]], level[tris[t, 1]], level[tris[t, 2]])
-    return level, key, base
-
-
-@njit(cache=True, nogil=True)
-def _edge_slot(tris, t, a, b):
-    for k in range(3):
-        e0 = tris[t, k]
-        e1 = tris[t, (k + 1) % 3]
-        if (e0 == a and e1 == b) or (e0 == b and e1 == a):
-            return k
-    return -1
-
-
-@njit(cache=True, nogil=True)
 def _first_open(v, vptr, off, lst, done):
     """An open triangle of v, or -1; amortized O(1): the pointer only moves on."""
     j = vptr[v]
@@ -389,6 +227,19 @@ def _first_open(v, vptr, off, lst, done):
         j += 1
     vptr[v] = j
     return lst[j] if j < end else -1
+
+
+@njit(cache=True, nogil=True)
+def _open_logged(v, vptr, off, lst, done, logging, vstamp, stampv, plog, npl):
+    """`_first_open`, logging v's fan pointer (once per run) when `logging`."""
+    old = vptr[v]
+    t = _first_open(v, vptr, off, lst, done)
+    if logging and vptr[v] != old and vstamp[v] != stampv:
+        vstamp[v] = stampv
+        plog[npl, 0] = v
+        plog[npl, 1] = old
+        npl += 1
+    return t, npl
 
 
 @njit(cache=True, nogil=True)
@@ -408,6 +259,12 @@ def _row_walk(tris, n, row_cap):
 
     P is the previous row (``rowid == cur_row - 1``, in send order, ``pidx`` its
     position in `rowlist`), Q the row being built (``rowid == cur_row``).
+
+    Each row is run with up to three caps on its new vertices (row_cap - ROW_TRIES)
+    and the run of fewest estimated bits per triangle is kept (`_run_cost`).  A run on trial logs what it changes (triangles done, vertices
+    joined, fan pointers moved), so the walk can go back to the row's start
+    (``ck``); the first run is kept at once when it leaves no P vertex open, the
+    last one when it is the best, so a row is run at most four times.
     """
     T = tris.shape[0]
     off, lst = _incidence(tris, n, np.arange(T))
@@ -418,7 +275,35 @@ def _row_walk(tris, n, row_cap):
     done = np.zeros(T, np.bool_)
     rowid = np.full(n, _NEVER, np.int64)
     pidx = np.zeros(n, np.int64)
-    rowlist = np.empty(3 * T + 4 * (row_cap + 4), np.int64)
+    caps = np.empty(len(ROW_TRIES), np.int64)
+    ncaps = 0
+    for less in ROW_TRIES:
+        if row_cap - less >= 1:
+            caps[ncaps] = row_cap - less
+            ncaps += 1
+    room = 8 * (row_cap + 8)
+    rowlist = np.empty(3 * T + 2 * room, np.int64)
+    # undo logs of the run on trial: triangles done; vertices joined (vertex, rowid,
+    # pidx before); fan pointers moved (vertex, pointer before; once per run: vstamp)
+    tlog = np.empty(T, np.int64)
+    ntl = 0
+    vlog = np.empty((room, 3), np.int64)
+    nvl = 0
+    plog = np.empty((n + 1, 2), np.int64)
+    npl = 0
+    vstamp = np.zeros(n, np.int64)
+    stampv = 0
+    ck = np.zeros(13, np.int64)         # the state at the row's start
+    trial = False
+    ti = 0
+    best_i = 0
+    best_score = 0.0
+    open_cnt = 0
+    sent = 0
+    cap = row_cap
+    end_trial = False
+    begin_trial = False
+    at_transition = False
     nrow = 0
     out_v = np.empty(3 * T, np.int32)
     out_c = np.empty(3 * T, np.int32)
@@ -433,8 +318,92 @@ def _row_walk(tris, n, row_cap):
     left_ptr = 0
     tptr = 0
     remaining = T
-    while remaining > 0:
-        if nrow + 3 * (row_cap + 4) > rowlist.shape[0]:
+    while True:
+        if remaining == 0:
+            if not trial:
+                break
+            end_trial = True
+        if end_trial:
+            end_trial = False
+            # ---- a run of the row on trial ended: keep it, or go back to the row's start
+            score = _run_cost(sent - ck[12], nout - ck[1], open_cnt, ck[11] - remaining)
+            if ti == 0 or score < best_score:
+                best_score = score
+                best_i = ti
+            if (ti == 0 and open_cnt == 0) or (ti == ncaps - 1 and best_i == ti):
+                trial = False
+                begin_trial = at_transition
+            else:
+                for i in range(ntl - 1, -1, -1):
+                    done[tlog[i]] = False
+                for i in range(nvl - 1, -1, -1):
+                    rowid[vlog[i, 0]] = vlog[i, 1]
+                    pidx[vlog[i, 0]] = vlog[i, 2]
+                for i in range(npl):
+                    vptr[plog[i, 0]] = plog[i, 1]
+                nrow = ck[0]
+                nout = ck[1]
+                cur_row = ck[2]
+                p_is_rung = ck[3] != 0
+                row_new = ck[4]
+                p_start = ck[5]
+                p_end = ck[6]
+                pscan = ck[7]
+                q_start = ck[8]
+                left_ptr = ck[9]
+                tptr = ck[10]
+                remaining = ck[11]
+                sent = ck[12]
+                ntl = 0
+                nvl = 0
+                npl = 0
+                stampv += 1
+                open_cnt = 0
+                ti += 1
+                if ti < ncaps:
+                    cap = caps[ti]
+                else:
+                    cap = caps[best_i]
+                    trial = False
+            at_transition = False
+            if not begin_trial:
+                continue
+        if begin_trial:
+            # ---- a row begins: put it on trial
+            begin_trial = False
+            if nrow + room > rowlist.shape[0]:
+                shift = p_start
+                for i in range(p_start, nrow):
+                    rowlist[i - shift] = rowlist[i]
+                    pidx[rowlist[i]] -= shift
+                nrow -= shift
+                p_start -= shift
+                p_end -= shift
+                pscan -= shift
+                q_start -= shift
+                left_ptr = max(left_ptr - shift, 0)
+            ck[0] = nrow
+            ck[1] = nout
+            ck[2] = cur_row
+            ck[3] = 1 if p_is_rung else 0
+            ck[4] = row_new
+            ck[5] = p_start
+            ck[6] = p_end
+            ck[7] = pscan
+            ck[8] = q_start
+            ck[9] = left_ptr
+            ck[10] = tptr
+            ck[11] = remaining
+            ck[12] = sent
+            trial = ncaps > 1
+            ti = 0
+            cap = caps[0]
+            ntl = 0
+            nvl = 0
+            npl = 0
+            stampv += 1
+            open_cnt = 0
+        if not trial and nrow + room > rowlist.shape[0]:
             # only P and Q are read again: move them to the front
             shift = p_start
             for i in range(p_start, nrow):
@@ -447,22 +416,22 @@ def _row_walk(tris, n, row_cap):
             q_start -= shift
             left_ptr = max(left_ptr - shift, 0)
         # ---- triangles the scan has passed whose corners are all in P or Q: now or never
-        nout, k = _emit_leftovers(tris, rowlist, left_ptr, pscan, rowid, pidx, cur_row, off,
-                                  lst, vptr, done, out_v, out_c, nout)
+        nout, k, ntl = _emit_leftovers(tris, rowlist, left_ptr, pscan, rowid, pidx, cur_row, off,
+                                       lst, vptr, done, out_v, out_c, nout, tlog, ntl, trial)
         remaining -= k
         left_ptr = max(left_ptr, pscan)
         if remaining == 0:
-            break
+            continue
         # ---- where the next strip starts: the next P vertex (from the scan position on)
         # with an open triangle, else the Q just built becomes P, else a new rung
         start_v = -1
         start_t = -1
         while start_v < 0:
-            if row_new >= row_cap:
+            if row_new >= cap:
                 pscan = p_end       # the row is as long as the buffer allows
             while pscan < p_end:
                 v = rowlist[pscan]
-                t = _first_open(v, vptr, off, lst, done)
+                t, npl = _open_logged(v, vptr, off, lst, done, trial, vstamp, stampv, plog, npl)
                 if t >= 0:
                     start_v = v
                     start_t = t
@@ -471,9 +440,16 @@ def _row_walk(tris, n, row_cap):
             if start_v >= 0:
                 break
             if nrow > q_start:          # the row just built becomes P
-                nout, k = _emit_leftovers(tris, rowlist, left_ptr, p_end, rowid, pidx, cur_row,
-                                          off, lst, vptr, done, out_v, out_c, nout)
+                nout, k, ntl = _emit_leftovers(tris, rowlist, left_ptr, p_end, rowid, pidx, cur_row,
+                                               off, lst, vptr, done, out_v, out_c, nout, tlog, ntl,
+                                               trial)
                 remaining -= k
+                if trial:
+                    for i in range(p_start, p_end):
+                        t, npl = _open_logged(rowlist[i], vptr, off, lst, done, trial, vstamp,
+                                              stampv, plog, npl)
+                        if t >= 0:
+                            open_cnt += 1
                 left_ptr = q_start
                 p_start = q_start
                 p_end = nrow
@@ -482,7 +458,26 @@ def _row_walk(tris, n, row_cap):
                 cur_row += 1
                 p_is_rung = False
                 row_new = 0
+                if remaining > 0:
+                    if trial:
+                        end_trial = True
+                        at_transition = True
+                    else:
+                        begin_trial = True
+                    break
                 continue
+            if remaining == 0:
+                break
+            if trial:
+                # a rung ends the row on trial
+                for i in range(p_start, p_end):
+                    t, npl = _open_logged(rowlist[i], vptr, off, lst, done, trial, vstamp,
+                                          stampv, plog, npl)
+                    if t >= 0:
+                        open_cnt += 1
+                end_trial = True
+                break
+            cap = row_cap
             # a new rung: from the lowest vertex of the lowest open triangle, steepest
             # ascent of level, as long as a row can use it
             while done[order[tptr]]:
@@ -523,6 +518,8 @@ def _row_walk(tris, n, row_cap):
             pscan = p_start
             q_start = nrow
             left_ptr = p_start
+        if start_v < 0:
+            continue
         # ---- the inner end of start_v's open fan: walk around it while the next triangle is open
         p = start_v
         best_key = 1 << 62
@@ -569,7 +566,7 @@ def _row_walk(tris, n, row_cap):
             if not _ahead(tris, s, rowid, pidx, cur_row, pscan):
                 continue
             x = _third(tris, s, cb, cc)
-            if rowid[x] != cur_row - 1 and rowid[x] != cur_row and row_new >= row_cap:
+            if rowid[x] != cur_row - 1 and rowid[x] != cur_row and row_new >= cap:
                 continue
             a, b, c = ca, cb, cc
             break
@@ -585,14 +582,23 @@ def _row_walk(tris, n, row_cap):
                 kk = k
         ccw = tris[t, (kk + 1) % 3] == b
         done[t] = True
+        if trial:
+            tlog[ntl] = t
+            ntl += 1
         remaining -= 1
         for i in range(3):
             v = (a, b, c)[i]
             out_v[nout] = v
             out_c[nout] = (1 if ccw else 0) if i == 0 else 3
             nout += 1
+            if trial:
+                vlog[nvl, 0] = v
+                vlog[nvl, 1] = rowid[v]
+                vlog[nvl, 2] = pidx[v]
             nrow, joined = _join_row(v, rowid, pidx, rowlist, nrow, cur_row)
+            nvl += joined if trial else 0
             row_new += joined
+            sent += joined
         o, m, nn = a, b, c
         cur = t
         resume = False
@@ -622,7 +628,7 @@ def _row_walk(tris, n, row_cap):
                 if not _ahead(tris, s, rowid, pidx, cur_row, pscan):
                     continue
                 if rowid[x] != cur_row - 1 and rowid[x] != cur_row:
-                    if row_new >= row_cap:
+                    if row_new >= cap:
                         continue
                 if best_t >= 0:
                     # the preferred step would send a vertex: this one moves on along P instead
@@ -639,6 +645,9 @@ def _row_walk(tris, n, row_cap):
             if best_t < 0:
                 break
             done[best_t] = True
+            if trial:
+                tlog[ntl] = best_t
+                ntl += 1
             remaining -= 1
             if resume:
                 # leftovers came in between: restart on the strip's edge (two references)
@@ -665,12 +674,19 @@ def _row_walk(tris, n, row_cap):
             out_v[nout] = best_x
             out_c[nout] = best_code
             nout += 1
+            if trial:
+                vlog[nvl, 0] = best_x
+                vlog[nvl, 1] = rowid[best_x]
+                vlog[nvl, 2] = pidx[best_x]
             nrow, joined = _join_row(best_x, rowid, pidx, rowlist, nrow, cur_row)
+            nvl += joined if trial else 0
             row_new += joined
+            sent += joined
             if pscan > left_ptr:
                 # the P vertices just passed: their leftovers now, while P is still buffered
-                nout, k = _emit_leftovers(tris, rowlist, left_ptr, pscan, rowid, pidx, cur_row,
-                                          off, lst, vptr, done, out_v, out_c, nout)
+                nout, k, ntl = _emit_leftovers(tris, rowlist, left_ptr, pscan, rowid, pidx, cur_row,
+                                               off, lst, vptr, done, out_v, out_c, nout, tlog,
+                                               ntl, trial)
                 left_ptr = pscan
                 if k > 0:
                     remaining -= k
@@ -681,11 +697,19 @@ def _row_walk(tris, n, row_cap):
 
 
 @njit(cache=True, nogil=True)
+def _run_cost(sends, outputs, open_left, triangles):
+    """Estimated bits per triangle of a row's run: its sent vertices and references, and
+    a later re-send for each P vertex it leaves open (rows never turn back)."""
+    return (SEND_BITS * (sends + open_left) + REF_BITS * (outputs - sends)) / max(triangles, 1)
+
+
+@njit(cache=True, nogil=True)
 def _emit_leftovers(tris, rowlist, lo, hi, rowid, pidx, cur_row, off, lst, vptr, done, out_v,
-                    out_c, nout):
+                    out_c, nout, tlog, ntl, logging):
     """Emit, each as its own restart, the open triangles of P vertices ``rowlist[lo:hi]``
     whose three corners are all in P (before ``hi``: the strip may still take the others)
-    or Q; returns (nout, how many).
+    or Q; returns (nout, how many, ntl: the length of the undo log `tlog` of triangles
+    done, appended to when `logging`).
 
     Rows never turn back, so such a triangle (an ear where P bends, a corner the
     strip could not turn into) would otherwise wait for a later band, which
@@ -710,12 +734,15 @@ def _emit_leftovers(tris, rowlist, lo, hi, rowid, pidx, cur_row, off, lst, vptr,
             if not recent:
                 continue
             done[s] = True
+            if logging:
+                tlog[ntl] = s
+                ntl += 1
             k += 1
             for q in range(3):
                 out_v[nout] = tris[s, q]
                 out_c[nout] = 1 if q == 0 else 3     # restart in the triangle's own order
                 nout += 1
-    return nout, k
+    return nout, k, ntl
 
 
 @njit(cache=True, nogil=True)

@@ -51,8 +51,9 @@ def test_scanned_mesh_vertex_commands(fixtures_dir):
     mesh = trimesh.load(fixtures_dir / "meshes" / "bun_zipper.ply", process=False)
     mesh.merge_vertices()
     vertex, code, is_ref = check(mesh.faces, len(mesh.vertices))
-    # row walk 0.573 (0.590 before leftovers and the step rule); the greedy walk sent 0.661
-    assert (~is_ref).sum() / len(mesh.faces) < 0.58
+    # row walk 0.564 with each row's cap chosen by its estimated bits (0.573 with one cap
+    # of 14, 0.590 before leftovers and the step rule); the greedy walk sent 0.661
+    assert (~is_ref).sum() / len(mesh.faces) < 0.567
 
 
 def test_restarts_begin_with_a_buffered_vertex(fixtures_dir):
@@ -70,11 +71,12 @@ def test_cad_mesh_leftovers_and_step_rule(fixtures_dir):
     """Triangles whose corners are all still buffered when the row scan passes them are
     emitted then, inside the strip, not left for a later band that re-sends them, and the
     strip moves on along P rather than send when both steps are open: fandisk 0.571 vertex
-    commands per triangle (0.592 without either)."""
+    commands per triangle (0.592 without either; 0.566 with each row's cap chosen by its
+    estimated bits)."""
     mesh = trimesh.load(fixtures_dir / "meshes" / "fandisk.obj", process=False)
     mesh.merge_vertices()
     vertex, code, is_ref = check(mesh.faces, len(mesh.vertices))
-    assert (~is_ref).sum() / len(mesh.faces) < 0.575
+    assert (~is_ref).sum() / len(mesh.faces) < 0.57
 
 
 def test_grid_open_boundary():
