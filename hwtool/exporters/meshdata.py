@@ -103,12 +103,18 @@ class ImageFiles:
 
 
 def as_png(data: bytes) -> bytes:
-    """Re-encode an image the target format cannot carry (e.g. GIF) as PNG, deterministically."""
+    """Re-encode an image the target format cannot carry (e.g. GIF) as PNG, deterministically.
+
+    Pillow's decompression-bomb warning (an image past 89M pixels, which Pillow
+    printed on stderr and then decoded) is an error here, like its bomb error."""
     import io
+    import warnings
 
     from PIL import Image
 
-    with Image.open(io.BytesIO(data)) as image:
-        out = io.BytesIO()
-        image.convert("RGBA").save(out, format="PNG", optimize=False)
-        return out.getvalue()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", Image.DecompressionBombWarning)
+        with Image.open(io.BytesIO(data)) as image:
+            out = io.BytesIO()
+            image.convert("RGBA").save(out, format="PNG", optimize=False)
+            return out.getvalue()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import io
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -97,16 +98,20 @@ MAX_TEXTURE_SIDE = 4096  # larger images are scaled down for the preview (memory
 def decode_image(data: bytes) -> np.ndarray | None:
     """(h, w, 4) float32 rgba in [0, 1] of a PNG/JPEG/GIF file's bytes (first frame), or None.
 
-    Pillow's decompression-bomb check applies; images larger than `MAX_TEXTURE_SIDE`
-    on a side are scaled down (a preview needs no more).
+    Pillow's decompression-bomb check applies, its warning (past 89M pixels, printed
+    on stderr before) as an error; images larger than `MAX_TEXTURE_SIDE` on a side are
+    scaled down (a preview needs no more).
     """
     from PIL import Image, UnidentifiedImageError
 
     try:
-        with Image.open(io.BytesIO(data)) as image:
-            rgba = image.convert("RGBA")
-            if max(rgba.size) > MAX_TEXTURE_SIDE:
-                rgba.thumbnail((MAX_TEXTURE_SIDE, MAX_TEXTURE_SIDE), Image.Resampling.BILINEAR)
-            return np.asarray(rgba, dtype=np.float32) / 255.0
-    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError):
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            with Image.open(io.BytesIO(data)) as image:
+                rgba = image.convert("RGBA")
+                if max(rgba.size) > MAX_TEXTURE_SIDE:
+                    rgba.thumbnail((MAX_TEXTURE_SIDE, MAX_TEXTURE_SIDE), Image.Resampling.BILINEAR)
+                return np.asarray(rgba, dtype=np.float32) / 255.0
+    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError,
+            Image.DecompressionBombWarning):
         return None
