@@ -396,9 +396,22 @@ class _Builder:
             self.lights.append((inner.children, node.light, world_scale, frame.where))
         if node.camera is not None:
             self.cameras.append((inner.children, node.camera, frame.where))
+        kids = inner.children if node.switch is None else self._switch(node, inner).children
         for i, child in reversed(list(enumerate(node.children))):
-            stack.append(_Frame(child, inner.children, residual, world_scale,
+            stack.append(_Frame(child, kids, residual, world_scale,
                                 child.path or f"{frame.where}/{child.name or i}"))
+
+    def _switch(self, node: SourceNode, inner):
+        """The group whose first child is a TLoop showing the node's children one at a time (spec
+        7.10): the node's own, or a ``<node>#switch`` group in it when something else is there."""
+        holder = inner
+        if inner.children or node.mesh is not None or node.baked is not None or node.light or node.camera:
+            holder = hw.group(f"{node.name}#switch", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+            inner.children.append(holder)
+        cycle, looping = node.switch
+        hw.attach_operator(holder, hw.tloop(_op_name(node.name, "tloop"), cycle, looping), xform=False,
+                           attribute=False)
+        return holder
 
     def _local(self, matrix, residual: np.ndarray, where: str) -> np.ndarray:
         """A source matrix in centimetres and +Y up, with the parent's baked residual applied;

@@ -154,7 +154,9 @@ class SourceNode:
     this node (same parent), finest first; `lod_coverage[i]` is the screen
     coverage (fraction of the image height) below which level i gives way to
     level i + 1, decreasing (MSFT_lod; missing values: halving).  `baked`:
-    deforming animation frames drawn instead of `mesh`.
+    deforming animation frames drawn instead of `mesh`.  `switch` = (seconds per cycle,
+    looping): the children are frames shown one at a time, in order, by a TLoop (spec 7.10;
+    USD visibility switching between siblings).
     """
 
     name: str = ""
@@ -170,6 +172,7 @@ class SourceNode:
     baked: BakedFrames | None = None
     extras: dict[str, Any] = dataclasses.field(default_factory=dict)
     path: str = ""  # where the node is in the source, for messages (e.g. "/nodes/3")
+    switch: tuple[float, bool] | None = None
 
 
 @dataclasses.dataclass(eq=False)

@@ -72,6 +72,7 @@ from .usd_mesh import MeshReader
 from .usd_prototypes import collapse_instance_groups, gather_meshes, prototype_mesh
 from .usd_skel import SkelPoser, has_skel_binding, in_template, pose, time_samples, to_local
 from .usd_stage import attr_value, ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
+from .usd_visibility import first_sample, hidden, switch_cycle
 
 MAX_SAMPLES = 4000  # time samples per animated prim
 MAX_FRAMES = 1000  # baked frames per deforming mesh
@@ -113,6 +114,8 @@ class _UsdReader:
         self.nested: set[int] = set()  # nodes of native instances (their meshes are shared beyond them)
         self.gathered: dict = {}  # a prototype's meshes gathered into one (`usd_prototypes.gather_meshes`)
         self.prototype_names: dict[str, str] = {}  # native instance prototype -> the name it is known by
+        self.switched: set[str] = set()  # prims shown one at a time by a TLoop (`_visibility`)
+        self.switches: list = []  # (node, prim, time code of its time 0) of each such TLoop
         self.node_count = 0
         self.warned: set[str] = set()
 
@@ -194,7 +197,8 @@ class _UsdReader:
             return None
         imageable = UsdGeom.Imageable(prim)
         if imageable:
-            if imageable.ComputeVisibility(self.rest_time) == UsdGeom.Tokens.invisible:
+            if hidden(prim, self.rest_time, self.switched):
+                self._unswitched_visibility(prim)
                 self._once("invisible", "HW-I-USD-INVISIBLE", "invisible prims are skipped", prim,
                            info=True)
                 return None
@@ -228,7 +232,32 @@ class _UsdReader:
         elif kind == "SkelRoot":
             self._skel_root(prim)
         self._variants(prim, node)
+        if imageable:
+            self._visibility(prim, node)
         return node
+
+    def _visibility(self, prim, node) -> None:
+        """Time-sampled visibility: children shown one at a time become a TLoop's frames (spec
+        7.10, `usd_visibility`); any other visibility animation keeps the rest visibility, with a
+        warning (HoloWeb switches only among a group's children)."""
+        where = str(prim.GetPath())
+        if prim.GetTypeName() != "PointInstancer" and not node.lod_levels and not prim.IsInstance():
+            t0 = self.meta["start"]   # else the first sample: `_retime` counts again from its time 0
+            node.switch = switch_cycle(prim, t0, self.meta["tcps"])
+            if node.switch is not None:
+                if t0 is None:
+                    t0 = first_sample(prim)
+                self.switched.update(str(c.GetPath()) for c in prim.GetChildren())
+                self.switches.append((node, prim, t0))
+                return
+        self._unswitched_visibility(prim)
+
+    def _unswitched_visibility(self, prim) -> None:
+        where = str(prim.GetPath())
+        if where not in self.switched and len(UsdGeom.Imageable(prim).GetVisibilityAttr().GetTimeSamples()) > 1:
+            self.diag.warn("HW-W-USD-VISIBILITY", "visibility animation not imported (HoloWeb switches "
+                           "only between the children of a group, shown one at a time): drawn as at the "
+                           "start", where)
 
     def _once(self, key, code, message, prim, info=False):
         if key in self.warned:
@@ -474,6 +503,9 @@ class _UsdReader:
         if not all(np.isfinite(x.times).all() for x in [*self.baked, *self.tracks]):
             raise FormatError("time samples span more seconds than a float64 holds",
                               code="HW-E-USD-TIME")
+        for node, prim, guess in self.switches:   # TLoops counted from that same time 0
+            if guess != t0:
+                node.switch = switch_cycle(prim, t0, tcps) or node.switch
         if start is not None and end is not None and end > start:
             return (end - start) / tcps
         return None

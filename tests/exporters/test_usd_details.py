@@ -80,3 +80,24 @@ def test_spot_exponent_round_trips(tmp_path, exponent):
     back = next(n for n in _walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Light))
     assert back.light_type == LightType.SPOT and back.angle == pytest.approx(0.5, rel=1e-6)
     assert back.exponent == pytest.approx(exponent, abs=1e-6)
+
+
+def test_tloop_frames_come_back_as_a_tloop(tmp_path):
+    """A TLoop's frames are written as visibility samples; the importer makes them a TLoop again
+    (spec 7.10): the same frame drawn at every time checked (was: the frames hidden at time 0 were
+    dropped)."""
+    from exporters import reference, scenes
+    from hwtool.model import TLoop
+
+    path = tmp_path / "showcase.usda"
+    original = scenes.showcase()
+    usd.write(original, path, None, Diagnostics(echo=False))
+    diag = Diagnostics(echo=False)
+    back = read_scene(path, None, diag)
+    loops = [n for n in _walk(back) if isinstance(n, TLoop)]
+    assert len(loops) == 1 and loops[0].forward_time == pytest.approx(1.0, rel=1e-6)
+    assert "HW-W-USD-VISIBILITY" not in {i.code for i in diag.issues}
+    for t in (0.0, 0.3, 0.5, 0.52, 0.9, 1.2, 1.7, 2.4, 2.95):
+        want = {k for k in reference.drawn_geoms(original, t) if k.startswith("frame")}
+        got = {k for k in reference.drawn_geoms(back, t) if k.startswith("frame")}
+        assert got == want, t

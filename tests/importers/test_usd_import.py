@@ -584,3 +584,63 @@ def test_light_emission_is_color_times_intensity():
     # color 0.0509 x intensity 683: the emission 34.7 becomes a unit colour of that intensity
     assert light.color == pytest.approx((1.0, 1.0, 1.0))
     assert light.intensity == pytest.approx(0.05087609 * 683.0134887695312, rel=1e-6)
+
+
+def _flipbook(codes: dict[str, str]) -> str:
+    kids = "\n".join(f'''    def Xform "{name}" {{
+        token visibility.timeSamples = {{ {samples} }}
+        def Mesh "m_{name}" {{
+            int[] faceVertexCounts = [3]
+            int[] faceVertexIndices = [0, 1, 2]
+            point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]
+        }}
+    }}''' for name, samples in codes.items())
+    return f'(\n    startTimeCode = 0\n    endTimeCode = 48\n    timeCodesPerSecond = 24\n)\ndef Xform "book" {{\n{kids}\n}}\n'
+
+
+def test_siblings_shown_one_at_a_time_are_a_tloop(tmp_path):
+    """Three pages switching where a TLoop of a 1 s cycle switches (alpha 0.51 / 2 and 1.51 / 2,
+    as hwtool writes one), looping: one TLoop drawing the page usd-core shows, at 40 times."""
+    from pxr import Usd, UsdGeom
+
+    from hwtool.importers import usd
+    from hwtool.model import TLoop
+    from hwtool.model import animation as anim
+
+    from .scene_helpers import walk
+
+    on, off = '"inherited"', '"invisible"'
+    pages = {"p1": f"0: {on}, 6.12: {off}, 24: {on}, 30.12: {off}, 48: {on}",
+             "p2": f"0: {off}, 6.12: {on}, 18.12: {off}, 30.12: {on}, 42.12: {off}",
+             "p3": f"0: {off}, 18.12: {on}, 24: {off}, 42.12: {on}, 48: {off}"}
+    path = write(tmp_path, _flipbook(pages))
+    diag = Diagnostics(echo=False)
+    scene = usd.read(path, ConvertOptions(), diag)
+    loops = [n for n in walk(scene) if isinstance(n, TLoop)]
+    assert len(loops) == 1 and loops[0].forward_time == pytest.approx(1.0, rel=1e-6)
+    group = next(n for n in walk(scene) if n.name == "book")
+    assert group.children[0] is loops[0] and [c.name for c in group.children[1:]] == ["p1", "p2", "p3"]
+    stage = Usd.Stage.Open(str(path))
+    for t in np.linspace(0.0, 1.99, 40):
+        shown = [p for p in ("p1", "p2", "p3") if UsdGeom.Imageable(stage.GetPrimAtPath(f"/book/{p}"))
+                 .ComputeVisibility(t * 24) != UsdGeom.Tokens.invisible]
+        index = anim.tloop_index(anim.alpha(loops[0], t), len(group.children))
+        assert [group.children[index].name] == shown, t
+
+
+def test_visibility_that_no_tloop_shows_keeps_the_start(tmp_path):
+    """Two pages shown together for a while, and a prim that only blinks: drawn as at the start,
+    with a warning naming them."""
+    from hwtool.importers import usd
+    from hwtool.model import TLoop
+
+    from .scene_helpers import walk
+
+    on, off = '"inherited"', '"invisible"'
+    path = write(tmp_path, _flipbook({"p1": f"0: {on}, 10: {off}", "p2": f"0: {off}, 5: {on}"}))
+    diag = Diagnostics(echo=False)
+    scene = usd.read(path, ConvertOptions(), diag)
+    assert not [n for n in walk(scene) if isinstance(n, TLoop)]
+    warned = [i.where for i in diag.warnings if i.code == "HW-W-USD-VISIBILITY"]
+    assert warned == ["/book/p1", "/book/p2"]
+    assert {n.name for n in walk(scene) if type(n).__name__ == "Geom"} == {"m_p1"}
