@@ -85,6 +85,12 @@ def canonical_tags(lengths: list[int]) -> list[int]:
 @entry
 @njit(cache=True, nogil=True)
 def _group(need_rel, need_abs, bounds):
+    """`_group_into` for Python callers."""
+    return _group_into(need_rel, need_abs, bounds)
+
+
+@njit(cache=True, nogil=True)
+def _group_into(need_rel, need_abs, bounds):
     """Elements grouped by (need_rel, need_abs) (both -1..126), groups in key order:
     (groups (G, 2), group index per element, per-block group counts (B, G)) for the
     blocks between consecutive `bounds`.  The key table spans only the needs that occur
@@ -134,8 +140,7 @@ class _Search:
         """(cost in bits, table, token index per group, -1 where the count is 0); with a
         `seed`, the local search from its tokens (`_optimize_kernel`)."""
         counts = np.ascontiguousarray(counts, dtype=np.int64)
-        seed_abs = np.array([t.absolute for t in seed.tokens] if seed else [], np.int64)
-        seed_n = np.array([t.n for t in seed.tokens] if seed else [], np.int64)
+        seed_abs, seed_n = _seed_arrays(seed)
         key = counts.tobytes() + seed_abs.tobytes() + seed_n.tobytes()
         if key not in self.memo:
             cost, tok_abs, tok_n, active, lengths, choice, used = _optimize_kernel(
@@ -167,6 +172,16 @@ class _Search:
         tok_abs, tok_n, lengths = self._table_arrays(table)
         return int(_cost_under_kernel(tok_abs, tok_n, lengths, self.g_rel, self.g_abs,
                                       np.ascontiguousarray(counts, dtype=np.int64), self.k, self.extra, True))
+
+
+_NO_SEED = np.zeros(0, np.int64)
+
+
+def _seed_arrays(seed: Table | None) -> tuple[np.ndarray, np.ndarray]:
+    """A seed table's tokens as (absolute flags, n) int64 arrays for the kernels."""
+    if not seed:
+        return _NO_SEED, _NO_SEED
+    return (np.array([t.absolute for t in seed.tokens], np.int64), np.array([t.n for t in seed.tokens], np.int64))
 
 
 @functools.lru_cache(maxsize=None)
@@ -213,12 +228,19 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
     bounds = [int(s) for s in starts if 0 <= s < need_rel.size] or [0]
     bounds = sorted(set(bounds) | {0}) + [need_rel.size]
     n_blocks = len(bounds) - 1
+    if n_blocks == 1:      # what the segment logic below gives one block, without its steps
+        seed_abs, seed_n = _seed_arrays(seed)
+        cost, tok_abs, tok_n, lengths, tok = _search_stream(
+            np.ascontiguousarray(need_rel), np.ascontiguousarray(need_abs), int(k), int(extra_abs_bits),
+            seed_abs, seed_n)
+        if cost < 0:
+            raise ValueError("an element fits no token (need_rel and need_abs both -1)")
+        tag_lengths = lengths.tolist()
+        tokens = [_token(bool(a), n, shift) for a, n in zip(tok_abs.tolist(), tok_n.tolist())]
+        return [(0, Table(tokens, tag_lengths, canonical_tags(tag_lengths)))], tok
     groups, inverse, hist = _group(np.ascontiguousarray(need_rel), np.ascontiguousarray(need_abs),
                                    np.array(bounds, dtype=np.int64))
     search = _Search(groups, k, shift, extra_abs_bits)
-    if n_blocks == 1:      # what the segment logic below gives one block, without its steps
-        _, table, choice = search.optimize(hist[0], seed)
-        return [(0, table)], choice[inverse]
     segment_blocks = [[0]]
     _, current, _ = search.optimize(hist[0])
     for b in range(1, n_blocks):
@@ -463,6 +485,47 @@ def _evaluate(active, n_rel, first_rel, first_abs, body, g_count, ws, pm, length
 @entry
 @njit(cache=True, nogil=True)
 def _optimize_kernel(g_rel, g_abs, g_count, k, extra, seed_abs, seed_n):
+    """`_optimize` for Python callers."""
+    return _optimize(g_rel, g_abs, g_count, k, extra, seed_abs, seed_n)
+
+
+@entry
+@njit(cache=True, nogil=True)
+def _search_stream(need_rel, need_abs, k, extra, seed_abs, seed_n):
+    """The table of one block of elements in one call (`_group_into`, then `_optimize`):
+    (cost, kept tokens' absolute flags, n, tag lengths, token per element); the two
+    kernels and the numpy between them cost ~40 us of Python a table, twice a frame."""
+    bounds = np.empty(2, np.int64)
+    bounds[0] = 0
+    bounds[1] = need_rel.shape[0]
+    groups, inverse, hist = _group_into(need_rel, need_abs, bounds)
+    cost, tok_abs, tok_n, active, lengths, choice, used = _optimize(
+        np.ascontiguousarray(groups[:, 0]), np.ascontiguousarray(groups[:, 1]), hist[0], k, extra,
+        seed_abs, seed_n)
+    C = tok_abs.shape[0]
+    remap = np.full(C, -1, np.int64)
+    kept = 0
+    for t in range(C):
+        if active[t] and used[t] > 0:
+            remap[t] = kept
+            kept += 1
+    out_abs = np.empty(kept, np.int64)
+    out_n = np.empty(kept, np.int64)
+    out_len = np.empty(kept, np.int64)
+    for t in range(C):
+        if remap[t] >= 0:
+            out_abs[remap[t]] = tok_abs[t]
+            out_n[remap[t]] = tok_n[t]
+            out_len[remap[t]] = lengths[t]
+    tok = np.empty(need_rel.shape[0], np.int64)
+    if cost >= 0:
+        for i in range(need_rel.shape[0]):
+            tok[i] = remap[choice[inverse[i]]]
+    return cost, out_abs, out_n, out_len, tok
+
+
+@njit(cache=True, nogil=True)
+def _optimize(g_rel, g_abs, g_count, k, extra, seed_abs, seed_n):
     """Tokens: one per need that occurs (relative by n, then absolute by n).  Unseeded
     (`seed_abs` empty): start with all of them and drop the token whose removal saves
     most until nothing saves.  Seeded: start with the seed's tokens that occur plus the
