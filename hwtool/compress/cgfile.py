@@ -68,12 +68,18 @@ def parse_cg(data: bytes, max_objects: int = 1 << 24) -> CgFile:
         raise FormatError(f"negative version {major}.{minor}.{minor_minor}", code="HW-E-CG-VERSION",
                           where=at_byte(4))
     out = CgFile(version=version, trailing_bytes=size - (directory + 8 * count))
+    block_end = HEADER_SIZE      # blocks are back to back in directory order (section 13)
     for k in range(count):
         entry_at = directory + 8 * k
         (offset,) = struct.unpack_from(">q", data, entry_at)
         if offset < HEADER_SIZE or offset + BLOCK_HEADER_SIZE > directory:
             raise FormatError(f"object {k} at byte {offset} is outside the block area",
                               code="HW-E-CG-OFFSET", where=at_byte(entry_at))
+        if offset < block_end:
+            # shared or overlapping blocks: 60,000 entries naming one 500 KB block asked for 30 GB
+            raise FormatError(f"object {k} at byte {offset} overlaps the block before it (which ends at "
+                              f"byte {block_end}); blocks are back to back", code="HW-E-CG-OFFSET",
+                              where=at_byte(entry_at))
         length, desc = struct.unpack_from(">ii", data, offset)
         if length < 0 or offset + BLOCK_HEADER_SIZE + length > directory:
             raise FormatError(f"object {k}: {length} stream bytes run past the block area",
@@ -90,6 +96,7 @@ def parse_cg(data: bytes, max_objects: int = 1 << 24) -> CgFile:
         if desc & _DESC_ALPHA:
             present |= DataPresent.ALPHA
         start = offset + BLOCK_HEADER_SIZE
+        block_end = start + length
         out.objects.append(CompressedGeometry(buffer_type=buffer_type, data_present=present,
                                               data=bytes(data[start:start + length]), version=version))
     return out
