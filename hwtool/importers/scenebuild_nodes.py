@@ -232,7 +232,7 @@ def light(src: SourceLight, number: int, unit_cm: float, parent_scale: float) ->
     if kind == LightType.SPOT and src.outer_cone > 0 and src.inner_cone < 0.99 * src.outer_cone:
         exponent = float(np.clip(128.0 * (1.0 - src.inner_cone / src.outer_cone) ** 2, 0.0, 128.0))
     return Light(name=src.name, light_type=kind, angle=angle, attenuation1=0.0, attenuation2=att2,
-                 exponent=exponent, number=number, color=color, enabled=True)
+                 exponent=exponent, number=number, color=color, enabled=bool(src.enabled))
 
 
 def sky(color) -> Sky:

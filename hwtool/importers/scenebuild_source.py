@@ -103,7 +103,8 @@ class SourceLight:
     """A punctual light: ``directional``, ``point``, ``spot`` or ``ambient``.
 
     `intensity` in the source's photometric unit (glTF: candela or lux);
-    `range` in source units, None = infinite; cone angles in radians.
+    `range` in source units, None = infinite; cone angles in radians;
+    `enabled`: False for a light that is switched off (spec 8.4 on/off).
     """
 
     name: str = ""
@@ -113,6 +114,7 @@ class SourceLight:
     range: float | None = None
     inner_cone: float = 0.0
     outer_cone: float = np.pi / 4
+    enabled: bool = True
 
 
 @dataclasses.dataclass(eq=False)

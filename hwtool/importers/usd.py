@@ -197,7 +197,10 @@ class _UsdReader:
             return None
         imageable = UsdGeom.Imageable(prim)
         if imageable:
-            if hidden(prim, self.rest_time, self.switched):
+            off = hidden(prim, self.rest_time, self.switched)
+            if off and self._switched_off_light(prim):
+                off = False   # a light switched off (as hwtool writes one): a Light with on/off false
+            elif off:
                 self._unswitched_visibility(prim)
                 self._once("invisible", "HW-I-USD-INVISIBLE", "invisible prims are skipped", prim,
                            info=True)
@@ -229,6 +232,7 @@ class _UsdReader:
             node.camera = self._camera(prim)
         elif prim.HasAPI(UsdLux.LightAPI) or kind.endswith("Light"):
             node.light = self._light(prim)
+            node.light.enabled = not self._switched_off_light(prim)
         elif kind == "SkelRoot":
             self._skel_root(prim)
         self._variants(prim, node)
@@ -251,6 +255,15 @@ class _UsdReader:
                 self.switches.append((node, prim, t0))
                 return
         self._unswitched_visibility(prim)
+
+    def _switched_off_light(self, prim) -> bool:
+        """A light prim invisible by its own visibility (its parent shown): a light switched off."""
+        if not (prim.HasAPI(UsdLux.LightAPI) or prim.GetTypeName().endswith("Light")):
+            return False
+        own = UsdGeom.Imageable(prim).GetVisibilityAttr().Get(self.rest_time)
+        parent = prim.GetParent()
+        return own == UsdGeom.Tokens.invisible and not (parent and not parent.IsPseudoRoot()
+                                                        and hidden(parent, self.rest_time, self.switched))
 
     def _unswitched_visibility(self, prim) -> None:
         where = str(prim.GetPath())

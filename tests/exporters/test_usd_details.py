@@ -101,3 +101,19 @@ def test_tloop_frames_come_back_as_a_tloop(tmp_path):
         want = {k for k in reference.drawn_geoms(original, t) if k.startswith("frame")}
         got = {k for k in reference.drawn_geoms(back, t) if k.startswith("frame")}
         assert got == want, t
+
+
+def test_a_switched_off_light_comes_back_switched_off(tmp_path):
+    """The export writes a light that is off as an invisible prim; the importer keeps it, off
+    (spec 8.4 on/off), instead of dropping it as an invisible prim."""
+    lights = [Light(name="on", light_type=LightType.LOCAL, color=(0.5, 0.5, 0.5)),
+              Light(name="off", light_type=LightType.DIRECTIONAL, enabled=False, number=1)]
+    scene = Scene([HRoot(name="lit", children=[Group(name="lamps", children=lights),
+                                               _geom("dot", [(0, 0, 0), (1, 0, 0), (0, 1, 0)],
+                                                     triangles=np.array([(0, 1, 2)]))])])
+    path = tmp_path / "lit.usda"
+    usd.write(scene, path, None, Diagnostics(echo=False))
+    back = {n.name: n for n in _walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Light)}
+    assert sorted(back) == ["off", "on"]
+    assert back["on"].enabled and not back["off"].enabled
+    assert back["off"].light_type == LightType.DIRECTIONAL

@@ -381,3 +381,52 @@ def PointInstancer "outer" {{
     scene, _ = _read(path)
     assert len(_kinds(scene, Geom)) == 1
     assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
+
+
+XFORM_OPS = {
+    "t": 'double3 xformOp:translate = (3, -2, 5)',
+    "rx": 'float xformOp:rotateX = 30', "ry": 'float xformOp:rotateY = -50', "rz": 'double xformOp:rotateZ = 75',
+    "xyz": 'float3 xformOp:rotateXYZ = (10, 20, 30)', "xzy": 'float3 xformOp:rotateXZY = (10, 20, 30)',
+    "yxz": 'float3 xformOp:rotateYXZ = (10, 20, 30)', "yzx": 'float3 xformOp:rotateYZX = (10, 20, 30)',
+    "zxy": 'float3 xformOp:rotateZXY = (10, 20, 30)', "zyx": 'float3 xformOp:rotateZYX = (10, 20, 30)',
+    "orient": 'quatf xformOp:orient = (0.8660254, 0, 0.5, 0)',
+    "s": 'float3 xformOp:scale = (1, 2, -0.5)',
+    "m": 'matrix4d xformOp:transform = ((1, 0.2, 0, 0), (0, 1, 0, 0), (0.3, 0, 2, 0), (1, 2, 3, 1))',
+}
+
+
+def test_every_xform_op_kind_places_geometry_as_usd_core_does(tmp_path):
+    """Each xformOp kind (translate, rotateX/Y/Z, the six Euler orders, orient, scale, transform,
+    a pivot and its !invert!, resetXformStack) under a moved, rotated parent: every drawn triangle
+    where usd-core's XformCache puts it, front faces included (mirrors and shears baked)."""
+    from pxr import Usd
+
+    prims = []
+    for name, op in XFORM_OPS.items():
+        attr = op.split()[1].split("=")[0]
+        prims.append(f'''
+    def Xform "{name}" {{
+        {op}
+        uniform token[] xformOpOrder = ["{attr}"]
+        {_mesh("mesh_" + name, QUADS)}
+    }}''')
+    prims.append(f'''
+    def Xform "pivot" {{
+        double3 xformOp:translate:pivot = (1, 1, 0)
+        float xformOp:rotateZ = 90
+        uniform token[] xformOpOrder = ["xformOp:translate:pivot", "xformOp:rotateZ", "!invert!xformOp:translate:pivot"]
+        {_mesh("mesh_pivot", QUADS)}
+    }}
+    def Xform "reset" {{
+        double3 xformOp:translate = (0, 7, 0)
+        uniform token[] xformOpOrder = ["!resetXformStack!", "xformOp:translate"]
+        {_mesh("mesh_reset", QUADS)}
+    }}''')
+    path = write(tmp_path, HEADER + f'''
+def Xform "parent" {{
+    {_ops(translate="(10, 0, 0)", rotateY="40", scale="(2, 2, 2)")}
+{"".join(prims)}
+}}
+''')
+    scene, _ = _read(path)
+    assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
