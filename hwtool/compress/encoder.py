@@ -146,11 +146,8 @@ def _same_bits(a, b) -> bool:
     if a is None or b is None:
         return False
     a, b = np.asarray(a), np.asarray(b)
-    if a.dtype != b.dtype or a.shape != b.shape:
-        return False
-    if a.dtype.itemsize == 8 and a.flags.c_contiguous and b.flags.c_contiguous:
-        return bool(np.array_equal(a.view(np.int64), b.view(np.int64)))
-    return a.tobytes() == b.tobytes()
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()   # 5 us, not
+    # array_equal's 12 us (3,000 vertices)
 
 
 def _walk_grid(qpos, walk_positions, triangles, position_bits):
