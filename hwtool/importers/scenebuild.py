@@ -728,6 +728,8 @@ class _Builder:
         far = [radius / (c * math.tan(math.radians(30.0))) if c > 0 else 1e30 for c in coverage]
         far = list(np.maximum.accumulate(far))  # coarser levels reach at least as far
         distances = [far[-1], *far[-2::-1]]  # one per level (spec 7.13, model lod_child)
+        if node.lod_distances:
+            distances = list(node.lod_distances)  # the source's own
         group = hw.group(f"{node.name}#lod", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
         hw.attach_operator(group, hw.lod(_op_name(node.name, "lod"), distances), xform=False, attribute=False)
         frame.out.append(group)

@@ -155,7 +155,9 @@ class SourceNode:
     instead of once at the node.  `lod_levels` are coarser alternatives for
     this node (same parent), finest first; `lod_coverage[i]` is the screen
     coverage (fraction of the image height) below which level i gives way to
-    level i + 1, decreasing (MSFT_lod; missing values: halving).  `baked`:
+    level i + 1, decreasing (MSFT_lod; missing values: halving); `lod_distances`, when given,
+    are the LOD operator's own switch distances instead (spec 7.13; what hwtool's USD export
+    keeps in customData).  `baked`:
     deforming animation frames drawn instead of `mesh`.  `switch` = (seconds per cycle,
     looping): the children are frames shown one at a time, in order, by a TLoop (spec 7.10;
     USD visibility switching between siblings).
@@ -175,6 +177,7 @@ class SourceNode:
     extras: dict[str, Any] = dataclasses.field(default_factory=dict)
     path: str = ""  # where the node is in the source, for messages (e.g. "/nodes/3")
     switch: tuple[float, bool] | None = None
+    lod_distances: tuple[float, ...] = ()
 
 
 @dataclasses.dataclass(eq=False)

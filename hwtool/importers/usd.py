@@ -656,8 +656,10 @@ class _UsdReader:
             self.variant_key = ""
         node.mesh, node.children = levels[0].mesh, levels[0].children
         node.lod_levels = levels[1:]
-        # USD has no switch distances: screen coverages halve per level; the last never culls
+        # USD has no switch distances: screen coverages halve per level; the last never culls;
+        # hwtool's export keeps the LOD operator's distances in customData
         node.lod_coverage = [0.5 ** (i + 1) for i in range(len(levels) - 1)] + [0.0]
+        node.lod_distances = _lod_distances(prim, len(levels))
         self.diag.info("HW-I-USD-LOD", f"variant set '{lod_sets[0]}' ({', '.join(choices)}) "
                        "imported as LOD levels, finest first", str(prim.GetPath()))
 
@@ -790,6 +792,21 @@ def _skeleton_inside(skeleton, prim, scope) -> bool:
             return p.GetPath().HasPrefix(scope) and skeleton.GetPath().HasPrefix(p.GetPrototype().GetPath())
         p = p.GetParent()
     return False
+
+
+def _lod_distances(prim, levels: int) -> tuple[float, ...]:
+    """The LOD switch distances hwtool's USD export keeps in ``customData["holoweb:lodDistances"]``
+    (spec 7.13: finite, >= 0, decreasing, at least one per level); () when absent or unusable."""
+    value = prim.GetCustomDataByKey("holoweb:lodDistances")
+    if value is None or isinstance(value, (str, bytes, dict)):
+        return ()
+    try:
+        distances = tuple(float(d) for d in value)
+    except (TypeError, ValueError):
+        return ()
+    ok = (len(distances) >= levels and all(math.isfinite(d) and d >= 0 for d in distances)
+          and all(a >= b for a, b in zip(distances, distances[1:])))
+    return distances if ok else ()
 
 
 def _instance_names(prim) -> list[str]:

@@ -117,3 +117,28 @@ def test_a_switched_off_light_comes_back_switched_off(tmp_path):
     assert sorted(back) == ["off", "on"]
     assert back["on"].enabled and not back["off"].enabled
     assert back["off"].light_type == LightType.DIRECTIONAL
+
+
+def test_lod_switch_distances_round_trip(tmp_path):
+    """The LOD operator's distances go out in customData and come back (spec 7.13): the same level
+    is shown at every viewer distance (was: distances re-derived from halving screen coverages)."""
+    from exporters import scenes
+    from hwtool.model import LOD
+    from hwtool.model import animation as anim
+
+    path = tmp_path / "showcase.usda"
+    original = scenes.showcase()
+    usd.write(original, path, None, Diagnostics(echo=False))
+    back = read_scene(path, None, Diagnostics(echo=False))
+
+    def levels(scene):
+        group = next(n for n in _walk(scene) if children_of(n) and isinstance(children_of(n)[0], LOD))
+        kids = children_of(group)
+        return kids[0].distances, [k.name for k in kids]
+
+    (want, want_kids), (got, got_kids) = levels(original), levels(back)
+    assert got == want
+    for d in (0.0, 100.0, 799.0, 801.0, 4999.0, 5001.0, 1e6):
+        # children: the LOD, the coarse level, the fine one, on both sides
+        assert anim.lod_child(got, d, len(got_kids)) == anim.lod_child(want, d, len(want_kids)), d
+    assert len(got_kids) == len(want_kids) == 3 and got_kids[1].endswith("LOD1")
