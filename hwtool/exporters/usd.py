@@ -62,6 +62,7 @@ from .scenetree import (ExportNode, base_color_at, export_tree, keyframe_times, 
                         visibility_keys)
 
 TIME_CODES_PER_SECOND = 24.0
+_WRAPS = {0: "repeat", 1: "clamp", 2: "mirror"}   # model TextureWrap -> UsdUVTexture wrapS/wrapT
 FOCAL_LENGTH = 20.0      # with the aperture below: 60 degrees vertical field of view
 CAMERA_FOV = math.radians(60.0)
 
@@ -444,6 +445,8 @@ class _UsdWriter:
                 texture = UsdShade.Shader.Define(self.stage, material.GetPath().AppendChild("Texture"))
                 texture.CreateIdAttr("UsdUVTexture")
                 texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(file_name)
+                for axis, wrap in (("S", tex.wrap_s), ("T", tex.wrap_t)):
+                    texture.CreateInput(f"wrap{axis}", Sdf.ValueTypeNames.Token).Set(_WRAPS.get(int(wrap), "repeat"))
                 texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(
                     reader.ConnectableAPI(), "result")
                 texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)

@@ -149,8 +149,10 @@ class MaterialTable:
             self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
                            f"'{asset.path}' not found")
             return None, fallback
-        if resolved in self._texture_by_path:
-            return self._texture_by_path[resolved], fallback
+        wrap = tuple(self._wrap(tex, f"wrap{axis}", material_name) for axis in "ST")
+        key = f"{resolved}|{wrap[0]}|{wrap[1]}"
+        if key in self._texture_by_path:
+            return self._texture_by_path[key], fallback
         package = resolved.split("[", 1)[0]
         if not self.options.allow_external and not Path(package).resolve().is_relative_to(self.root):
             self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
@@ -166,6 +168,19 @@ class MaterialTable:
         suffix = Path(inner).suffix.lower()
         mime = {".png": "image/png", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}.get(suffix, "")
         self.textures.append(SourceTexture(name=Path(inner).name, data=bytes(data), mime_type=mime,
-                                           uri=asset.path))
-        self._texture_by_path[resolved] = len(self.textures) - 1
-        return self._texture_by_path[resolved], fallback
+                                           uri=asset.path, wrap_s=wrap[0], wrap_t=wrap[1]))
+        self._texture_by_path[key] = len(self.textures) - 1
+        return self._texture_by_path[key], fallback
+
+    def _wrap(self, tex, name: str, material_name: str) -> str:
+        """A UsdUVTexture's wrapS/wrapT as a Texture wrap (spec 9.1): repeat, clamp or mirror;
+        ``black`` (a black border HoloWeb has not) is clamped with a warning; ``useMetadata`` and
+        an unset input repeat."""
+        inp = tex.GetInput(name)
+        value = attr_value(inp.GetAttr(), self.time) if inp else None
+        value = str(value) if value is not None else "repeat"
+        if value == "black":
+            self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture {name} 'black' "
+                           "is clamped (HoloWeb textures have no border colour)")
+            return "clamp"
+        return value if value in ("clamp", "mirror") else "repeat"

@@ -142,3 +142,28 @@ def test_lod_switch_distances_round_trip(tmp_path):
         # children: the LOD, the coarse level, the fine one, on both sides
         assert anim.lod_child(got, d, len(got_kids)) == anim.lod_child(want, d, len(want_kids)), d
     assert len(got_kids) == len(want_kids) == 3 and got_kids[1].endswith("LOD1")
+
+
+@pytest.mark.parametrize("wrap_s,wrap_t", [("CLAMP", "MIRROR"), ("REPEAT", "CLAMP")])
+def test_texture_wrap_modes_round_trip(tmp_path, wrap_s, wrap_t):
+    """Texture wrap modes (spec 9.1) as UsdUVTexture wrapS/wrapT, and back (were: always repeat)."""
+    from pxr import Usd, UsdShade
+
+    from exporters import scenes
+    from hwtool.model import Texture, TextureWrap
+
+    quad = encode_mesh(np.array([(-1, -1, 0), (1, -1, 0), (1, 1, 0), (-1, 1, 0)], dtype=np.float64),
+                       np.array([(0, 1, 2), (0, 2, 3)]),
+                       texcoords=np.array([(0, 0), (2, 0), (2, 2), (0, 2)], dtype=np.float64))
+    geom = Geom(name="quad", transform=GenOri(translation=tuple(quad.center), scale=quad.scale),
+                geometry=quad.geometry, texture_index=1)
+    texture = Texture(name="checker", index=1, image=scenes.checker_png(), wrap_s=TextureWrap[wrap_s],
+                      wrap_t=TextureWrap[wrap_t])
+    path = tmp_path / "wrap.usda"
+    usd.write(Scene([HRoot(name="w", children=[texture, Group(name="g", children=[geom])])]), path, None,
+              Diagnostics(echo=False))
+    stage = Usd.Stage.Open(str(path))
+    reader = next(UsdShade.Shader(p) for p in stage.Traverse() if p.GetName() == "Texture")
+    assert reader.GetInput("wrapS").Get() == wrap_s.lower() and reader.GetInput("wrapT").Get() == wrap_t.lower()
+    back = [n for n in _walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Texture)]
+    assert [(t.wrap_s, t.wrap_t) for t in back] == [(TextureWrap[wrap_s], TextureWrap[wrap_t])]
