@@ -27,15 +27,15 @@ HoloWeb mapping rules then live in `scenebuild` (docs/import-mapping.md, "USD"):
   each use instead, each mesh still read once and shared.  PointInstancer
   instances keep the names hwtool's export puts in
   ``customData["holoweb:instanceNames"]``; its own children are prototypes,
-  not drawn themselves.
-- UsdLux: DistantLight -> directional, SphereLight/CylinderLight -> point,
-  ShapingAPI cone -> spot, DiskLight/RectLight -> a 90 degree spot (area lights
-  are approximated, with a warning), DomeLight -> ambient.  Intensity is
-  ``intensity * 2^exposure``.  Cameras -> perspective (vertical aperture and
-  focal length give the field of view) or orthographic.
+  not drawn themselves; moving instances are animated (`usd_instancer`).
+- UsdLux lights and cameras: `usd_lux` (area lights approximated, with a
+  warning); a light prim invisible by itself is a light switched off.
+- Time-sampled visibility of siblings shown one at a time (as hwtool writes
+  a TLoop's frames) becomes a TLoop again (`usd_visibility`).
 - A variant set whose name says LOD (``LOD``, ``lod``, ``levelOfDetail``...)
   becomes LOD levels, one per variant in name order (finest first), each with
-  its own subtree.  Other variant sets keep their selection.
+  its own subtree (switch distances from hwtool's customData when there).
+  Other variant sets keep their selection.
 - Units: metersPerUnit and upAxis go to scenebuild (Z-up turned to +Y up);
   an X-up stage is turned here.  Skinned meshes (UsdSkel, blend shapes
   included) are posed by `usd_skel` and, when the skeleton animates, baked into
@@ -62,11 +62,11 @@ from pxr import Pcp, Tf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel  # this module 
 from ..diagnostics import Diagnostics
 from ..errors import FormatError, HwError, LimitError
 from .scenebuild import build_scene
-from .scenebuild_source import (BakedFrames, SourceCamera, SourceLight, SourceMesh, SourceNode,
-                                SourceScene)
+from .scenebuild_source import BakedFrames, SourceMesh, SourceNode, SourceScene
 from .usd_frames import share_frames
 from .usd_instancer import MAX_MATRICES as MAX_INSTANCE_MATRICES
-from .usd_instancer import instance_matrices, matrix_tracks, sample_times
+from .usd_instancer import instance_matrices, instance_names, matrix_tracks, sample_times
+from .usd_lux import camera, light
 from .usd_material import MaterialTable
 from .usd_mesh import MeshReader
 from .usd_prototypes import collapse_instance_groups, gather_meshes, prototype_mesh
@@ -229,9 +229,9 @@ class _UsdReader:
         if kind == "PointInstancer":
             self._point_instancer(prim, node)
         elif kind == "Camera":
-            node.camera = self._camera(prim)
+            node.camera = camera(prim, self.rest_time)
         elif prim.HasAPI(UsdLux.LightAPI) or kind.endswith("Light"):
-            node.light = self._light(prim)
+            node.light = light(prim, self.rest_time, self.diag)
             node.light.enabled = not self._switched_off_light(prim)
         elif kind == "SkelRoot":
             self._skel_root(prim)
@@ -244,7 +244,6 @@ class _UsdReader:
         """Time-sampled visibility: children shown one at a time become a TLoop's frames (spec
         7.10, `usd_visibility`); any other visibility animation keeps the rest visibility, with a
         warning (HoloWeb switches only among a group's children)."""
-        where = str(prim.GetPath())
         if prim.GetTypeName() != "PointInstancer" and not node.lod_levels and not prim.IsInstance():
             t0 = self.meta["start"]   # else the first sample: `_retime` counts again from its time 0
             node.switch = switch_cycle(prim, t0, self.meta["tcps"])
@@ -547,7 +546,7 @@ class _UsdReader:
         mask = pi.ComputeMaskAtTime(self.rest_time)
         moves = self._instance_motion(pi, indices, mask)
         self.copied_frames |= any(n.baked is not None for p in protos if p is not None for n in _descendants(p))
-        names = _instance_names(prim)
+        names = instance_names(prim)
         meshes = [None if p is None else prototype_mesh(p, self.nested, self.gathered) for p in protos]
         for i, (proto, m) in enumerate(zip(indices, mats)):
             if proto < 0 or proto >= len(protos) or protos[proto] is None:
@@ -663,77 +662,6 @@ class _UsdReader:
         self.diag.info("HW-I-USD-LOD", f"variant set '{lod_sets[0]}' ({', '.join(choices)}) "
                        "imported as LOD levels, finest first", str(prim.GetPath()))
 
-    # -- lights and cameras --------------------------------------------------------------------
-    def _light(self, prim):
-        """A UsdLux light as a SourceLight (spec 8.4 light types)."""
-        api = UsdLux.LightAPI(prim)
-
-        def get(attr, default):
-            v = attr_value(attr, self.rest_time) if attr else None
-            return default if v is None else v
-
-        color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0)), dtype=np.float64)
-        intensity = float(get(api.GetIntensityAttr(), 1.0)) * 2.0 ** float(get(api.GetExposureAttr(), 0.0))
-        # USD's emission is color x intensity (Blender writes dim colours with big intensities);
-        # hand scenebuild that product as a unit-peak colour and the peak as the intensity
-        emitted = np.clip(color * intensity, 0.0, None)
-        peak = float(emitted.max()) if np.all(np.isfinite(emitted)) else 0.0
-        if peak > 0:
-            color, intensity = emitted / peak, peak
-        kind = prim.GetTypeName()
-        light = SourceLight(name=prim.GetName(), color=tuple(float(c) for c in color),
-                            intensity=intensity)
-        shaping = UsdLux.ShapingAPI(prim) if prim.HasAPI(UsdLux.ShapingAPI) else None
-        cone = float(get(shaping.GetShapingConeAngleAttr(), 90.0)) if shaping else 180.0
-        if kind == "DistantLight":
-            light.kind = "directional"
-        elif kind == "DomeLight":
-            light.kind = "ambient"
-        elif cone < 90.0:
-            light.kind = "spot"
-            light.outer_cone = math.radians(cone)
-            softness = float(get(shaping.GetShapingConeSoftnessAttr(), 0.0))
-            focus = shaping.GetShapingFocusAttr()
-            if softness == 0.0 and focus.HasAuthoredValue():
-                # focus is "an off-axis cosine power exponent" (UsdLux), the spot exponent of spec
-                # 8.4: the inner cone that gives it back (scenebuild: 128 (1 - inner / outer)^2)
-                softness = math.sqrt(min(max(float(get(focus, 0.0)), 0.0), 128.0) / 128.0)
-            light.inner_cone = math.radians(cone) * (1.0 - min(max(softness, 0.0), 1.0))
-        elif kind in ("DiskLight", "RectLight"):
-            light.kind = "spot"
-            light.outer_cone = math.pi / 2
-            light.inner_cone = 0.0
-            self.diag.warn("HW-W-USD-AREA-LIGHT", f"{kind} approximated by a 90 degree spot light",
-                           str(prim.GetPath()))
-        else:
-            light.kind = "point"
-            if kind not in ("SphereLight",):
-                self.diag.warn("HW-W-USD-AREA-LIGHT", f"{kind} approximated by a point light",
-                               str(prim.GetPath()))
-        return light
-
-    def _camera(self, prim):
-        """A UsdGeom camera as a SourceCamera (a TeleportTarget, spec 8.1-8.2)."""
-        cam = UsdGeom.Camera(prim)
-        t = self.rest_time
-
-        def get(attr, default):
-            v = attr_value(attr, t) if attr else None
-            return default if v is None else float(v)
-
-        focal = get(cam.GetFocalLengthAttr(), 50.0)
-        h_ap = get(cam.GetHorizontalApertureAttr(), 20.955)
-        v_ap = get(cam.GetVerticalApertureAttr(), 15.2908)
-        near, far = attr_value(cam.GetClippingRangeAttr(), t) or (1.0, 1000000.0)
-        out = SourceCamera(name=prim.GetName(), znear=float(near), zfar=float(far),
-                           aspect=h_ap / v_ap if v_ap > 0 else None)
-        if attr_value(cam.GetProjectionAttr(), t) == UsdGeom.Tokens.orthographic:
-            out.kind = "orthographic"
-            out.xmag, out.ymag = h_ap / 20.0, v_ap / 20.0  # apertures are tenths of a unit
-        else:
-            out.yfov = 2.0 * math.atan(v_ap / (2.0 * focal)) if focal > 0 else 0.8
-        return out
-
 
 def _prune(roots: list, containers: set[int]) -> list:
     """Drop container nodes left empty (e.g. a Scope that only holds Materials).
@@ -807,18 +735,6 @@ def _lod_distances(prim, levels: int) -> tuple[float, ...]:
     ok = (len(distances) >= levels and all(math.isfinite(d) and d >= 0 for d in distances)
           and all(a >= b for a, b in zip(distances, distances[1:])))
     return distances if ok else ()
-
-
-def _instance_names(prim) -> list[str]:
-    """Per-instance names hwtool's USD export keeps in the instancer's customData ("": unnamed)."""
-    names = prim.GetCustomDataByKey("holoweb:instanceNames")
-    if names is None or isinstance(names, (str, bytes, dict)):
-        return []
-    try:
-        names = list(names)
-    except TypeError:
-        return []
-    return names if all(isinstance(n, str) for n in names) else []
 
 
 def _descendants(node):

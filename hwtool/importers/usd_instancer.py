@@ -1,4 +1,5 @@
-"""Where a PointInstancer puts its instances, and how they move (spec 4.2, 7.4-7.7, 9.1).
+"""Where a PointInstancer puts its instances, how they move, what they are called (spec 4.2,
+7.4-7.7, 9.1).
 
 usd-core's `ComputeInstanceTransformsAtTime` gives each instance's matrix
 (scale, then orientation, then position; velocities applied), but builds the
@@ -15,7 +16,8 @@ samples moves its instances: `sample_times` says when to sample them (every
 authored sample and every time code between, at most MAX_SAMPLES) and
 `matrix_tracks` turns each instance's sampled matrices into translation,
 rotation and scale tracks, which scenebuild reduces to PRPath/PPath/RPath and
-Scaler operators as for any animated node.
+Scaler operators as for any animated node.  `instance_names` reads the names
+hwtool's USD export keeps in ``customData["holoweb:instanceNames"]``.
 """
 
 from __future__ import annotations
@@ -119,3 +121,15 @@ def matrix_tracks(times: np.ndarray, matrices: np.ndarray) -> list[Track]:
         if np.ptp(values, axis=0).max() > 1e-9 * max(1.0, np.abs(values).max()):
             tracks.append(Track(path, np.asarray(times, dtype=np.float64).copy(), values, "LINEAR"))
     return tracks
+
+
+def instance_names(prim) -> list[str]:
+    """Per-instance names hwtool's USD export keeps in the instancer's customData ("": unnamed)."""
+    names = prim.GetCustomDataByKey("holoweb:instanceNames")
+    if names is None or isinstance(names, (str, bytes, dict)):
+        return []
+    try:
+        names = list(names)
+    except TypeError:
+        return []
+    return names if all(isinstance(n, str) for n in names) else []

@@ -1,0 +1,94 @@
+"""UsdLux lights and UsdGeom cameras as the format-neutral SourceLight / SourceCamera (spec 8.1-8.4).
+
+- DistantLight -> directional, SphereLight -> point (a ShapingAPI cone under
+  90 degrees: spot, softness -> inner cone, else ``shaping:focus`` -- UsdLux's
+  off-axis cosine power -- as the spot exponent), DiskLight/RectLight -> a 90
+  degree spot and CylinderLight/other lights -> point (area lights
+  approximated, with a warning), DomeLight -> ambient.  The emission
+  ``color x intensity x 2^exposure`` is handed over as a unit-peak colour and
+  that peak as the intensity.
+- Cameras -> perspective (vertical aperture and focal length give the field
+  of view) or orthographic (apertures are tenths of a unit); clippingRange ->
+  near/far.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pxr import UsdGeom, UsdLux
+
+from ..diagnostics import Diagnostics
+from .scenebuild_source import SourceCamera, SourceLight
+from .usd_stage import attr_value
+
+
+def light(prim, time, diag: Diagnostics) -> SourceLight:
+    """A UsdLux light as a SourceLight (spec 8.4 light types)."""
+    api = UsdLux.LightAPI(prim)
+
+    def get(attr, default):
+        v = attr_value(attr, time) if attr else None
+        return default if v is None else v
+
+    color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0)), dtype=np.float64)
+    intensity = float(get(api.GetIntensityAttr(), 1.0)) * 2.0 ** float(get(api.GetExposureAttr(), 0.0))
+    # USD's emission is color x intensity (Blender writes dim colours with big intensities);
+    # hand scenebuild that product as a unit-peak colour and the peak as the intensity
+    emitted = np.clip(color * intensity, 0.0, None)
+    peak = float(emitted.max()) if np.all(np.isfinite(emitted)) else 0.0
+    if peak > 0:
+        color, intensity = emitted / peak, peak
+    kind = prim.GetTypeName()
+    out = SourceLight(name=prim.GetName(), color=tuple(float(c) for c in color), intensity=intensity)
+    shaping = UsdLux.ShapingAPI(prim) if prim.HasAPI(UsdLux.ShapingAPI) else None
+    cone = float(get(shaping.GetShapingConeAngleAttr(), 90.0)) if shaping else 180.0
+    if kind == "DistantLight":
+        out.kind = "directional"
+    elif kind == "DomeLight":
+        out.kind = "ambient"
+    elif cone < 90.0:
+        out.kind = "spot"
+        out.outer_cone = math.radians(cone)
+        softness = float(get(shaping.GetShapingConeSoftnessAttr(), 0.0))
+        focus = shaping.GetShapingFocusAttr()
+        if softness == 0.0 and focus.HasAuthoredValue():
+            # focus is "an off-axis cosine power exponent" (UsdLux), the spot exponent of spec
+            # 8.4: the inner cone that gives it back (scenebuild: 128 (1 - inner / outer)^2)
+            softness = math.sqrt(min(max(float(get(focus, 0.0)), 0.0), 128.0) / 128.0)
+        out.inner_cone = math.radians(cone) * (1.0 - min(max(softness, 0.0), 1.0))
+    elif kind in ("DiskLight", "RectLight"):
+        out.kind = "spot"
+        out.outer_cone = math.pi / 2
+        out.inner_cone = 0.0
+        diag.warn("HW-W-USD-AREA-LIGHT", f"{kind} approximated by a 90 degree spot light",
+                  str(prim.GetPath()))
+    else:
+        out.kind = "point"
+        if kind not in ("SphereLight",):
+            diag.warn("HW-W-USD-AREA-LIGHT", f"{kind} approximated by a point light",
+                      str(prim.GetPath()))
+    return out
+
+
+def camera(prim, time) -> SourceCamera:
+    """A UsdGeom camera as a SourceCamera (a TeleportTarget, spec 8.1-8.2)."""
+    cam = UsdGeom.Camera(prim)
+
+    def get(attr, default):
+        v = attr_value(attr, time) if attr else None
+        return default if v is None else float(v)
+
+    focal = get(cam.GetFocalLengthAttr(), 50.0)
+    h_ap = get(cam.GetHorizontalApertureAttr(), 20.955)
+    v_ap = get(cam.GetVerticalApertureAttr(), 15.2908)
+    near, far = attr_value(cam.GetClippingRangeAttr(), time) or (1.0, 1000000.0)
+    out = SourceCamera(name=prim.GetName(), znear=float(near), zfar=float(far),
+                       aspect=h_ap / v_ap if v_ap > 0 else None)
+    if attr_value(cam.GetProjectionAttr(), time) == UsdGeom.Tokens.orthographic:
+        out.kind = "orthographic"
+        out.xmag, out.ymag = h_ap / 20.0, v_ap / 20.0  # apertures are tenths of a unit
+    else:
+        out.yfov = 2.0 * math.atan(v_ap / (2.0 * focal)) if focal > 0 else 0.8
+    return out
