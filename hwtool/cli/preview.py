@@ -93,7 +93,7 @@ def command(source, output, time_, times, animate, camera, fit, turntable, size,
     from ..api import read_scene
     from ..atomic import write_bytes
     from ..diagnostics import Diagnostics
-    from ..errors import UsageError
+    from ..errors import HwError, UsageError
     from ..options import ConvertOptions
     from ..preview.output import apng_bytes, png_bytes, sequence_path
     from ..preview.session import AZIMUTH, Previewer
@@ -122,7 +122,10 @@ def command(source, output, time_, times, animate, camera, fit, turntable, size,
     options = ConvertOptions(allow_external=allow_external)
     with report.timed("read"):
         scene = read_scene(source, options, diag)
-    previewer = Previewer(scene, source=source, options=options, diag=diag)
+    try:
+        previewer = Previewer(scene, source=source, options=options, diag=diag)
+    except HwError as exc:
+        raise exc.with_file(str(source))
     progress = _Progress(len(frames))
     images, shots = [], []
     steady = None  # one automatic camera for a whole --times sequence, framing every frame

@@ -49,6 +49,8 @@ from ..model import (ATTRIBUTE_OPERATORS, LOD, TRANSFORM_OPERATORS, AvatarSoul, 
                      EnvironmentProximitySphere, GenOri, Geom, Group, HRoot, Instance, Light,
                      Material, Prototype, TeleportTarget, Texture, TLoop, children_of)
 from ..model import animation as anim
+from ..model.expansion import check_expansion
+from ..options import Limits
 from .placement import ExportRange, check_placement
 
 MAX_EXPORT_DEPTH = 1000  # levels; the walk is recursive (about 4 frames a level), deeper scenes fail
@@ -118,6 +120,7 @@ def export_tree(scene, diag: Diagnostics, limits: ExportRange = ExportRange()) -
     """Map `scene` to an `ExportTree` by the rules in the module docstring.
 
     Raises when its placement or timing does not fit the target's `limits` (`placement`)."""
+    check_expansion(scene.roots, Limits().max_nodes)
     limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(limit, 5 * MAX_EXPORT_DEPTH + 500))
     try:

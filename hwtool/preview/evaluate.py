@@ -42,6 +42,7 @@ from ..model import (AvatarSoul, Colorer, ElementalOperator, EnvironmentProximit
                      Group, HRoot, Instance, Link, LOD, Material, Movie, Opacator, Prototype, Scene,
                      TeleportTarget, Text, Texture, TLoop)
 from ..model import animation
+from ..model.expansion import check_expansion
 from ..model.enums import AvatarCenter, LoadPolicy
 from ..model.node import children_of
 from ..model.walk import PATH_HEAD, PATH_TAIL
@@ -126,6 +127,7 @@ class Evaluator:
                  options: ConvertOptions | None = None, diag: Diagnostics | None = None):
         self.scene = scene
         self.options = options or ConvertOptions()
+        check_expansion(scene.roots, self.options.limits.max_nodes)   # the walk expands every Instance
         self.diag = diag if diag is not None else Diagnostics()
         self.base_dir = Path(source).resolve().parent if source is not None else None
         self.resources = Resources(self.base_dir, self.options, self.diag)
