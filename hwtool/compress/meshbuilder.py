@@ -368,20 +368,22 @@ def _row_walk(tris, n, row_cap):
             at_transition = False
             if not begin_trial:
                 continue
+        if not trial and nrow + room > rowlist.shape[0]:
+            # only P and Q are read again: move them to the front (not while a row is
+            # on trial: going back restores positions in `rowlist`)
+            shift = p_start
+            for i in range(p_start, nrow):
+                rowlist[i - shift] = rowlist[i]
+                pidx[rowlist[i]] -= shift
+            nrow -= shift
+            p_start -= shift
+            p_end -= shift
+            pscan -= shift
+            q_start -= shift
+            left_ptr = max(left_ptr - shift, 0)
         if begin_trial:
             # ---- a row begins: put it on trial
             begin_trial = False
-            if nrow + room > rowlist.shape[0]:
-                shift = p_start
-                for i in range(p_start, nrow):
-                    rowlist[i - shift] = rowlist[i]
-                    pidx[rowlist[i]] -= shift
-                nrow -= shift
-                p_start -= shift
-                p_end -= shift
-                pscan -= shift
-                q_start -= shift
-                left_ptr = max(left_ptr - shift, 0)
             ck[0] = nrow
             ck[1] = nout
             ck[2] = cur_row
@@ -403,18 +405,6 @@ def _row_walk(tris, n, row_cap):
             npl = 0
             stampv += 1
             open_cnt = 0
-        if not trial and nrow + room > rowlist.shape[0]:
-            # only P and Q are read again: move them to the front
-            shift = p_start
-            for i in range(p_start, nrow):
-                rowlist[i - shift] = rowlist[i]
-                pidx[rowlist[i]] -= shift
-            nrow -= shift
-            p_start -= shift
-            p_end -= shift
-            pscan -= shift
-            q_start -= shift
-            left_ptr = max(left_ptr - shift, 0)
         # ---- triangles the scan has passed whose corners are all in P or Q: now or never
         nout, k, ntl = _emit_leftovers(tris, rowlist, left_ptr, pscan, rowid, pidx, cur_row, off,
                                        lst, vptr, done, out_v, out_c, nout, tlog, ntl, trial)
