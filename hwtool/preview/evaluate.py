@@ -55,6 +55,8 @@ from .frame import Frame, Mesh, Surface
 from .resources import Resources, decode_image
 from .vertex import affine
 
+PREVIEW_REACH = 1e30   # cm from the origin; past it float32 depth and pixel math lose everything
+
 
 @dataclasses.dataclass
 class Viewpoint:
@@ -159,11 +161,19 @@ class Evaluator:
         offsets = [np.asarray(ref.offset_to(r.position), dtype=np.float64) for r in roots]
         eye = np.asarray(viewer.eye, dtype=np.float64) if viewer is not None else None
         out = _Output(Frame(), [], [], {})
-        limits = self.options.limits
         stack = []
         for i in range(len(roots) - 1, -1, -1):
             stack.append((roots[i], np.eye(4), _Context(root=i, base_dir=self.base_dir,
                                                         trail=(None, roots[i].name or "HRoot"))))
+        with np.errstate(over="ignore", invalid="ignore"):   # non-finite placements: `_place` skips them
+            self._drain(stack, t, eye, offsets, out)
+            out.frame.environment = envmod.build(out.aspects, viewer.scale if viewer is not None else 1.0,
+                                                 out.aspect_colors)
+        return out
+
+    def _drain(self, stack, t, eye, offsets, out) -> None:
+        """Visit the stack's nodes and everything they push, depth first."""
+        limits = self.options.limits
         visited = 0
         while stack:
             node, m, ctx = stack.pop()
@@ -180,9 +190,6 @@ class Evaluator:
                     break
             viewer_here = eye - offsets[ctx.root] if eye is not None else None
             self._visit(node, m, ctx, t, viewer_here, offsets[ctx.root], out, stack)
-        out.frame.environment = envmod.build(out.aspects, viewer.scale if viewer is not None else 1.0,
-                                             out.aspect_colors)
-        return out
 
     def _visit(self, node, m, ctx, t, viewer_pos, offset, out, stack):
         if isinstance(node, (HRoot, Group, Instance)):
@@ -303,12 +310,20 @@ class Evaluator:
         image = self.resources.texture(node, ctx.base_dir, ctx.path)
         return out.texture_slot(id(node), image)
 
-    def _place(self, mesh: Mesh, m, offset) -> Mesh:
+    def _place(self, mesh: Mesh, m, offset, out, path: str) -> None:
+        """Add `mesh` to the frame in world space, unless it lands where nothing can be drawn
+        (an infinite or 1e308 transform in a .hwb: numpy warnings and NaN pixels before)."""
         r = m[:3, :3]
-        mesh.positions = affine(mesh.positions, r, m[:3, 3] + offset)
+        positions = affine(mesh.positions, r, m[:3, 3] + offset)
+        if not (np.isfinite(m).all() and np.isfinite(positions).all()
+                and (len(positions) == 0 or np.abs(positions).max() <= PREVIEW_REACH)):
+            self._warn("HW-W-PREVIEW-RANGE", f"not drawn: its transform is not finite or places it beyond "
+                       f"{PREVIEW_REACH:g} cm", path)
+            return
+        mesh.positions = positions
         if mesh.normals is not None:
             mesh.normals = affine(mesh.normals, r)
-        return mesh
+        out.frame.meshes.append(mesh)
 
     def _appearance(self, node, ctx):
         writable = not (node.flags & Flags.WRITE_DISABLED)
@@ -331,7 +346,7 @@ class Evaluator:
                     texcoords=texcoords, color=color, opacity=opacity,
                     surface=self._surface(ctx, int(geom.material_index)),
                     texture=self._texture(ctx, int(geom.texture_index), out), name=ctx.path)
-        out.frame.meshes.append(self._place(mesh, m, offset))
+        self._place(mesh, m, offset, out, ctx.path)
 
     def _text(self, node: Text, m, ctx, offset, out):
         if len(node.text) > MAX_TEXT_CHARS:
@@ -346,7 +361,7 @@ class Evaluator:
         mesh.color, mesh.opacity = self._appearance(node, ctx)
         mesh.surface = self._surface(ctx, int(node.material_index))
         mesh.name = ctx.path
-        out.frame.meshes.append(self._place(mesh, m, offset))
+        self._place(mesh, m, offset, out, ctx.path)
 
     def _movie(self, movie: Movie, m, a, ctx, offset, out):
         index = animation.movie_frame(a, len(movie.frames))
@@ -363,7 +378,7 @@ class Evaluator:
             return
         from .frame import TextureImage
         slot = out.texture_slot(key, TextureImage(pixels, wrap_s=1, wrap_t=1))
-        out.frame.meshes.append(self._place(image_mesh(pixels, slot, ctx.path), m, offset))
+        self._place(image_mesh(pixels, slot, ctx.path), m, offset, out, ctx.path)
 
     def _aspect(self, node, m, ctx, offset, out):
         if not ctx.aspects_active:

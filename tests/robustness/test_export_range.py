@@ -81,3 +81,15 @@ def test_fast_loop_in_a_long_clip_is_a_limit_error(tmp_path):
         write_scene(scene, tmp_path / "out.glb")
     assert info.value.code == "HW-E-LIMIT-KEYS" and info.value.where == "node world/blink"
     write_scene(scene, tmp_path / "out.obj")    # time 0 only: no keys
+
+
+@pytest.mark.parametrize("source", EXPORT_CASES, ids=lambda p: p.stem)
+def test_preview_skips_what_it_cannot_place_without_numpy_warnings(source):
+    from hwtool.diagnostics import Diagnostics
+    from hwtool.preview.session import Previewer
+    diag = Diagnostics(echo=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Previewer(read_scene(source), diag=diag).shot(0.5, 32, 24)
+    placed_badly = any(s in source.name for s in ("translation_1e308", "scale_inf"))
+    assert placed_badly == any(i.code == "HW-W-PREVIEW-RANGE" for i in diag.issues), diag.issues
