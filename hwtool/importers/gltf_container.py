@@ -221,7 +221,11 @@ def resolve_uri(asset: Asset, uri, options: ConvertOptions, where: str) -> bytes
             raise FormatError("data URI is not valid base64", code="HW-E-GLTF-URI", where=where) from None
     if "://" in uri:
         raise FormatError(f"network URI '{uri}' is never fetched", code="HW-E-GLTF-URI-REMOTE", where=where)
-    target = (asset.folder / unquote(uri)).resolve()
+    name = unquote(uri)
+    if "\x00" in name:  # pathlib's ValueError ("embedded null byte") was a location-less schema error
+        raise FormatError("referenced file name holds a NUL byte: no such file", code="HW-E-GLTF-URI-MISSING",
+                          where=where)
+    target = (asset.folder / name).resolve()
     if not options.allow_external and not target.is_relative_to(asset.folder):
         raise FormatError(f"'{uri}' lies outside the input's folder (use --allow-external)",
                           code="HW-E-GLTF-URI-EXTERNAL", where=where)

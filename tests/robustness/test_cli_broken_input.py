@@ -116,3 +116,20 @@ def test_output_into_a_missing_folder_is_an_io_error(tmp_path, extension):
         convert(FIXTURES / "scenes" / "every_kind.hwt", tmp_path / "missing" / f"out{extension}")
     assert (info.value.code, info.value.exit_code) == ("HW-E-IO-WRITE", ExitCode.IO), info.value.one_line()
     assert not (tmp_path / "missing").exists()
+
+
+def test_gltf_uri_with_a_nul_byte_is_a_missing_file(tmp_path):
+    from hwtool.api import read_scene
+    from hwtool.diagnostics import Diagnostics
+    from hwtool.errors import HwError
+
+    diag = Diagnostics(echo=False)
+    read_scene(FUZZ / "gltf" / "image_uri_nul_byte_valueerror.gltf", diag=diag)
+    assert [(i.code, i.where) for i in diag.issues if "NUL" in i.message] == [("HW-W-GLTF-IMAGE-MISSING",
+                                                                               "/images/0")]
+    doc = (FUZZ / "gltf" / "image_uri_nul_byte_valueerror.gltf").read_text()
+    bad = tmp_path / "buffer.gltf"
+    bad.write_text(re.sub(r'"uri": "data:[^"]*"', '"uri": "buffer%00.bin"', doc, count=1))
+    with pytest.raises(HwError) as info:
+        read_scene(bad)
+    assert (info.value.code, info.value.where) == ("HW-E-GLTF-URI-MISSING", "/buffers/0")
