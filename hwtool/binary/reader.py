@@ -13,7 +13,7 @@ from __future__ import annotations
 import zlib
 from pathlib import Path
 
-from ..errors import FormatError, HwError, LimitError, UnsupportedError, ValidationError, at_byte
+from ..errors import FormatError, HwError, LimitError, UnsupportedError, ValidationError, at_byte, at_node
 from ..inputfile import read_input_bytes
 from ..model.scene import Scene
 from ..options import Limits
@@ -142,7 +142,7 @@ def _resolve_references(nodes: list, parents: list[int], ctx: DecodeContext) -> 
         index = {id(n): i for i, n in enumerate(nodes)}
         cycle = instance_cycle(nodes, parents, index)
         if cycle:
-            raise ValidationError(cycle, code="HW-E-REF-CYCLE")
+            raise ValidationError(cycle[0], code="HW-E-REF-CYCLE", where=at_node(str(cycle[1])))
 
 
 def read_file(path: Path, options=None, diag=None) -> Scene:

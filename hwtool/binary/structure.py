@@ -156,8 +156,9 @@ def _is_prototype(node: object) -> bool:
     return type(node).__name__ == "Prototype"
 
 
-def instance_cycle(nodes: list[Node], parents: list[int], index: dict[int, int]) -> str | None:
-    """A description of an instancing cycle, or None (spec 9.1: instancing must terminate).
+def instance_cycle(nodes: list[Node], parents: list[int], index: dict[int, int]) -> tuple[str, int] | None:
+    """A description of an instancing cycle and the pre-order index of a Prototype in it, or None
+    (spec 9.1: instancing must terminate).
 
     A Prototype P is in a cycle when its subtree holds an Instance of P
     (directly, or through other prototypes it instances).  `parents[i]` is the
@@ -193,7 +194,7 @@ def instance_cycle(nodes: list[Node], parents: list[int], index: dict[int, int])
                 continue
             state = colour.get(nxt, white)
             if state == grey:
-                return f"prototype {node_label(nodes[nxt])} instances itself"
+                return f"{node_label(nodes[nxt])} instances itself", nxt
             if state == white:
                 colour[nxt] = grey
                 stack.append((nxt, iter(sorted(uses.get(nxt, ())))))
@@ -224,7 +225,7 @@ def check_references(order: list[tuple[Node, int]]) -> dict[int, int]:
                                       where=at_node(str(i)))
     cycle = instance_cycle(nodes, parents, index)
     if cycle:
-        raise ValidationError(cycle, code="HW-E-REF-CYCLE")
+        raise ValidationError(cycle[0], code="HW-E-REF-CYCLE", where=at_node(str(cycle[1])))
     return index
 
 

@@ -133,3 +133,16 @@ def test_gltf_uri_with_a_nul_byte_is_a_missing_file(tmp_path):
     with pytest.raises(HwError) as info:
         read_scene(bad)
     assert (info.value.code, info.value.where) == ("HW-E-GLTF-URI-MISSING", "/buffers/0")
+
+
+def test_instancing_cycle_error_says_where(tmp_path):
+    from hwtool.api import read_scene
+    from hwtool.errors import HwError
+
+    path = tmp_path / "cycle.hwt"
+    path.write_text('hwt 1.0\nHRoot "w" {\n  Prototype @a "a" { Instance "to b" { prototype @b } }\n'
+                    '  Prototype @b "b" { Instance "to a" { prototype @a } }\n}\n')
+    with pytest.raises(HwError) as info:
+        read_scene(path)
+    assert (info.value.code, info.value.where) == ("HW-E-REF-CYCLE", "node 1")
+    assert info.value.message == "Prototype 'a' instances itself"
