@@ -231,6 +231,8 @@ def findings(cases: list[Case]) -> list[Case]:
             bad.append(c)
         elif outcome == "rejected" and not _good_error(r):
             bad.append(c)
+        elif any(not _good_error(e) for e in r.get("export_errors", {}).values()):
+            bad.append(c)       # HWTOOL_FUZZ_EXPORT: a writer refused the decoded scene badly
     return bad
 
 

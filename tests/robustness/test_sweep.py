@@ -9,7 +9,9 @@ exit code 1, 3 or 4 and prints as one line.  Nothing else may escape, no case
 may overrun its time bound (a hang) or the worker's address-space cap (a
 blow-up), and no reader may print behind hwtool's back.
 
-Deeper local runs: ``HWTOOL_FUZZ_CASES=400 HWTOOL_FUZZ_FIXTURES=6 pytest tests/robustness``.
+Deeper local runs: ``HWTOOL_FUZZ_CASES=400 HWTOOL_FUZZ_FIXTURES=6 pytest tests/robustness``;
+``HWTOOL_FUZZ_EXPORT=.glb,.obj,.usda`` also writes every decoded case in those formats (the
+output side: a writer may refuse with a clean HwError, nothing else).
 """
 
 from __future__ import annotations

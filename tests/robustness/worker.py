@@ -14,7 +14,9 @@ Per case ``{"id", "path"}`` the worker answers ``{"id", "outcome", ...}``:
 - ``decoded``: it returned a Scene, whose geometry was then decoded (as
   ``inspect --check`` does), written to .hwb, re-read and re-written, and read
   from the file a second time: ``deterministic`` says all three .hwb byte strings
-  agree.  A HwError in those later steps is ``late_error`` (rejected, but late);
+  agree.  A HwError in those later steps is ``late_error`` (rejected, but late).
+  With ``HWTOOL_FUZZ_EXPORT=.glb,.obj,...`` the scene is also written in those
+  formats; a HwError there is recorded in ``export_errors``;
 - ``bug``: anything else escaped (type, message, the innermost frames).
 """
 
@@ -30,6 +32,8 @@ import traceback
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
+# also write every decoded case in these formats (e.g. ".glb,.obj,.usda"): the output side
+EXPORTS = [e for e in os.environ.get("HWTOOL_FUZZ_EXPORT", "").split(",") if e]
 
 
 def _limit_memory() -> None:
@@ -91,7 +95,28 @@ def run_case(path: Path) -> dict:
         result["late_error"] = _hwerror(exc)
     except BaseException as exc:  # noqa: BLE001
         return {**_bug(exc), "stage": "after read_scene"}
+    for extension in EXPORTS:
+        try:
+            _export(scene, extension)
+        except HwError as exc:
+            result.setdefault("export_errors", {})[extension] = _hwerror(exc)
+        except BaseException as exc:  # noqa: BLE001
+            return {**_bug(exc), "stage": f"export to {extension}"}
     return result
+
+
+def _export(scene, extension: str) -> None:
+    """Write the decoded scene in another format (HWTOOL_FUZZ_EXPORT), then remove what was written."""
+    import shutil
+
+    from hwtool.api import write_scene
+    from hwtool.diagnostics import Diagnostics
+
+    folder = Path(tempfile.mkdtemp(prefix="hwfuzz-export-"))
+    try:
+        write_scene(scene, folder / f"out{extension}", diag=Diagnostics(echo=False))
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 def _warm_up() -> None:
