@@ -544,14 +544,13 @@ def _table_pieces(bnv, bcv, cap, tex, pos_tables, c_tables, n_tables, sent_at):
 
 
 def _table_arrays(segments):
-    tokens = [(t, tag, length) for _, table in segments
-              for t, tag, length in zip(table.tokens, table.tags, table.tag_lengths)]
-    if not tokens:
+    """(tags, tag lengths, n, absolute flags) of the segments' tokens in order, for `_emit`."""
+    rows = [(tag, length, t.n, t.absolute) for _, table in segments
+            for t, tag, length in zip(table.tokens, table.tags, table.tag_lengths)]
+    if not rows:
         return np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.bool_)
-    return (np.array([tag for _, tag, _ in tokens], np.int64),
-            np.array([length for _, _, length in tokens], np.int64),
-            np.array([t.n for t, _, _ in tokens], np.int64),
-            np.array([t.absolute for t, _, _ in tokens], np.bool_))
+    columns = np.array(rows, np.int64).T.copy()
+    return columns[0], columns[1], columns[2], columns[3].astype(np.bool_)
 
 
 def _write_stream(prefix, mid_at, mid_off, mid_pieces, is_ref, code, ref_index, push, bnv, bcv,

@@ -23,7 +23,7 @@ table's tokens instead: take or drop one token at a time while that saves.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -47,11 +47,14 @@ class Token:
 
 @dataclass
 class Table:
-    """Tokens with their tags (tag value, tag length) for one of the three tables."""
+    """Tokens with their tags (tag value, tag length) for one of the three tables;
+    `token_arrays`, when the search made it, the tokens' absolute flags and n as int64
+    arrays (what a search seeded by this table takes)."""
 
     tokens: list[Token]
     tag_lengths: list[int]
     tags: list[int]
+    token_arrays: tuple | None = field(default=None, repr=False, compare=False)
 
     def index(self) -> dict[Token, int]:
         return {t: i for i, t in enumerate(self.tokens)}
@@ -181,6 +184,8 @@ def _seed_arrays(seed: Table | None) -> tuple[np.ndarray, np.ndarray]:
     """A seed table's tokens as (absolute flags, n) int64 arrays for the kernels."""
     if not seed:
         return _NO_SEED, _NO_SEED
+    if seed.token_arrays is not None:
+        return seed.token_arrays
     return (np.array([t.absolute for t in seed.tokens], np.int64), np.array([t.n for t in seed.tokens], np.int64))
 
 
@@ -237,7 +242,7 @@ def choose_segment_tables(need_rel, need_abs, starts, *, k: int, shift: int, max
             raise ValueError("an element fits no token (need_rel and need_abs both -1)")
         tag_lengths = lengths.tolist()
         tokens = [_token(bool(a), n, shift) for a, n in zip(tok_abs.tolist(), tok_n.tolist())]
-        return [(0, Table(tokens, tag_lengths, canonical_tags(tag_lengths)))], tok
+        return [(0, Table(tokens, tag_lengths, canonical_tags(tag_lengths), (tok_abs, tok_n)))], tok
     groups, inverse, hist = _group(np.ascontiguousarray(need_rel), np.ascontiguousarray(need_abs),
                                    np.array(bounds, dtype=np.int64))
     search = _Search(groups, k, shift, extra_abs_bits)
