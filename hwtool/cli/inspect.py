@@ -82,7 +82,10 @@ def geometry_stats(scene) -> dict:
     import numpy as np
 
     from ..model import Geom, HRoot
+    from ..model.expansion import check_expansion
+    from ..options import Limits
 
+    check_expansion(scene.roots, Limits().max_nodes)   # the bounds walk places every Instance's Geoms
     decoded: dict[tuple, tuple] = {}     # stream content -> (DecodedGeometry or None,)
     by_object: dict[int, tuple] = {}     # id(CompressedGeometry) -> the same
 
