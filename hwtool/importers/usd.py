@@ -229,7 +229,7 @@ class _UsdReader:
         if kind == "PointInstancer":
             self._point_instancer(prim, node)
         elif kind == "Camera":
-            node.camera = camera(prim, self.rest_time)
+            node.camera = camera(prim, self.rest_time, self.diag)
         elif prim.HasAPI(UsdLux.LightAPI) or kind.endswith("Light"):
             node.light = light(prim, self.rest_time, self.diag)
             node.light.enabled = not self._switched_off_light(prim)

@@ -10,6 +10,9 @@
 - Cameras -> perspective (vertical aperture and focal length give the field
   of view) or orthographic (apertures are tenths of a unit); clippingRange ->
   near/far.
+- Time samples of a light's or camera's own values (colour, intensity, focal
+  length, ...) have no HoloWeb counterpart: the values at the start, with
+  HW-W-USD-ANIMATION-DROPPED.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ def light(prim, time, diag: Diagnostics) -> SourceLight:
         v = attr_value(attr, time) if attr else None
         return default if v is None else v
 
+    _warn_animated(prim, [api.GetColorAttr(), api.GetIntensityAttr(), api.GetExposureAttr()], "light", diag)
     color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0)), dtype=np.float64)
     intensity = float(get(api.GetIntensityAttr(), 1.0)) * 2.0 ** float(get(api.GetExposureAttr(), 0.0))
     # USD's emission is color x intensity (Blender writes dim colours with big intensities);
@@ -72,9 +76,11 @@ def light(prim, time, diag: Diagnostics) -> SourceLight:
     return out
 
 
-def camera(prim, time) -> SourceCamera:
+def camera(prim, time, diag: Diagnostics) -> SourceCamera:
     """A UsdGeom camera as a SourceCamera (a TeleportTarget, spec 8.1-8.2)."""
     cam = UsdGeom.Camera(prim)
+    _warn_animated(prim, [cam.GetFocalLengthAttr(), cam.GetHorizontalApertureAttr(),
+                          cam.GetVerticalApertureAttr(), cam.GetClippingRangeAttr()], "camera", diag)
 
     def get(attr, default):
         v = attr_value(attr, time) if attr else None
@@ -92,3 +98,13 @@ def camera(prim, time) -> SourceCamera:
     else:
         out.yfov = 2.0 * math.atan(v_ap / (2.0 * focal)) if focal > 0 else 0.8
     return out
+
+
+def _warn_animated(prim, attrs, what: str, diag: Diagnostics) -> None:
+    """HoloWeb animates a light or camera only by moving it (spec 7, 8): time samples of its own
+    values are dropped, and said so (the values at the start are kept)."""
+    moving = [a.GetBaseName() for a in attrs if a and a.GetNumTimeSamples() > 1]
+    if moving:
+        diag.warn("HW-W-USD-ANIMATION-DROPPED", f"{what} animation of {', '.join(moving)} not imported "
+                  "(HoloWeb animates lights and cameras only by their transforms): values at the start",
+                  str(prim.GetPath()))

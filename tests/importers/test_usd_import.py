@@ -644,3 +644,26 @@ def test_visibility_that_no_tloop_shows_keeps_the_start(tmp_path):
     warned = [i.where for i in diag.warnings if i.code == "HW-W-USD-VISIBILITY"]
     assert warned == ["/book/p1", "/book/p2"]
     assert {n.name for n in walk(scene) if type(n).__name__ == "Geom"} == {"m_p1"}
+
+
+def test_animated_light_and_camera_values_are_said_to_be_dropped(tmp_path):
+    """HoloWeb moves lights and cameras but has no animation of their own values: the start's
+    values, with a warning naming the prim and what moved."""
+    path = write(tmp_path, """
+def SphereLight "lamp" {
+    float inputs:intensity.timeSamples = { 0: 1, 24: 5 }
+    color3f inputs:color = (1, 0.5, 0.5)
+}
+def Camera "cam" {
+    float focalLength.timeSamples = { 0: 20, 24: 80 }
+}
+def DistantLight "sun" {
+    float inputs:intensity = 2
+}
+""")
+    src, diag = load(path)
+    dropped = {i.where: i.message for i in diag.warnings if i.code == "HW-W-USD-ANIMATION-DROPPED"}
+    assert set(dropped) == {"/lamp", "/cam"}
+    assert "intensity" in dropped["/lamp"] and "focalLength" in dropped["/cam"]
+    assert by_name(src, "lamp").light.intensity == pytest.approx(1.0)
+    assert by_name(src, "cam").camera.yfov == pytest.approx(2 * math.atan(15.2908 / 40))
