@@ -278,7 +278,7 @@ def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
     nrm_lines: list[int] = []
     buckets: dict[tuple[str, str, str], _Bucket] = {}
     mtllibs: list[tuple[str, int]] = []
-    objects: list[str] = []
+    objects: dict[str, None] = {}  # ordered set: a list's `in` made 100,000 `o` lines quadratic
     ignored: dict[str, int] = {}
     obj_name, group_name, material = "", "", ""
     bucket = None
@@ -290,8 +290,7 @@ def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
         bucket = buckets.get(key)
         if bucket is None:
             bucket = buckets[key] = _Bucket(*key)
-            if obj_name not in objects:
-                objects.append(obj_name)
+            objects.setdefault(obj_name)
         return bucket
 
     add_pos, add_pos_line = pos.append, pos_lines.append  # the hot loop: names bound once
@@ -365,7 +364,7 @@ def parse_obj(text: str, diag: Diagnostics, max_vertices: int) -> ObjData:
         b.corners = _resolve_faces(b)
         b.face_tokens, b.face_counts = [], []
     data = ObjData(positions, colors, texcoords, normals, list(buckets.values()), mtllibs,
-                   objects, ignored)
+                   list(objects), ignored)
     _check_forward_indices(data, diag)
     return data
 
