@@ -52,6 +52,9 @@ compression for real-time rendering", meshification):
    the run of fewest estimated bits per triangle is kept, a P vertex it leaves
    open counted as a later re-send (bunny 0.573 -> 0.564 vertex commands per
    triangle, 33.57 -> 33.16 bits; horse 31.41 -> 31.13; fandisk 35.11 -> 34.80).
+   A row whose best run is estimated above SWAP_GATE bits per triangle is run
+   with the three caps again, the strip's code preference swapped (bunny 33.13,
+   horse 31.09, fandisk 34.75, rocker-arm 37.35; icosphere-7 unchanged).
    A run on trial keeps undo logs, so the walk goes back to the row's start.
 6. Restarts put a buffered corner first, so a sent one is coded relative to a
    neighbour, not to where the last strip ended (bunny 33.96 -> 33.57 bits per
@@ -61,7 +64,7 @@ compression for real-time rendering", meshification):
    then a buffer reference.
 
 Every per-vertex search advances a pointer or is bounded (MAX_FAN_SEARCH,
-MAX_RUNG_SCAN), a row runs at most four times, and edge adjacency is linear for
+MAX_RUNG_SCAN), a row runs at most seven times, and edge adjacency is linear for
 any valence, so the walk is linear in the number of triangles.  Non-manifold
 edges are treated as borders; inconsistent orientation and isolated or duplicate triangles end a strip (a
 restart), so every triangle comes out exactly once with its own orientation.
@@ -108,8 +111,13 @@ MAX_RUNG_SCAN = 64
 # the rows), and the run of fewest estimated bits per triangle is kept: SEND_BITS per sent
 # vertex (about 51 at 16-bit positions, 36 at 11), REF_BITS per mesh buffer reference
 # (001 iiii r and a body bit), SEND_BITS for each P vertex the row leaves open (a later
-# re-send).
+# re-send).  When the best of these runs is estimated above SWAP_GATE bits per triangle,
+# the caps are run again with the strip's code preference swapped (code 2 first where it
+# was 3, and back): regular rows (icosphere-7's: 34-35) are near the floor and skip them;
+# on the irregular meshes a swapped run is cheaper in some rows (bunny 33.16 -> 33.13,
+# rocker-arm 37.57 -> 37.35 bits per triangle).
 ROW_TRIES = (0, 2, 1)
+SWAP_GATE = 35.0
 SEND_BITS = 51
 REF_BITS = 9
 _NEVER = -(1 << 40)
@@ -264,7 +272,9 @@ def _row_walk(tris, n, row_cap):
     and the run of fewest estimated bits per triangle is kept (`_run_cost`).  A run on trial logs what it changes (triangles done, vertices
     joined, fan pointers moved), so the walk can go back to the row's start
     (``ck``); the first run is kept at once when it leaves no P vertex open, the
-    last one when it is the best, so a row is run at most four times.
+    last one when it is the best.  A row whose best run costs more than SWAP_GATE is
+    run again with each cap and the strip's code preference swapped, so a row is
+    run at most seven times (four on icosphere-7's regular rows).
     """
     T = tris.shape[0]
     off, lst = _incidence(tris, n, np.arange(T))
@@ -296,6 +306,8 @@ def _row_walk(tris, n, row_cap):
     ck = np.zeros(13, np.int64)         # the state at the row's start
     trial = False
     ti = 0
+    nruns = 2 * ncaps
+    swap = False
     best_i = 0
     best_score = 0.0
     open_cnt = 0
@@ -330,7 +342,9 @@ def _row_walk(tris, n, row_cap):
             if ti == 0 or score < best_score:
                 best_score = score
                 best_i = ti
-            if (ti == 0 and open_cnt == 0) or (ti == ncaps - 1 and best_i == ti):
+            if ti == ncaps - 1 and best_score <= SWAP_GATE:
+                nruns = ncaps
+            if (ti == 0 and open_cnt == 0) or (ti == nruns - 1 and best_i == ti):
                 trial = False
                 begin_trial = at_transition
             else:
@@ -360,10 +374,12 @@ def _row_walk(tris, n, row_cap):
                 stampv += 1
                 open_cnt = 0
                 ti += 1
-                if ti < ncaps:
-                    cap = caps[ti]
+                if ti < nruns:
+                    cap = caps[ti % ncaps]
+                    swap = ti >= ncaps
                 else:
-                    cap = caps[best_i]
+                    cap = caps[best_i % ncaps]
+                    swap = best_i >= ncaps
                     trial = False
             at_transition = False
             if not begin_trial:
@@ -399,6 +415,8 @@ def _row_walk(tris, n, row_cap):
             ck[12] = sent
             trial = ncaps > 1
             ti = 0
+            nruns = 2 * ncaps
+            swap = False
             cap = caps[0]
             ntl = 0
             nvl = 0
@@ -468,6 +486,7 @@ def _row_walk(tris, n, row_cap):
                 end_trial = True
                 break
             cap = row_cap
+            swap = False
             # a new rung: from the lowest vertex of the lowest open triangle, steepest
             # ascent of level, as long as a row can use it
             while done[order[tptr]]:
@@ -603,6 +622,8 @@ def _row_walk(tris, n, row_cap):
                 m_other = (rowid[m] == cur_row - 1) != n_is_p
                 o_other = (rowid[o] == cur_row - 1) != n_is_p
                 first = 3 if (m_other or not o_other) else 2
+                if swap:
+                    first = 5 - first       # a row's second round of runs
                 code = first if attempt == 0 else 5 - first
                 w = m if code == 3 else o
                 s = adj[cur, _edge_slot(tris, cur, w, nn)]
