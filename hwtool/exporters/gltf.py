@@ -53,8 +53,8 @@ from .gpu_instancing import fold_gpu_instances
 from .meshdata import as_png, image_mime, mesh_data, sampled_texcoords
 from .pbr import metallic_roughness
 from .placement import GLTF_RANGE
-from .scenetree import (ExportNode, ExportTree, base_color_at, export_tree, keyframe_times, operator_keys,
-                        sample_node, visibility_keys)
+from .scenetree import (ExportNode, ExportTree, base_color_at, export_recursion, export_tree, keyframe_times,
+                        operator_keys, sample_node, visibility_keys)
 
 CM_TO_M = 0.01
 CAMERA_YFOV = math.radians(60.0)
@@ -110,7 +110,8 @@ def build(scene, diag: Diagnostics) -> tuple[dict, bytes, dict]:
     instances = fold_gpu_instances(tree)
     writer = _Writer(tree, diag)
     writer.stats["gpu_instances"] = instances
-    return writer.run()
+    with export_recursion():
+        return writer.run()
 
 
 class _Writer:

@@ -33,7 +33,7 @@ from ..diagnostics import Diagnostics
 from ..model import Geom
 from .meshdata import ImageFiles, mesh_data, sampled_texcoords
 from .placement import OBJ_RANGE
-from .scenetree import ExportNode, export_tree, visibility_keys
+from .scenetree import ExportNode, export_recursion, export_tree, visibility_keys
 
 
 def write(scene, path, options, diag: Diagnostics) -> dict:
@@ -42,8 +42,9 @@ def write(scene, path, options, diag: Diagnostics) -> dict:
     tree = export_tree(scene, diag, OBJ_RANGE)
     unit = _unit_cm(scene, options)
     writer = _ObjWriter(path, unit, diag)
-    for root in tree.roots:
-        writer.node(root, np.eye(4), "")
+    with export_recursion():
+        for root in tree.roots:
+            writer.node(root, np.eye(4), "")
     return writer.finish()
 
 

@@ -37,6 +37,7 @@ Everything is in vworld units (cm); exporters convert units.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import sys
@@ -121,14 +122,22 @@ def export_tree(scene, diag: Diagnostics, limits: ExportRange = ExportRange()) -
 
     Raises when its placement or timing does not fit the target's `limits` (`placement`)."""
     check_expansion(scene.roots, Limits().max_nodes)
+    with export_recursion():
+        tree = _export_tree(scene, diag)
+    check_placement(tree, limits)
+    return tree
+
+
+@contextlib.contextmanager
+def export_recursion():
+    """Room for a recursive walk of an `ExportTree` (at most `MAX_EXPORT_DEPTH` levels deep): the
+    tree builder and the writers' node walks (a 500-deep glTF tree was a RecursionError)."""
     limit = sys.getrecursionlimit()
     sys.setrecursionlimit(max(limit, 5 * MAX_EXPORT_DEPTH + 500))
     try:
-        tree = _export_tree(scene, diag)
+        yield
     finally:
         sys.setrecursionlimit(limit)
-    check_placement(tree, limits)
-    return tree
 
 
 def _export_tree(scene, diag: Diagnostics) -> ExportTree:

@@ -93,3 +93,17 @@ def test_preview_skips_what_it_cannot_place_without_numpy_warnings(source):
         Previewer(read_scene(source), diag=diag).shot(0.5, 32, 24)
     placed_badly = any(s in source.name for s in ("translation_1e308", "scale_inf"))
     assert placed_badly == any(i.code == "HW-W-PREVIEW-RANGE" for i in diag.issues), diag.issues
+
+
+@pytest.mark.parametrize("output", ["glb", "gltf", "obj"])
+def test_a_scene_just_inside_the_export_depth_cap_is_written(tmp_path, output):
+    """The writers' node walks recurse as the tree builder does: a 500-deep USD hierarchy (the
+    sweep's 'usda append 500-deep prims' with HWTOOL_FUZZ_EXPORT) was a RecursionError in glTF."""
+    from hwtool.exporters.scenetree import MAX_EXPORT_DEPTH
+    from hwtool.model import Group, HRoot, Scene
+
+    top = Group(name="leaf")
+    for k in range(MAX_EXPORT_DEPTH - 5):
+        top = Group(name=f"g{k}", children=[top])
+    write_scene(Scene([HRoot(name="world", children=[top])]), tmp_path / f"out.{output}")
+    assert (tmp_path / f"out.{output}").stat().st_size > 0
