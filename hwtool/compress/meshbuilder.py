@@ -53,8 +53,9 @@ compression for real-time rendering", meshification):
    open counted as a later re-send (bunny 0.573 -> 0.564 vertex commands per
    triangle, 33.57 -> 33.16 bits; horse 31.41 -> 31.13; fandisk 35.11 -> 34.80).
    A row whose best run is estimated above SWAP_GATE bits per triangle is run
-   with the three caps again, the strip's code preference swapped (bunny 33.13,
-   horse 31.09, fandisk 34.75, rocker-arm 37.35; icosphere-7 unchanged).
+   with the three caps again, the strip's code preference swapped and a passed
+   triangle taken when it adds no vertex (bunny 33.11, horse 30.96, fandisk
+   34.69, rocker-arm 37.05; icosphere-7 unchanged).
    A run on trial keeps undo logs, so the walk goes back to the row's start.
 6. Restarts put a buffered corner first, so a sent one is coded relative to a
    neighbour, not to where the last strip ended (bunny 33.96 -> 33.57 bits per
@@ -112,10 +113,12 @@ MAX_RUNG_SCAN = 64
 # vertex (about 51 at 16-bit positions, 36 at 11), REF_BITS per mesh buffer reference
 # (001 iiii r and a body bit), SEND_BITS for each P vertex the row leaves open (a later
 # re-send).  When the best of these runs is estimated above SWAP_GATE bits per triangle,
-# the caps are run again with the strip's code preference swapped (code 2 first where it
-# was 3, and back): regular rows (icosphere-7's: 34-35) are near the floor and skip them;
-# on the irregular meshes a swapped run is cheaper in some rows (bunny 33.16 -> 33.13,
-# rocker-arm 37.57 -> 37.35 bits per triangle).
+# the caps are run again in a second round that varies the strip's shape: the code
+# preference swapped (code 2 first where it was 3, and back) and a triangle the scan has
+# passed taken when it adds no vertex (instead of an ear and a resume, 5 references).
+# Regular rows (icosphere-7's: 34-35) are near the floor and skip it; on the irregular
+# meshes it is cheaper in some rows (bits per triangle bunny 33.16 -> 33.11, fandisk
+# 34.80 -> 34.69, rocker-arm 37.57 -> 37.05; the swap alone 33.13, 34.75, 37.35).
 ROW_TRIES = (0, 2, 1)
 SWAP_GATE = 35.0
 SEND_BITS = 51
@@ -273,8 +276,9 @@ def _row_walk(tris, n, row_cap):
     joined, fan pointers moved), so the walk can go back to the row's start
     (``ck``); the first run is kept at once when it leaves no P vertex open, the
     last one when it is the best.  A row whose best run costs more than SWAP_GATE is
-    run again with each cap and the strip's code preference swapped, so a row is
-    run at most seven times (four on icosphere-7's regular rows).
+    run again with each cap in the second round (``alt``: code preference swapped,
+    passed triangles taken when they add no vertex), so a row is run at most seven
+    times (four on icosphere-7's regular rows).
     """
     T = tris.shape[0]
     off, lst = _incidence(tris, n, np.arange(T))
@@ -307,7 +311,7 @@ def _row_walk(tris, n, row_cap):
     trial = False
     ti = 0
     nruns = 2 * ncaps
-    swap = False
+    alt = False
     best_i = 0
     best_score = 0.0
     open_cnt = 0
@@ -376,10 +380,10 @@ def _row_walk(tris, n, row_cap):
                 ti += 1
                 if ti < nruns:
                     cap = caps[ti % ncaps]
-                    swap = ti >= ncaps
+                    alt = ti >= ncaps
                 else:
                     cap = caps[best_i % ncaps]
-                    swap = best_i >= ncaps
+                    alt = best_i >= ncaps
                     trial = False
             at_transition = False
             if not begin_trial:
@@ -416,7 +420,7 @@ def _row_walk(tris, n, row_cap):
             trial = ncaps > 1
             ti = 0
             nruns = 2 * ncaps
-            swap = False
+            alt = False
             cap = caps[0]
             ntl = 0
             nvl = 0
@@ -486,7 +490,7 @@ def _row_walk(tris, n, row_cap):
                 end_trial = True
                 break
             cap = row_cap
-            swap = False
+            alt = False
             # a new rung: from the lowest vertex of the lowest open triangle, steepest
             # ascent of level, as long as a row can use it
             while done[order[tptr]]:
@@ -622,7 +626,7 @@ def _row_walk(tris, n, row_cap):
                 m_other = (rowid[m] == cur_row - 1) != n_is_p
                 o_other = (rowid[o] == cur_row - 1) != n_is_p
                 first = 3 if (m_other or not o_other) else 2
-                if swap:
+                if alt:
                     first = 5 - first       # a row's second round of runs
                 code = first if attempt == 0 else 5 - first
                 w = m if code == 3 else o
@@ -636,8 +640,9 @@ def _row_walk(tris, n, row_cap):
                 if not _orientation_ok(tris, s, pa, pb):
                     continue
                 x = _third(tris, s, w, nn)
-                if not _ahead(tris, s, rowid, pidx, cur_row, pscan):
-                    continue
+                if not _ahead(tris, s, rowid, pidx, cur_row, pscan) and not (
+                        alt and (rowid[x] == cur_row - 1 or rowid[x] == cur_row)):
+                    continue        # passed: in the second round taken if it adds no vertex
                 if rowid[x] != cur_row - 1 and rowid[x] != cur_row:
                     if row_new >= cap:
                         continue
