@@ -253,8 +253,14 @@ def _exercise() -> None:
 
 def build(output_dir: str) -> None:
     """Compile every entry kernel's exercised signatures, and the manifest saying which
-    is which, into the extension `output_dir`/_aot (setup.py)."""
+    is which, into the extension `output_dir`/_aot (setup.py).  The exercise runs through
+    numba whatever extension is installed: calls served by a still-valid earlier build
+    record no signature, and a rebuild with unchanged kernels compiled an empty one."""
     from numba.pycc import CC
+    global _loaded
+    _loaded = {}
+    for wrapper in _ENTRIES.values():
+        wrapper._variants = None
     _exercise()
     cc = CC(EXTENSION)
     cc.output_dir = output_dir
