@@ -16,6 +16,7 @@ from hwtool.model import (Flags, GenOri, Geom, Group, HRoot, Instance, PPath, Pr
 from hwtool.model import animation as anim
 from hwtool.model.operators import TRANSFORM_OPERATORS
 
+from importers.scene_helpers import kinds
 from importers.test_usd_prototype_import import assert_same_drawings, hw_drawn, usd_drawn
 
 from . import reference, scenes
@@ -50,15 +51,6 @@ def orchard() -> Scene:
         Group(name="walker", flags=Flags.ELE_ANI_PRESENT | Flags.ELE_ANI_XFORM,
               transform=GenOri(translation=(0.0, 0.0, 80.0)), children=[walk, use("tree")])])])
 
-
-def _kinds(scene, kind):
-    found, stack = [], list(scene.roots)
-    while stack:
-        node = stack.pop()
-        if type(node) is kind:
-            found.append(node)
-        stack.extend(children_of(node))
-    return found
 
 
 def geom_worlds(scene, t: float) -> dict[str, list[np.ndarray]]:
@@ -96,11 +88,11 @@ def test_hwb_usd_hwb_keeps_one_prototype_of_two_geoms(tmp_path, suffix):
     stage = Usd.Stage.Open(str(path))
     assert_same_drawings(usd_drawn(stage, 0), hw_drawn(original), 1e-3)   # USD draws what the model does
     back = read_scene(path, None, Diagnostics(echo=False))
-    protos, instances = _kinds(back, Prototype), _kinds(back, Instance)
+    protos, instances = kinds(back, "Prototype"), kinds(back, "Instance")
     assert [p.name for p in protos] == ["tree"]
     assert [g.name for g in children_of(protos[0])] == ["trunk", "crown"]
-    assert len(_kinds(back, Geom)) == 2                              # no mesh encoded twice
-    assert len(instances) == len(_kinds(original, Instance)) == 8
+    assert len(kinds(back, "Geom")) == 2                              # no mesh encoded twice
+    assert len(instances) == len(kinds(original, "Instance")) == 8
     assert all(i.prototype is protos[0] for i in instances)
     assert {"oak", "elm_a", "elm_b"} <= {i.name for i in instances}
     for t in (0.0, 0.7, 1.6):

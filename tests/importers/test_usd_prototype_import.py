@@ -15,9 +15,10 @@ import pytest
 from hwtool.diagnostics import Diagnostics
 from hwtool.importers import usd
 from hwtool.importers.scenebuild import conversion_matrix
-from hwtool.model import GenOri, Geom, Group, HRoot, Instance, LOD, Prototype, TLoop, children_of
+from hwtool.model import Geom, Group, HRoot, Instance, LOD, Prototype, TLoop, children_of
 from hwtool.options import ConvertOptions
 
+from .scene_helpers import kinds
 from .test_usd_import import write
 
 pytest.importorskip("pxr")
@@ -194,15 +195,6 @@ def _faces(points, tris):
     return (a + b + c) / 3, n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def _kinds(scene, kind):
-    found, stack = [], list(scene.roots)
-    while stack:
-        node = stack.pop()
-        if type(node) is kind:
-            found.append(node)
-        stack.extend(children_of(node))
-    return found
-
 
 def _parent_of(scene, target):
     stack = list(scene.roots)
@@ -232,12 +224,12 @@ def Xform "World" {{
 """)
     scene, diag = _read(path)
     assert not diag.errors and "HW-I-USD-PROTOTYPE" not in {i.code for i in diag.issues}
-    protos, instances = _kinds(scene, Prototype), _kinds(scene, Instance)
+    protos, instances = kinds(scene, "Prototype"), kinds(scene, "Instance")
     assert [p.name for p in protos] == ["Tree"]
     assert [g.name for g in children_of(protos[0])] == ["trunk", "crown", "mirror"]
     assert sorted(i.name for i in instances) == ["Tree_1", "Tree_2", "Tree_3"]
     assert all(i.prototype is protos[0] for i in instances)
-    assert len(_kinds(scene, Geom)) == 3                     # each mesh encoded once
+    assert len(kinds(scene, "Geom")) == 3                     # each mesh encoded once
     # the instance is the use itself: the prim's node, with its transform, right in its parent
     tree_2 = next(i for i in instances if i.name == "Tree_2")
     assert _parent_of(scene, tree_2).name == "World" and tree_2.transform.scale == pytest.approx(2.0)
@@ -271,14 +263,14 @@ def PointInstancer "orchard" (
 """)
     scene, diag = _read(path)
     assert not diag.errors
-    protos = {p.name: p for p in _kinds(scene, Prototype)}
+    protos = {p.name: p for p in kinds(scene, "Prototype")}
     assert sorted(protos) == ["Tree", "stone"]
     assert [g.name for g in children_of(protos["Tree"])] == ["trunk", "crown", "mirror"]
-    instances = _kinds(scene, Instance)
+    instances = kinds(scene, "Instance")
     assert sorted(i.name for i in instances) == ["beta", "orchard#0", "orchard#2", "orchard#4"]
     # each instance is one node, an Instance, right under the instancer's group
     assert all(_parent_of(scene, i).name == "orchard" for i in instances)
-    assert len(_kinds(scene, Geom)) == 4
+    assert len(kinds(scene, "Geom")) == 4
     assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
 
 
@@ -297,7 +289,7 @@ def Xform "World" {{
 """)
     scene, diag = _read(path)
     assert [i.code for i in diag.issues].count("HW-I-USD-PROTOTYPE") == 1
-    assert len(_kinds(scene, Geom)) == 3 and len(_kinds(scene, Instance)) == 6
+    assert len(kinds(scene, "Geom")) == 3 and len(kinds(scene, "Instance")) == 6
     assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path)), 0), 1e-3)
 
 
@@ -331,10 +323,10 @@ def Xform "car_2" (instanceable = true
 }}
 """)
     scene, _ = _read(path)
-    protos = {p.name: p for p in _kinds(scene, Prototype)}
+    protos = {p.name: p for p in kinds(scene, "Prototype")}
     assert [g.name for g in children_of(protos["Wheel"])] == ["rim"]
-    assert sum(1 for i in _kinds(scene, Instance) if i.prototype is protos["Wheel"]) == 4
-    assert len(_kinds(scene, Geom)) == 2
+    assert sum(1 for i in kinds(scene, "Instance") if i.prototype is protos["Wheel"]) == 4
+    assert len(kinds(scene, "Geom")) == 2
     assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
 
 
@@ -349,9 +341,8 @@ def Xform "World" {{
 """)
     scene, diag = _read(path)
     assert "HW-I-USD-PROTOTYPE" in {i.code for i in diag.issues}
-    assert len(_kinds(scene, Geom)) == 3
-    from hwtool.model import Light
-    assert len(_kinds(scene, Light)) == 2
+    assert len(kinds(scene, "Geom")) == 3
+    assert len(kinds(scene, "Light")) == 2
 
 
 def test_a_point_instancer_inside_a_prototype_draws_only_its_instances(tmp_path):
@@ -379,7 +370,7 @@ def PointInstancer "outer" {{
 }}
 """)
     scene, _ = _read(path)
-    assert len(_kinds(scene, Geom)) == 1
+    assert len(kinds(scene, "Geom")) == 1
     assert_same_drawings(hw_drawn(scene), usd_drawn(Usd.Stage.Open(str(path))), 1e-3)
 
 
