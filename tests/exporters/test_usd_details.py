@@ -13,6 +13,7 @@ from hwtool.compress.encoder import encode_mesh
 from hwtool.diagnostics import Diagnostics
 from hwtool.exporters import usd
 from hwtool.model import GenOri, Geom, Group, HRoot, Light, LightType, Scene, children_of
+from importers.scene_helpers import walk
 
 pxr = pytest.importorskip("pxr")
 
@@ -21,13 +22,6 @@ def _geom(name, positions, **kind) -> Geom:
     enc = encode_mesh(np.asarray(positions, dtype=np.float64), **kind)
     return Geom(name=name, transform=GenOri(translation=tuple(enc.center), scale=enc.scale), geometry=enc.geometry)
 
-
-def _walk(scene):
-    stack = list(scene.roots)
-    while stack:
-        node = stack.pop()
-        yield node
-        stack.extend(children_of(node))
 
 
 def test_line_and_point_colours_round_trip(tmp_path):
@@ -54,7 +48,7 @@ def test_line_and_point_colours_round_trip(tmp_path):
             k = int(np.argmin(np.linalg.norm(pts - p, axis=1)))
             assert np.abs(c - colors[k]).max() < 2 / 255, prim.GetName()
     back = read_scene(path, None, Diagnostics(echo=False))
-    for geom in (n for n in _walk(back) if isinstance(n, Geom)):
+    for geom in (n for n in walk(back) if isinstance(n, Geom)):
         decoded = geom.geometry.decode()
         assert decoded.colors is not None, geom.name
         world = geom.transform.apply_points(decoded.positions)
@@ -77,7 +71,7 @@ def test_spot_exponent_round_trips(tmp_path, exponent):
     prim = next(p for p in stage.Traverse() if p.GetTypeName() == "SphereLight")
     assert UsdLux.ShapingAPI(prim).GetShapingFocusAttr().Get() == pytest.approx(exponent)
     assert UsdLux.ShapingAPI(prim).GetShapingConeAngleAttr().Get() == pytest.approx(math.degrees(0.5), rel=1e-6)
-    back = next(n for n in _walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Light))
+    back = next(n for n in walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Light))
     assert back.light_type == LightType.SPOT and back.angle == pytest.approx(0.5, rel=1e-6)
     assert back.exponent == pytest.approx(exponent, abs=1e-6)
 
@@ -94,7 +88,7 @@ def test_tloop_frames_come_back_as_a_tloop(tmp_path):
     usd.write(original, path, None, Diagnostics(echo=False))
     diag = Diagnostics(echo=False)
     back = read_scene(path, None, diag)
-    loops = [n for n in _walk(back) if isinstance(n, TLoop)]
+    loops = [n for n in walk(back) if isinstance(n, TLoop)]
     assert len(loops) == 1 and loops[0].forward_time == pytest.approx(1.0, rel=1e-6)
     assert "HW-W-USD-VISIBILITY" not in {i.code for i in diag.issues}
     for t in (0.0, 0.3, 0.5, 0.52, 0.9, 1.2, 1.7, 2.4, 2.95):
@@ -113,7 +107,7 @@ def test_a_switched_off_light_comes_back_switched_off(tmp_path):
                                                      triangles=np.array([(0, 1, 2)]))])])
     path = tmp_path / "lit.usda"
     usd.write(scene, path, None, Diagnostics(echo=False))
-    back = {n.name: n for n in _walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Light)}
+    back = {n.name: n for n in walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Light)}
     assert sorted(back) == ["off", "on"]
     assert back["on"].enabled and not back["off"].enabled
     assert back["off"].light_type == LightType.DIRECTIONAL
@@ -132,7 +126,7 @@ def test_lod_switch_distances_round_trip(tmp_path):
     back = read_scene(path, None, Diagnostics(echo=False))
 
     def levels(scene):
-        group = next(n for n in _walk(scene) if children_of(n) and isinstance(children_of(n)[0], LOD))
+        group = next(n for n in walk(scene) if children_of(n) and isinstance(children_of(n)[0], LOD))
         kids = children_of(group)
         return kids[0].distances, [k.name for k in kids]
 
@@ -165,5 +159,5 @@ def test_texture_wrap_modes_round_trip(tmp_path, wrap_s, wrap_t):
     stage = Usd.Stage.Open(str(path))
     reader = next(UsdShade.Shader(p) for p in stage.Traverse() if p.GetName() == "Texture")
     assert reader.GetInput("wrapS").Get() == wrap_s.lower() and reader.GetInput("wrapT").Get() == wrap_t.lower()
-    back = [n for n in _walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Texture)]
+    back = [n for n in walk(read_scene(path, None, Diagnostics(echo=False))) if isinstance(n, Texture)]
     assert [(t.wrap_s, t.wrap_t) for t in back] == [(TextureWrap[wrap_s], TextureWrap[wrap_t])]

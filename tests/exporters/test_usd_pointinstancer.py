@@ -15,6 +15,8 @@ from hwtool.exporters.gpu_instancing import fold_gpu_instances
 from hwtool.exporters.scenetree import export_tree
 from hwtool.model import Geom, Group, Instance, Prototype, children_of
 
+from importers.scene_helpers import walk
+
 from . import reference, scenes
 
 pxr = pytest.importorskip("pxr")
@@ -228,7 +230,7 @@ def test_a_node_with_a_light_keeps_its_xform_and_gets_an_instancer_child(tmp_pat
     back = read_scene(path, None, Diagnostics(echo=False))
     found = _tree(back)
     assert len(found[Instance]) == 4 and len(found[Prototype]) == 1
-    lights = [n for n in _walk(back) if isinstance(n, Light)]
+    lights = [n for n in walk(back) if isinstance(n, Light)]
     assert [n.name for n in lights] == ["glow"]
     for t in (0.0,):
         ref, got = reference.drawn_geoms(scene, t), reference.drawn_geoms(back, t)
@@ -236,13 +238,6 @@ def test_a_node_with_a_light_keeps_its_xform_and_gets_an_instancer_child(tmp_pat
         for points in got["pole"]:
             assert min(_hausdorff(c, points) for c in ref["pole"]) < 1e-3
 
-
-def _walk(scene):
-    stack = list(scene.roots)
-    while stack:
-        node = stack.pop()
-        yield node
-        stack.extend(children_of(node))
 
 
 def test_instances_beyond_float_range_stay_xforms(tmp_path):
