@@ -71,7 +71,7 @@ edges are treated as borders; inconsistent orientation and isolated or duplicate
 restart), so every triangle comes out exactly once with its own orientation.
 
 Measured (docs/encoder.md, 16-bit positions): 0.543 vertex commands per
-triangle on icosphere-7, 0.564-0.566 on the scanned meshes (bunny, horse, fandisk).  On
+triangle on icosphere-7, 0.563-0.564 on the scanned meshes (bunny, horse, fandisk).  On
 CAD meshes (long thin fans, few BFS levels) rows are short, so there, and only
 on meshes of bounded size and valence, the older greedy walk
 (`meshbuilder_greedy`) is tried too and the cheaper sequence kept.  Triangles
