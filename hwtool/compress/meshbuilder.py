@@ -254,6 +254,18 @@ def _open_logged(v, vptr, off, lst, done, logging, vstamp, stampv, plog, npl):
 
 
 @njit(cache=True, nogil=True)
+def _count_open(rowlist, lo, hi, vptr, off, lst, done, vstamp, stampv, plog, npl):
+    """How many of rowlist[lo:hi] still have an open triangle (a row on trial leaves them
+    open: each costs a later re-send), and the undo log's new length."""
+    count = 0
+    for i in range(lo, hi):
+        t, npl = _open_logged(rowlist[i], vptr, off, lst, done, True, vstamp, stampv, plog, npl)
+        if t >= 0:
+            count += 1
+    return count, npl
+
+
+@njit(cache=True, nogil=True)
 def _ahead(tris, t, rowid, pidx, cur_row, pscan):
     """Whether triangle t touches the previous row at or beyond the scan position (rows never turn back)."""
     for k in range(3):
@@ -457,11 +469,9 @@ def _row_walk(tris, n, row_cap):
                                                trial)
                 remaining -= k
                 if trial:
-                    for i in range(p_start, p_end):
-                        t, npl = _open_logged(rowlist[i], vptr, off, lst, done, trial, vstamp,
-                                              stampv, plog, npl)
-                        if t >= 0:
-                            open_cnt += 1
+                    k, npl = _count_open(rowlist, p_start, p_end, vptr, off, lst, done, vstamp,
+                                         stampv, plog, npl)
+                    open_cnt += k
                 left_ptr = q_start
                 p_start = q_start
                 p_end = nrow
@@ -482,11 +492,9 @@ def _row_walk(tris, n, row_cap):
                 break
             if trial:
                 # a rung ends the row on trial
-                for i in range(p_start, p_end):
-                    t, npl = _open_logged(rowlist[i], vptr, off, lst, done, trial, vstamp,
-                                          stampv, plog, npl)
-                    if t >= 0:
-                        open_cnt += 1
+                k, npl = _count_open(rowlist, p_start, p_end, vptr, off, lst, done, vstamp,
+                                     stampv, plog, npl)
+                open_cnt += k
                 end_trial = True
                 break
             cap = row_cap
