@@ -58,8 +58,8 @@ from ..model import LightType
 from .gpu_instancing import fold_gpu_instances
 from .meshdata import ImageFiles, mesh_data, sampled_texcoords
 from .pbr import metallic_roughness
-from .scenetree import (ExportNode, base_color_at, export_tree, keyframe_times, operator_keys, sample_node,
-                        visibility_keys)
+from .scenetree import (ExportNode, base_color_at, export_recursion, export_tree, keyframe_times, operator_keys,
+                        sample_node, visibility_keys)
 
 TIME_CODES_PER_SECOND = 24.0
 _WRAPS = {0: "repeat", 1: "clamp", 2: "mirror"}   # model TextureWrap -> UsdUVTexture wrapS/wrapT
@@ -85,8 +85,9 @@ def write(scene, path, options, diag: Diagnostics) -> dict:
     stage.SetDefaultPrim(world.GetPrim())
     writer.root = world.GetPath()
     names: dict[str, int] = {}
-    for node in tree.roots:
-        writer.node(node, world.GetPath(), names)
+    with export_recursion():
+        for node in tree.roots:
+            writer.node(node, world.GetPath(), names)
     if tree.clip_length > 0:
         stage.SetStartTimeCode(0.0)
         stage.SetEndTimeCode(tree.clip_length * TIME_CODES_PER_SECOND)

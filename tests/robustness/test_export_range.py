@@ -95,10 +95,10 @@ def test_preview_skips_what_it_cannot_place_without_numpy_warnings(source):
     assert placed_badly == any(i.code == "HW-W-PREVIEW-RANGE" for i in diag.issues), diag.issues
 
 
-@pytest.mark.parametrize("output", ["glb", "gltf", "obj"])
+@pytest.mark.parametrize("output", ["glb", "gltf", "obj", "usda", "usdc"])
 def test_a_scene_just_inside_the_export_depth_cap_is_written(tmp_path, output):
     """The writers' node walks recurse as the tree builder does: a 500-deep USD hierarchy (the
-    sweep's 'usda append 500-deep prims' with HWTOOL_FUZZ_EXPORT) was a RecursionError in glTF."""
+    sweep's 'usda append 500-deep prims' with HWTOOL_FUZZ_EXPORT) was a RecursionError in glTF and USD."""
     from hwtool.exporters.scenetree import MAX_EXPORT_DEPTH
     from hwtool.model import Group, HRoot, Scene
 
