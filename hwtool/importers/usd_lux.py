@@ -23,6 +23,7 @@ import numpy as np
 from pxr import UsdGeom, UsdLux
 
 from ..diagnostics import Diagnostics
+from ..errors import FormatError
 from .scenebuild_source import SourceCamera, SourceLight
 from .usd_stage import attr_value
 
@@ -31,13 +32,12 @@ def light(prim, time, diag: Diagnostics) -> SourceLight:
     """A UsdLux light as a SourceLight (spec 8.4 light types)."""
     api = UsdLux.LightAPI(prim)
 
-    def get(attr, default):
-        v = attr_value(attr, time) if attr else None
-        return default if v is None else v
+    def get(attr, default, width=1):
+        return _floats(attr, time, default, width)
 
     _warn_animated(prim, [api.GetColorAttr(), api.GetIntensityAttr(), api.GetExposureAttr()], "light", diag)
-    color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0)), dtype=np.float64)
-    intensity = float(get(api.GetIntensityAttr(), 1.0)) * 2.0 ** float(get(api.GetExposureAttr(), 0.0))
+    color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0), 3), dtype=np.float64)
+    intensity = get(api.GetIntensityAttr(), 1.0) * 2.0 ** get(api.GetExposureAttr(), 0.0)
     # USD's emission is color x intensity (Blender writes dim colours with big intensities);
     # hand scenebuild that product as a unit-peak colour and the peak as the intensity
     emitted = np.clip(color * intensity, 0.0, None)
@@ -47,7 +47,7 @@ def light(prim, time, diag: Diagnostics) -> SourceLight:
     kind = prim.GetTypeName()
     out = SourceLight(name=prim.GetName(), color=tuple(float(c) for c in color), intensity=intensity)
     shaping = UsdLux.ShapingAPI(prim) if prim.HasAPI(UsdLux.ShapingAPI) else None
-    cone = float(get(shaping.GetShapingConeAngleAttr(), 90.0)) if shaping else 180.0
+    cone = get(shaping.GetShapingConeAngleAttr(), 90.0) if shaping else 180.0
     if kind == "DistantLight":
         out.kind = "directional"
     elif kind == "DomeLight":
@@ -55,12 +55,12 @@ def light(prim, time, diag: Diagnostics) -> SourceLight:
     elif cone < 90.0:
         out.kind = "spot"
         out.outer_cone = math.radians(cone)
-        softness = float(get(shaping.GetShapingConeSoftnessAttr(), 0.0))
+        softness = get(shaping.GetShapingConeSoftnessAttr(), 0.0)
         focus = shaping.GetShapingFocusAttr()
         if softness == 0.0 and focus.HasAuthoredValue():
             # focus is "an off-axis cosine power exponent" (UsdLux), the spot exponent of spec
             # 8.4: the inner cone that gives it back (scenebuild: 128 (1 - inner / outer)^2)
-            softness = math.sqrt(min(max(float(get(focus, 0.0)), 0.0), 128.0) / 128.0)
+            softness = math.sqrt(min(max(get(focus, 0.0), 0.0), 128.0) / 128.0)
         out.inner_cone = math.radians(cone) * (1.0 - min(max(softness, 0.0), 1.0))
     elif kind in ("DiskLight", "RectLight"):
         out.kind = "spot"
@@ -82,15 +82,11 @@ def camera(prim, time, diag: Diagnostics) -> SourceCamera:
     _warn_animated(prim, [cam.GetFocalLengthAttr(), cam.GetHorizontalApertureAttr(),
                           cam.GetVerticalApertureAttr(), cam.GetClippingRangeAttr()], "camera", diag)
 
-    def get(attr, default):
-        v = attr_value(attr, time) if attr else None
-        return default if v is None else float(v)
-
-    focal = get(cam.GetFocalLengthAttr(), 50.0)
-    h_ap = get(cam.GetHorizontalApertureAttr(), 20.955)
-    v_ap = get(cam.GetVerticalApertureAttr(), 15.2908)
-    near, far = attr_value(cam.GetClippingRangeAttr(), time) or (1.0, 1000000.0)
-    out = SourceCamera(name=prim.GetName(), znear=float(near), zfar=float(far),
+    focal = _floats(cam.GetFocalLengthAttr(), time, 50.0)
+    h_ap = _floats(cam.GetHorizontalApertureAttr(), time, 20.955)
+    v_ap = _floats(cam.GetVerticalApertureAttr(), time, 15.2908)
+    near, far = _floats(cam.GetClippingRangeAttr(), time, (1.0, 1000000.0), 2)
+    out = SourceCamera(name=prim.GetName(), znear=near, zfar=far,
                        aspect=h_ap / v_ap if v_ap > 0 else None)
     if attr_value(cam.GetProjectionAttr(), time) == UsdGeom.Tokens.orthographic:
         out.kind = "orthographic"
@@ -98,6 +94,23 @@ def camera(prim, time, diag: Diagnostics) -> SourceCamera:
     else:
         out.yfov = 2.0 * math.atan(v_ap / (2.0 * focal)) if focal > 0 else 0.8
     return out
+
+
+def _floats(attr, time, default, width: int = 1):
+    """An attribute's value as a float (`width` 1) or a tuple of `width` floats; `default` when
+    it has none. A corrupt crate can give a schema's float a value of another type (a Vec3f
+    where focalLength is expected): HW-E-USD-TYPE at the attribute, not a ValueError later."""
+    value = attr_value(attr, time) if attr else None
+    if value is None:
+        return default
+    try:
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.size != width:
+        raise FormatError(f"a {type(value).__name__} value where {attr.GetTypeName()} is expected",
+                          code="HW-E-USD-TYPE", where=str(attr.GetPath()))
+    return float(arr[0]) if width == 1 else tuple(float(x) for x in arr)
 
 
 def _warn_animated(prim, attrs, what: str, diag: Diagnostics) -> None:
