@@ -531,8 +531,15 @@ class _UsdReader:
         ``customData["holoweb:instanceNames"]`` (hwtool's USD export)."""
         pi = UsdGeom.PointInstancer(prim)
         targets = pi.GetPrototypesRel().GetTargets()
+        # a prototype that holds this instancer (itself, an ancestor, or a prototype being read
+        # above it) would draw itself for ever: not drawn, said so
+        cyclic = [t for t in targets if prim.GetPath().HasPrefix(t) or t in self.instanced]
+        if cyclic:
+            self.diag.warn("HW-W-USD-INSTANCER", "PointInstancer prototypes that contain the instancer "
+                           f"are not drawn: {', '.join(map(str, cyclic))}", str(prim.GetPath()))
         with self._session():  # one session: the skinning targets of a SkelRoot are found once
-            protos = [self._template(self.stage.GetPrimAtPath(t), instanced=True) for t in targets]
+            protos = [None if t in cyclic else self._template(self.stage.GetPrimAtPath(t), instanced=True)
+                      for t in targets]
         indices = np.asarray(attr_value(pi.GetProtoIndicesAttr(), self.rest_time) or [], dtype=np.int64)
         if not len(indices):
             return

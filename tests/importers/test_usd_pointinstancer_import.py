@@ -199,3 +199,27 @@ def test_instances_changing_prototype_over_time_keep_the_rest_pose(tmp_path):
 
     from .scene_helpers import walk
     assert not [n for n in walk(scene) if isinstance(n, (PPath, RPath, PRPath))]
+
+
+@pytest.mark.parametrize("cycle", ["itself", "ancestor"])
+def test_a_prototype_holding_its_instancer_is_not_drawn(tmp_path, cycle):
+    """An instancer whose prototype is itself or an ancestor would draw itself for ever (was a
+    RecursionError, HW-E-INTERNAL; found by the robustness sweep): that prototype is skipped with
+    HW-W-USD-INSTANCER, the other prototypes still drawn."""
+    target = "</top/pi>" if cycle == "itself" else "</top>"
+    text = f"""
+def Xform "top" {{
+    def PointInstancer "pi" {{
+        point3f[] positions = [(0, 0, 0), (10, 0, 0)]
+        int[] protoIndices = [0, 1]
+        rel prototypes = [</top/pi/P/a>, {target}]
+        def Scope "P" {{
+            def Mesh "a" {{{TRIANGLE}}}
+        }}
+    }}
+}}
+"""
+    src, diag = load(write(tmp_path, text))
+    assert "HW-W-USD-INSTANCER" in codes(diag)
+    pi = by_name(src, "pi")
+    assert [c.name for c in pi.children] == ["pi#0"] and pi.children[0].mesh.name == "a"
