@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 
 from ..diagnostics import Diagnostics
 from ..errors import FormatError, HwError
+from .usd_size import check_composed_size
 
 if TYPE_CHECKING:
     import numpy as np
@@ -159,6 +160,7 @@ def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None 
     path = Path(path)
     guard.wait()
     with pxr_diagnostics(diag), _quiet_stderr(diag):
+        check_composed_size(path, options.limits.max_nodes)
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
     if stage is None:
         raise FormatError("USD: the stage could not be opened", code="HW-E-USD")

@@ -1,0 +1,122 @@
+"""An upper bound of a USD stage's composed prim count, read from its layers' prim specs before
+usd-core composes anything (CONTRACT.md, hostile input).
+
+Composition multiplies: a 3 KB layer whose prims reference the level below twice per level
+composes 2^24 prims, and usd-core then exhausts memory inside `Stage.Open` (the process is
+killed, nothing said). Counting the specs is linear in the layers' size: a prim is itself,
+its children, every variant's children (all of them: an upper bound) and what its
+references, payloads, inherits and specializes bring, each target counted once and
+remembered. An instanceable prim's arcs are composed once, as one prototype, so a target is
+counted once however many instanceable prims use it. Cycles count once (usd-core reports
+them). Layers that do not open count nothing: `Stage.Open` reports them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import LimitError
+
+
+def check_composed_size(path: Path, max_prims: int) -> None:
+    """Raise HW-E-LIMIT-NODES when the stage of `path` could compose more than `max_prims`."""
+    from pxr import Sdf
+
+    root = _open(lambda: Sdf.Layer.FindOrOpen(str(path)))
+    if root is None:
+        return
+    bound = _Bound()
+    total = bound.layer(root) + bound.shared
+    if total > max_prims:
+        raise LimitError(f"USD: the layers compose up to {total:,} prims, more than the "
+                         f"{max_prims:,} allowed", code="HW-E-LIMIT-NODES")
+
+
+def _open(opener):
+    try:
+        return opener()
+    except Exception:  # Tf.ErrorException of a bad layer: Stage.Open reports it
+        return None
+
+
+class _Bound:
+    def __init__(self) -> None:
+        self.memo: dict[tuple[str, str], int] = {}
+        self.busy: set = set()
+        self.shared = 0            # prototypes of instanceable prims, each counted once
+        self.shared_keys: set = set()
+
+    def layer(self, layer) -> int:
+        key = ("layer", layer.identifier)
+        if key in self.busy or key in self.memo:
+            return 0
+        self.busy.add(key)
+        total = sum(self.prim(layer, spec.path) for spec in layer.rootPrims)
+        for sub in layer.subLayerPaths:
+            sub_layer = self.asset(layer, sub)
+            if sub_layer is not None:
+                total += self.layer(sub_layer)
+        self.busy.discard(key)
+        self.memo[key] = total
+        return total
+
+    def asset(self, layer, asset_path: str):
+        from pxr import Sdf
+
+        return _open(lambda: Sdf.Layer.FindOrOpen(Sdf.ComputeAssetPathRelativeToLayer(layer, asset_path)))
+
+    def prim(self, layer, path) -> int:
+        key = (layer.identifier, str(path))
+        if key in self.memo:
+            return self.memo[key]
+        if key in self.busy:
+            return 0
+        spec = layer.GetPrimAtPath(path)
+        if spec is None:
+            return 0
+        self.busy.add(key)
+        count = self.spec(layer, spec)
+        self.busy.discard(key)
+        self.memo[key] = count
+        return count
+
+    def spec(self, layer, spec) -> int:
+        """The prim itself, its children, its variants' children and what its arcs bring."""
+        count = 1 + sum(self.prim(layer, child.path) for child in spec.nameChildren)
+        for vset in spec.variantSets.values():
+            for variant in vset.variants.values():
+                count += self.spec(layer, variant.primSpec) - 1
+        instanceable = bool(spec.instanceable)
+        for target_layer, target in self.arcs(layer, spec):
+            # the target's prim merges into this one: its children (and arcs) come along
+            target_count = self.prim(target_layer, target)
+            if not instanceable:
+                count += max(target_count - 1, 0)
+            elif (target_layer.identifier, str(target)) not in self.shared_keys:
+                # one prototype per target: its root and everything below
+                self.shared_keys.add((target_layer.identifier, str(target)))
+                self.shared += target_count
+        return count
+
+    def arcs(self, layer, spec):
+        """(layer, prim path) of every reference, payload, inherit and specialize of `spec`."""
+        from pxr import Sdf
+
+        for items in (_items(spec.referenceList), _items(spec.payloadList)):
+            for item in items:
+                target_layer = self.asset(layer, item.assetPath) if item.assetPath else layer
+                if target_layer is None:
+                    continue
+                target = item.primPath
+                if target.isEmpty:
+                    if not target_layer.defaultPrim:
+                        continue
+                    target = Sdf.Path("/" + target_layer.defaultPrim)
+                yield target_layer, target
+        for path in (*_items(spec.inheritPathList), *_items(spec.specializesList)):
+            yield layer, path
+
+
+def _items(list_op) -> list:
+    return [*list_op.explicitItems, *list_op.prependedItems, *list_op.appendedItems,
+            *list_op.addedItems]
