@@ -18,18 +18,22 @@ from pathlib import Path
 from ..errors import LimitError
 
 
-def check_composed_size(path: Path, max_prims: int) -> None:
-    """Raise HW-E-LIMIT-NODES when the stage of `path` could compose more than `max_prims`."""
+def check_composed_size(path: Path, max_prims: int) -> list:
+    """Raise HW-E-LIMIT-NODES when the stage of `path` could compose more than `max_prims`.
+
+    Returns the layers it opened: held while `Stage.Open` runs, they are not parsed twice."""
     from pxr import Sdf
 
     root = _open(lambda: Sdf.Layer.FindOrOpen(str(path)))
     if root is None:
-        return
+        return []
     bound = _Bound()
+    bound.opened.append(root)
     total = bound.layer(root) + bound.shared
     if total > max_prims:
         raise LimitError(f"USD: the layers compose up to {total:,} prims, more than the "
                          f"{max_prims:,} allowed", code="HW-E-LIMIT-NODES")
+    return bound.opened
 
 
 def _open(opener):
@@ -45,6 +49,7 @@ class _Bound:
         self.busy: set = set()
         self.shared = 0            # prototypes of instanceable prims, each counted once
         self.shared_keys: set = set()
+        self.opened: list = []
 
     def layer(self, layer) -> int:
         key = ("layer", layer.identifier)
@@ -63,7 +68,10 @@ class _Bound:
     def asset(self, layer, asset_path: str):
         from pxr import Sdf
 
-        return _open(lambda: Sdf.Layer.FindOrOpen(Sdf.ComputeAssetPathRelativeToLayer(layer, asset_path)))
+        opened = _open(lambda: Sdf.Layer.FindOrOpen(Sdf.ComputeAssetPathRelativeToLayer(layer, asset_path)))
+        if opened is not None:
+            self.opened.append(opened)
+        return opened
 
     def prim(self, layer, path) -> int:
         key = (layer.identifier, str(path))

@@ -160,8 +160,9 @@ def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None 
     path = Path(path)
     guard.wait()
     with pxr_diagnostics(diag), _quiet_stderr(diag):
-        check_composed_size(path, options.limits.max_nodes)
+        layers = check_composed_size(path, options.limits.max_nodes)  # held: parsed once
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
+        del layers
     if stage is None:
         raise FormatError("USD: the stage could not be opened", code="HW-E-USD")
     _check_layers(stage, path, options)
