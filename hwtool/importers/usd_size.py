@@ -13,13 +13,15 @@ them). Layers that do not open count nothing: `Stage.Open` reports them.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..errors import LimitError
 
 
-def check_composed_size(path: Path, max_prims: int) -> list:
-    """Raise HW-E-LIMIT-NODES when the stage of `path` could compose more than `max_prims`.
+def check_composed_size(path: Path, limits) -> list:
+    """Raise HW-E-LIMIT-NODES when the stage of `path` could compose more than
+    `limits.max_nodes` prims (HW-E-LIMIT-DEPTH past `limits.max_depth` levels of specs).
 
     Returns the layers it opened: held while `Stage.Open` runs, they are not parsed twice."""
     from pxr import Sdf
@@ -29,7 +31,17 @@ def check_composed_size(path: Path, max_prims: int) -> list:
         return []
     bound = _Bound()
     bound.opened.append(root)
-    total = bound.layer(root) + bound.shared
+    # plain Python recursion (no C call in between), a few frames per level of specs
+    old = sys.getrecursionlimit()
+    sys.setrecursionlimit(max(old, 4 * limits.max_depth + 500))
+    try:
+        total = bound.layer(root) + bound.shared
+    except RecursionError:
+        raise LimitError(f"USD: prims nested more than {limits.max_depth:,} deep",
+                         code="HW-E-LIMIT-DEPTH") from None
+    finally:
+        sys.setrecursionlimit(old)
+    max_prims = limits.max_nodes
     if total > max_prims:
         raise LimitError(f"USD: the layers compose up to {total:,} prims, more than the "
                          f"{max_prims:,} allowed", code="HW-E-LIMIT-NODES")
@@ -56,7 +68,9 @@ class _Bound:
         if key in self.busy or key in self.memo:
             return 0
         self.busy.add(key)
-        total = sum(self.prim(layer, spec.path) for spec in layer.rootPrims)
+        total = 0
+        for spec in layer.rootPrims:
+            total += self.prim(layer, spec.path)
         for sub in layer.subLayerPaths:
             sub_layer = self.asset(layer, sub)
             if sub_layer is not None:
@@ -90,7 +104,9 @@ class _Bound:
 
     def spec(self, layer, spec) -> int:
         """The prim itself, its children, its variants' children and what its arcs bring."""
-        count = 1 + sum(self.prim(layer, child.path) for child in spec.nameChildren)
+        count = 1
+        for child in spec.nameChildren:
+            count += self.prim(layer, child.path)
         for vset in spec.variantSets.values():
             for variant in vset.variants.values():
                 count += self.spec(layer, variant.primSpec) - 1

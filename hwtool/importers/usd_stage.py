@@ -160,7 +160,7 @@ def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None 
     path = Path(path)
     guard.wait()
     with pxr_diagnostics(diag), _quiet_stderr(diag):
-        layers = check_composed_size(path, options.limits.max_nodes)  # held: parsed once
+        layers = check_composed_size(path, options.limits)  # held: parsed once
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
         del layers
     if stage is None:

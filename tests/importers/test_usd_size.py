@@ -62,4 +62,4 @@ def test_references_doubling_per_level_are_refused_before_composing(tmp_path):
     with pytest.raises(LimitError) as err:
         load(path, limits=Limits(max_nodes=16_368))
     assert err.value.code == "HW-E-LIMIT-NODES" and "16,369 prims" in str(err.value)
-    check_composed_size(path, 16_369)
+    check_composed_size(path, Limits(max_nodes=16_369))
