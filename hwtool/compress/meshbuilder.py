@@ -121,6 +121,11 @@ MAX_RUNG_SCAN = 64
 # 34.80 -> 34.69, rocker-arm 37.57 -> 37.05; the swap alone 33.13, 34.75, 37.35).
 ROW_TRIES = (0, 2, 1)
 SWAP_GATE = 35.0
+# Trials pay only where other runs win: the share of recent trials they won (an average
+# decaying by TRIAL_DECAY per trial); under TRIAL_PAYS only every TRIAL_SPARSE-th row is tried.
+TRIAL_DECAY = 1.0 / 16.0
+TRIAL_PAYS = 0.1
+TRIAL_SPARSE = 8
 SEND_BITS = 51
 REF_BITS = 9
 _NEVER = -(1 << 40)
@@ -328,6 +333,8 @@ def _row_walk(tris, n, row_cap):
     best_score = 0.0
     open_cnt = 0
     sent = 0
+    pays = 1.0              # how often, lately, a run other than the first won its row
+    untried = 0
     cap = row_cap
     end_trial = False
     begin_trial = False
@@ -361,6 +368,8 @@ def _row_walk(tris, n, row_cap):
             if ti == ncaps - 1 and best_score <= SWAP_GATE:
                 nruns = ncaps
             if (ti == 0 and open_cnt == 0) or (ti == nruns - 1 and best_i == ti):
+                if ti > 0:
+                    pays += (1.0 - pays) * TRIAL_DECAY
                 trial = False
                 begin_trial = at_transition
             else:
@@ -397,6 +406,7 @@ def _row_walk(tris, n, row_cap):
                     cap = caps[best_i % ncaps]
                     alt = best_i >= ncaps
                     trial = False
+                    pays += ((1.0 if best_i > 0 else 0.0) - pays) * TRIAL_DECAY
             at_transition = False
             if not begin_trial:
                 continue
@@ -429,7 +439,11 @@ def _row_walk(tris, n, row_cap):
             ck[10] = tptr
             ck[11] = remaining
             ck[12] = sent
-            trial = ncaps > 1
+            # rows where other runs rarely win (a regular mesh's) go on trial one in TRIAL_SPARSE
+            untried += 1
+            trial = ncaps > 1 and (pays >= TRIAL_PAYS or untried >= TRIAL_SPARSE)
+            if trial:
+                untried = 0
             ti = 0
             nruns = 2 * ncaps
             alt = False
