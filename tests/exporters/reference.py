@@ -18,15 +18,21 @@ from hwtool.model.operators import TRANSFORM_OPERATORS
 def drawn_geoms(scene, t: float) -> dict[str, list[np.ndarray]]:
     """geom name -> list of world positions (cm) of each drawing of it at time t."""
     out: dict[str, list[np.ndarray]] = {}
+    for geom, m in drawings(scene, t):
+        local = geom.transform.apply_points(geom.geometry.decode().positions)
+        out.setdefault(geom.name, []).append(local @ m[:3, :3].T + m[:3, 3])
+    return out
+
+
+def drawings(scene, t: float):
+    """(Geom, world 4x4 of the frame it is drawn in) for each drawing of a Geom at time t."""
     stack = [(root, np.eye(4)) for root in scene.roots]
     while stack:
         node, m = stack.pop()
         if isinstance(node, Prototype):
             continue
         if isinstance(node, Geom):
-            p = node.geometry.decode().positions
-            local = node.transform.apply_points(p)
-            out.setdefault(node.name, []).append(local @ m[:3, :3].T + m[:3, 3])
+            yield node, m
             continue
         if not isinstance(node, (HRoot, Group, Instance)):
             continue
@@ -44,4 +50,3 @@ def drawn_geoms(scene, t: float) -> dict[str, list[np.ndarray]]:
         if isinstance(node, Instance) and node.prototype is not None:
             kids = kids + list(children_of(node.prototype))
         stack.extend((k, m) for k in kids)
-    return out

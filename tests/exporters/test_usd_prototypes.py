@@ -12,9 +12,7 @@ from hwtool.binary.reader import from_bytes
 from hwtool.binary.writer import to_bytes
 from hwtool.diagnostics import Diagnostics
 from hwtool.exporters import usd
-from hwtool.model import (Flags, GenOri, Geom, Group, HRoot, Instance, PPath, Prototype, Scene, children_of)
-from hwtool.model import animation as anim
-from hwtool.model.operators import TRANSFORM_OPERATORS
+from hwtool.model import Flags, GenOri, Group, HRoot, Instance, PPath, Prototype, Scene, children_of
 
 from importers.scene_helpers import kinds
 from importers.test_usd_prototype_import import assert_same_drawings, hw_drawn, usd_drawn
@@ -55,25 +53,10 @@ def orchard() -> Scene:
 
 def geom_worlds(scene, t: float) -> dict[str, list[np.ndarray]]:
     """Geom name -> the world 4x4 of each drawing of it at time t (its denormalizing transform
-    included): the model's semantics, Prototypes drawn through their Instances."""
+    included), by the model's semantics (`reference.drawings`)."""
     out: dict = {}
-    stack = [(root, np.eye(4)) for root in scene.roots]
-    while stack:
-        node, m = stack.pop()
-        if isinstance(node, Prototype):
-            continue
-        if isinstance(node, Geom):
-            out.setdefault(node.name, []).append(m @ node.transform.to_matrix())
-            continue
-        kids = list(children_of(node))
-        if not isinstance(node, HRoot):
-            g = node.transform
-            if kids and isinstance(kids[0], TRANSFORM_OPERATORS):
-                g = g.compose(anim.operator_transform(kids[0], anim.alpha(kids[0], t)))
-            m = m @ g.to_matrix()
-        if isinstance(node, Instance):
-            kids += list(children_of(node.prototype))
-        stack.extend((k, m) for k in kids)
+    for geom, m in reference.drawings(scene, t):
+        out.setdefault(geom.name, []).append(m @ geom.transform.to_matrix())
     return out
 
 
