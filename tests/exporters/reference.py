@@ -24,8 +24,9 @@ def drawn_geoms(scene, t: float) -> dict[str, list[np.ndarray]]:
     return out
 
 
-def drawings(scene, t: float):
-    """(Geom, world 4x4 of the frame it is drawn in) for each drawing of a Geom at time t."""
+def drawings(scene, t: float | None):
+    """(Geom, world 4x4 of the frame it is drawn in) for each drawing of a Geom at time t; at
+    rest when t is None (no operator applied, a TLoop's first frame)."""
     stack = [(root, np.eye(4)) for root in scene.roots]
     while stack:
         node, m = stack.pop()
@@ -39,14 +40,14 @@ def drawings(scene, t: float):
         kids = list(children_of(node))
         if not isinstance(node, HRoot):
             g = node.transform
-            if kids and isinstance(kids[0], TRANSFORM_OPERATORS):
+            if t is not None and kids and isinstance(kids[0], TRANSFORM_OPERATORS):
                 op = kids[0]
                 g = g.compose(anim.operator_transform(op, anim.alpha(op, t)))
             m = m @ g.to_matrix()
         if kids and isinstance(kids[0], LOD):
             kids = [kids[anim.lod_child(kids[0].distances, 0.0, len(kids))]]
         elif kids and isinstance(kids[0], TLoop):
-            kids = [kids[anim.tloop_index(anim.alpha(kids[0], t), len(kids))]]
+            kids = [kids[1 if t is None else anim.tloop_index(anim.alpha(kids[0], t), len(kids))]]
         if isinstance(node, Instance) and node.prototype is not None:
             kids = kids + list(children_of(node.prototype))
         stack.extend((k, m) for k in kids)

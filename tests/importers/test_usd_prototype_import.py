@@ -15,8 +15,10 @@ import pytest
 from hwtool.diagnostics import Diagnostics
 from hwtool.importers import usd
 from hwtool.importers.scenebuild import conversion_matrix
-from hwtool.model import Geom, Group, HRoot, Instance, LOD, Prototype, TLoop, children_of
+from hwtool.model import children_of
 from hwtool.options import ConvertOptions
+
+from exporters.reference import drawings
 
 from .scene_helpers import kinds
 from .test_usd_import import write
@@ -143,29 +145,11 @@ def hw_drawn(scene) -> dict[str, list[tuple[np.ndarray, np.ndarray]]]:
     """Geom name -> (world positions, triangles) of each drawing at rest: Prototypes drawn through
     their Instances only, the finest LOD level and a TLoop's first frame."""
     out: dict = {}
-    stack = [(root, np.eye(4)) for root in scene.roots]
-    while stack:
-        node, m = stack.pop()
-        if isinstance(node, Prototype):
-            continue
-        if isinstance(node, Geom):
-            decoded = node.geometry.decode()
-            local = node.transform.apply_points(decoded.positions)
-            out.setdefault(node.name, []).append((local @ m[:3, :3].T + m[:3, 3],
-                                                  np.asarray(decoded.triangles, dtype=np.int64)))
-            continue
-        if not isinstance(node, (HRoot, Group, Instance)):
-            continue
-        if not isinstance(node, HRoot):
-            m = m @ node.transform.to_matrix()
-        kids = list(children_of(node))
-        if kids and isinstance(kids[0], LOD):
-            kids = kids[-1:]
-        elif kids and isinstance(kids[0], TLoop):
-            kids = kids[1:2]
-        if isinstance(node, Instance):
-            kids += list(children_of(node.prototype))
-        stack.extend((k, m) for k in kids)
+    for geom, m in drawings(scene, None):
+        decoded = geom.geometry.decode()
+        local = geom.transform.apply_points(decoded.positions)
+        out.setdefault(geom.name, []).append((local @ m[:3, :3].T + m[:3, 3],
+                                              np.asarray(decoded.triangles, dtype=np.int64)))
     return out
 
 
