@@ -146,8 +146,8 @@ def _same_bits(a, b) -> bool:
     if a is None or b is None:
         return False
     a, b = np.asarray(a), np.asarray(b)
-    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()   # 5 us, not
-    # array_equal's 12 us (3,000 vertices)
+    # bytes compared: 5 us for 3,000 vertices, where array_equal of int64 views took 12 us
+    return a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
 def _walk_grid(qpos, walk_positions, triangles, position_bits):

@@ -162,7 +162,7 @@ def encode_normal_rows(normals, bits: int = 6) -> np.ndarray:
         raise ValueError("normal bits must be 0..6")
     n = np.ascontiguousarray(np.asarray(normals, dtype=np.float64).reshape(-1, 3))
     window, winner = _search_windows(bits)
-    return _nearest_normals(n, unit_normal_table(), window, winner, bits)
+    return _nearest_normals(n, window, winner, bits)
 
 
 WINDOW_MARGIN = 2   # window cells beyond the grid on each side (the centre can fall just outside)
@@ -194,7 +194,7 @@ def _search_windows(bits: int) -> tuple[np.ndarray, np.ndarray]:
 
 @entry
 @njit(cache=True, nogil=True)
-def _nearest_normals(normals, unit, window, winner, bits):
+def _nearest_normals(normals, window, winner, bits):
     count = normals.shape[0]
     out = np.empty((count, 4), np.int64)
     steps = 1 << bits
@@ -233,30 +233,17 @@ def _nearest_normals(normals, unit, window, winner, bits):
         i0 = int(np.floor(steps - at * scale))
         j0 = int(np.floor(psi * scale))
         best = -np.inf
-        bi = 0
-        bj = 0
-        ci = i0 + WINDOW_MARGIN
-        cj = j0 + WINDOW_MARGIN
-        if 0 <= ci < window.shape[0] and 0 <= cj < window.shape[1]:
-            bk = 0
-            for c in range(16):
-                dot = window[ci, cj, 0, c] * x + window[ci, cj, 1, c] * y + window[ci, cj, 2, c] * z
-                if dot > best:
-                    best, bk = dot, c
-            bi = winner[ci, cj, bk] // (GRID + 1)
-            bj = winner[ci, cj, bk] % (GRID + 1)
-        else:                               # not reached (the centre is within a cell of the grid)
-            for di in range(-1, 3):
-                for dj in range(-1, 3):
-                    i = min(max(i0 + di, 0), steps)
-                    j = min(max(j0 + dj, 0), steps)
-                    if i + j > steps:
-                        i = steps - j
-                    a = i * step
-                    b = j * step
-                    dot = unit[a, b, 0] * x + unit[a, b, 1] * y + unit[a, b, 2] * z
-                    if dot > best:
-                        best, bi, bj = dot, i, j
+        # the centre is within a cell of the grid for any finite normal (the clamp only
+        # keeps a non-finite one inside the table)
+        ci = min(max(i0 + WINDOW_MARGIN, 0), window.shape[0] - 1)
+        cj = min(max(j0 + WINDOW_MARGIN, 0), window.shape[1] - 1)
+        bk = 0
+        for c in range(16):
+            dot = window[ci, cj, 0, c] * x + window[ci, cj, 1, c] * y + window[ci, cj, 2, c] * z
+            if dot > best:
+                best, bk = dot, c
+        bi = winner[ci, cj, bk] // (GRID + 1)
+        bj = winner[ci, cj, bk] % (GRID + 1)
         u = bi * step
         v = bj * step
         if u == GRID and v == 0:            # an axis (compressed-geometry.md 8.2)
