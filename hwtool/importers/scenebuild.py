@@ -717,19 +717,21 @@ class _Builder:
         Level i is shown while the screen coverage of the node's bounding
         sphere exceeds ``lod_coverage[i]`` at a 60 degree field of view:
         ``distance_i = r / (coverage_i * tan(30 deg))``; the last level has no
-        far limit when its coverage is 0.
+        far limit when its coverage is 0.  A source that states the distances
+        (`SourceNode.lod_distances`: hwtool's own USD export) keeps them.
         """
         node = frame.node
         levels = [dataclasses.replace(node, lod_levels=[], lod_coverage=[]), *node.lod_levels]
-        coverage = list(node.lod_coverage[:len(levels)])
-        while len(coverage) < len(levels):
-            coverage.append(coverage[-1] / 2 if coverage else 0.5)
-        radius = self._node_radius(node) * frame.world_scale
-        far = [radius / (c * math.tan(math.radians(30.0))) if c > 0 else 1e30 for c in coverage]
-        far = list(np.maximum.accumulate(far))  # coarser levels reach at least as far
-        distances = [far[-1], *far[-2::-1]]  # one per level (spec 7.13, model lod_child)
         if node.lod_distances:
             distances = list(node.lod_distances)  # the source's own
+        else:
+            coverage = list(node.lod_coverage[:len(levels)])
+            while len(coverage) < len(levels):
+                coverage.append(coverage[-1] / 2 if coverage else 0.5)
+            radius = self._node_radius(node) * frame.world_scale
+            far = [radius / (c * math.tan(math.radians(30.0))) if c > 0 else 1e30 for c in coverage]
+            far = list(np.maximum.accumulate(far))  # coarser levels reach at least as far
+            distances = [far[-1], *far[-2::-1]]  # one per level (spec 7.13, model lod_child)
         group = hw.group(f"{node.name}#lod", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
         hw.attach_operator(group, hw.lod(_op_name(node.name, "lod"), distances), xform=False, attribute=False)
         frame.out.append(group)
