@@ -196,9 +196,11 @@ class _UsdReader:
         if kind in _SKIP_TYPES:
             return None
         imageable = UsdGeom.Imageable(prim)
+        light_off = False
         if imageable:
             off = hidden(prim, self.rest_time, self.switched)
-            if off and self._switched_off_light(prim):
+            light_off = off and self._switched_off_light(prim)
+            if light_off:
                 off = False   # a light switched off (as hwtool writes one): a Light with on/off false
             elif off:
                 self._unswitched_visibility(prim)
@@ -232,7 +234,7 @@ class _UsdReader:
             node.camera = camera(prim, self.rest_time, self.diag)
         elif prim.HasAPI(UsdLux.LightAPI) or kind.endswith("Light"):
             node.light = light(prim, self.rest_time, self.diag)
-            node.light.enabled = not self._switched_off_light(prim)
+            node.light.enabled = not light_off
         elif kind == "SkelRoot":
             self._skel_root(prim)
         self._variants(prim, node)
