@@ -95,7 +95,7 @@ class Animator:
                 if mesh is not None:
                     ref(self.raw.get("meshes"), mesh, "mesh", cwhere + "/target")
                     times, values, interp = self._sampler(sampler, where)
-                    self.mesh_weight_tracks[mesh] = _weight_track(times, values, interp)
+                    self.mesh_weight_tracks[mesh] = _weight_track(times, values, interp, cwhere)
                     continue
                 if material is not None:
                     self._material_channel(sampler, material, cwhere, where)
@@ -109,7 +109,7 @@ class Animator:
             ref(self.reader.nodes_raw, node, "node", cwhere + "/target/node")
             times, values, interp = self._sampler(sampler, where)
             if path == "weights":
-                self.weight_tracks[node] = _weight_track(times, values, interp)
+                self.weight_tracks[node] = _weight_track(times, values, interp, cwhere)
                 continue
             self.node_tracks.setdefault(node, []).append(
                 Track(path, times, _shape(values, len(times), WIDTH[path], interp, cwhere), interp))
@@ -173,6 +173,7 @@ class Animator:
         track = self.weight_tracks.get(index)
         if track is None and raw.get("weights") is None:
             track = self.mesh_weight_tracks.get(raw["mesh"])
+        self._check_weight_count(index, node, deforms, default_w, track)
         skin_raw = ref(self.raw.get("skins"), skin, "skin", f"/nodes/{index}/skin") if skin is not None else None
         joints, ibm = self._skin(skin_raw, skin) if skin_raw is not None else (None, None)
         moving = track is not None or (
@@ -225,6 +226,19 @@ class Animator:
             node.mesh = frames[0]
         self.morphed[morph_key] = (node.mesh, node.baked)
         return None
+
+    def _check_weight_count(self, index: int, node: SourceNode, deforms, default_w, track) -> None:
+        """Warn when a node's (or its mesh's) weights or their animation give another count than
+        the mesh has morph targets (glTF 2.0 3.7.2.2 says they MUST match): a missing weight
+        poses as 0, an extra one is ignored."""
+        targets = max(len(d.target_positions) for d in deforms)
+        label = node.name or f"node{index}"
+        for what, count in (("weights", None if default_w is None else len(default_w)),
+                            ("animated weights", None if track is None else track.values.shape[-1])):
+            if count is not None and count != targets:
+                self.diag.warn("HW-W-GLTF-WEIGHTS-COUNT", f"{what} of '{label}' have {count} values for "
+                               f"{targets} morph targets: a missing weight is 0, an extra one ignored",
+                               f"/nodes/{index}")
 
     def _skin(self, skin_raw: dict, skin: int):
         joints = skin_raw.get("joints") or []
@@ -317,9 +331,13 @@ def _shape(values: np.ndarray, keys: int, width: int, interp: str, where: str) -
     return values.reshape(keys, per_key, width) if per_key == 3 else values.reshape(keys, width)
 
 
-def _weight_track(times: np.ndarray, values: np.ndarray, interp: str) -> Track:
+def _weight_track(times: np.ndarray, values: np.ndarray, interp: str, where: str) -> Track:
     """A morph weight channel's track: per key one weight per target (three for a cubic spline)."""
-    return Track("weights", times, values.reshape(len(times), -1) if interp != "CUBICSPLINE"
+    per_key = 3 if interp == "CUBICSPLINE" else 1
+    if values.size % (len(times) * per_key):
+        raise FormatError(f"animation output has {values.size} values, not a whole number of weights "
+                          f"for each of {len(times)} keys", code="HW-E-GLTF-ANIMATION", where=where)
+    return Track("weights", times, values.reshape(len(times), -1) if per_key == 1
                  else values.reshape(len(times), 3, -1), interp)
 
 

@@ -521,3 +521,29 @@ def test_mesh_weights_pointer_is_baked_once_for_the_nodes_without_own_weights(tm
     still = [g for g in iter_nodes([own]) if g.KIND == "Geom"]
     assert len(still) == 1 and not any(n.KIND in ("TLoop", "Instance") for n in iter_nodes([own]))
     assert validate(scene) == []
+
+
+@pytest.mark.parametrize("where, count", [("mesh", 3), ("node", 1)])
+def test_a_weight_count_unlike_the_target_count_is_warned(tmp_path, where, count):
+    """glTF 2.0 3.7.2.2: weights MUST have one value per morph target.  Another count still
+    converts (a missing weight poses as 0, an extra one is ignored), with a warning."""
+    doc, blob = _glb_parts(GLTF / "khronos/AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb")
+    doc["meshes" if where == "mesh" else "nodes"][0]["weights"] = [0.5] * count
+    path = tmp_path / "weights.glb"
+    path.write_bytes(glb(doc, blob))
+    scene, diag = read(path, bake_fps=5)
+    issue = next(i for i in diag.warnings if i.code == "HW-W-GLTF-WEIGHTS-COUNT")
+    assert f"have {count} values for 2 morph targets" in issue.message and issue.where == "/nodes/0"
+    assert validate(scene) == []
+
+
+def test_animated_weights_not_whole_per_key_are_refused(tmp_path):
+    """An output accessor whose values do not split evenly over the keys is an error at the channel."""
+    from hwtool.errors import HwError
+    doc, blob = _glb_parts(GLTF / "khronos/AnimatedMorphCube/glTF-Binary/AnimatedMorphCube.glb")
+    doc["accessors"][doc["animations"][0]["samplers"][0]["output"]]["count"] -= 1
+    path = tmp_path / "ragged.glb"
+    path.write_bytes(glb(doc, blob))
+    with pytest.raises(HwError) as caught:
+        read(path)
+    assert caught.value.code == "HW-E-GLTF-ANIMATION" and "/animations/0/channels/0" in caught.value.one_line()
