@@ -14,7 +14,8 @@ import pytest
 
 from hwtool.diagnostics import Diagnostics
 from hwtool.errors import FormatError
-from hwtool.importers.obj import decode_text, parse_obj, to_source
+from hwtool.importers.obj import to_source
+from hwtool.importers.obj_parse import decode_text, parse_obj
 from hwtool.options import ConvertOptions
 
 OBJ = Path(__file__).resolve().parents[2] / "fixtures" / "obj"

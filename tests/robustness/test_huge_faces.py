@@ -1,7 +1,7 @@
 """Very large polygons (OBJ faces, USD meshes) cost memory in proportion to their corners, a little
 per corner: the triangulation writes each face's n - 2 triangles straight into the result and tests
 convexity a run of corners at a time (polygons.py), and the OBJ parser converts pending face corners
-to integers every `FLUSH_CORNERS` instead of holding a Python string per corner (obj.py).
+to integers every `FLUSH_CORNERS` instead of holding a Python string per corner (obj_parse.py).
 
 Bounds are measured with tracemalloc (allocations, not time); before these changes the same inputs
 took about 154 bytes per corner in `triangulate` and 250 in the OBJ parse and mapping.
@@ -16,7 +16,7 @@ import pytest
 
 from hwtool.diagnostics import Diagnostics
 from hwtool.errors import FormatError
-from hwtool.importers import obj, polygons
+from hwtool.importers import obj, obj_parse, polygons
 from hwtool.options import ConvertOptions
 
 
@@ -94,18 +94,18 @@ def test_obj_faces_past_the_flush_size_resolve_as_written(tmp_path):
     """Faces converted while parsing (every FLUSH_CORNERS) give the same corners, with relative
     indices resolved at their own face and an error still at its own line."""
     path = tmp_path / "big.obj"
-    n = obj.FLUSH_CORNERS + 7
+    n = obj_parse.FLUSH_CORNERS + 7
     _huge_obj(path, n, 2)
     with open(path, "a") as out:
         out.write("v 0 0 1\nf -1 -2 -3\n")     # relative to the 1001 vertices defined by then
-    data = obj.parse_obj(obj.decode_text(path.read_bytes()), Diagnostics(echo=False), 10**8)
+    data = obj_parse.parse_obj(obj_parse.decode_text(path.read_bytes()), Diagnostics(echo=False), 10**8)
     (bucket,) = data.buckets
     want = np.concatenate([np.arange(f, f + n) % 1000 for f in range(2)] + [np.array([1000, 999, 998])])
     assert np.array_equal(bucket.corners[:, 0], want) and np.all(bucket.corners[:, 1:] == -1)
     with open(path, "a") as out:
         out.write("f 1 0 2\n")
     with pytest.raises(FormatError) as info:
-        obj.parse_obj(obj.decode_text(path.read_bytes()), Diagnostics(echo=False), 10**8)
+        obj_parse.parse_obj(obj_parse.decode_text(path.read_bytes()), Diagnostics(echo=False), 10**8)
     assert info.value.code == "HW-E-OBJ-INDEX" and "at 1006:1" in str(info.value)
 
 
@@ -114,11 +114,11 @@ def test_obj_huge_faces_cost_little_per_corner(tmp_path):
     path = tmp_path / "huge.obj"
     corners = 300_000
     _huge_obj(path, corners, 3)
-    text = obj.decode_text(path.read_bytes())
+    text = obj_parse.decode_text(path.read_bytes())
     diag, options = Diagnostics(echo=False), ConvertOptions()
 
     def run():
-        data = obj.parse_obj(text, diag, 10**8)
+        data = obj_parse.parse_obj(text, diag, 10**8)
         return obj.to_source(data, path, options, diag)
 
     source, peak = _peak(run)

@@ -1,4 +1,4 @@
-"""OBJ files with more `v`/`vt`/`vn` statements than one conversion holds (`obj.FLUSH_ROWS`).
+"""OBJ files with more `v`/`vt`/`vn` statements than one conversion holds (`obj_parse.FLUSH_ROWS`).
 
 The parser converts each kind of numeric statement FLUSH_ROWS rows at a time instead of holding
 every row as text (~290 bytes a vertex) to the end; relative indices, colours, errors and the
@@ -14,13 +14,13 @@ import pytest
 
 from hwtool.diagnostics import Diagnostics
 from hwtool.errors import FormatError, LimitError
-from hwtool.importers import obj
+from hwtool.importers import obj_parse
 
-ROWS = obj.FLUSH_ROWS + 100
+ROWS = obj_parse.FLUSH_ROWS + 100
 
 
 def _parse(text: str, max_vertices: int = 10**8):
-    return obj.parse_obj(text, Diagnostics(echo=False), max_vertices)
+    return obj_parse.parse_obj(text, Diagnostics(echo=False), max_vertices)
 
 
 def _vertices(n: int, colored_from: int | None = None) -> list[str]:
@@ -63,7 +63,7 @@ def test_errors_in_a_later_block_name_their_own_vertex_and_line():
     assert info.value.code == "HW-E-OBJ-NUMBER" and f"at {ROWS - 2}:" in str(info.value)
 
 
-@pytest.mark.parametrize("cap", [1000, obj.FLUSH_ROWS + 10])
+@pytest.mark.parametrize("cap", [1000, obj_parse.FLUSH_ROWS + 10])
 def test_the_vertex_cap_names_the_first_vertex_past_it(cap):
     """Checked when a block is converted and at the end: before the numbers pile up."""
     with pytest.raises(LimitError) as info:
@@ -86,4 +86,4 @@ def test_many_vertices_cost_a_fraction_of_their_text():
     assert len(data.positions) == n
     # a block pending as text (~300 bytes a row) plus the numbers (7 columns, their concatenation,
     # the positions): 52 MB here; held as text to the end it was 76 MB (~380 bytes a vertex)
-    assert peak < 300 * obj.FLUSH_ROWS + 160 * n, f"{peak / n:.0f} bytes per vertex"
+    assert peak < 300 * obj_parse.FLUSH_ROWS + 160 * n, f"{peak / n:.0f} bytes per vertex"
