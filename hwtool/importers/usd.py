@@ -57,30 +57,29 @@ become hwtool warnings instead of stderr chatter (`usd_stage`).
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 
 import numpy as np
-from pxr import Pcp, Tf, Usd, UsdGeom, UsdLux, UsdShade, UsdSkel  # this module is imported only to read USD
+from pxr import Pcp, Tf, Usd, UsdGeom, UsdLux, UsdShade  # this module is imported only to read USD
 
 from ..diagnostics import Diagnostics
 from ..errors import FormatError, HwError, LimitError
 from .scenebuild import build_scene
 from .scenebuild_source import BakedFrames, SourceMesh, SourceNode, SourceScene
-from .usd_instancer import MAX_MATRICES as MAX_INSTANCE_MATRICES
-from .usd_instancer import instance_matrices, instance_names, matrix_tracks, sample_times
+from .usd_instancer import matrix_tracks
 from .usd_lux import camera, light
 from .usd_material import MaterialTable
 from .usd_mesh import MeshReader
 from .usd_prototypes import (collapse_instance_groups, gather_meshes, holds_light_or_camera,
-                             prototype_mesh, share_prototypes, wrap_prototype)
-from .usd_skel import SkelPoser, has_skel_binding, in_template, pose, time_samples, to_local
-from .usd_stage import attr_value, ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
+                             share_prototypes, wrap_prototype)
+from .usd_skel import has_skel_binding
+from .usd_skinned import SkinnedMeshes
+from .usd_stage import ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
+from .usd_templates import TemplateSubtrees
 from .usd_visibility import first_sample, hidden, switch_cycle
 
 MAX_SAMPLES = 4000  # time samples per animated prim
 MAX_FRAMES = 1000  # baked frames per deforming mesh
-LOD_NAME = re.compile(r"(^|[^a-z])(lod|levelofdetail|levels?_?of_?detail)", re.IGNORECASE)
 _SKIP_TYPES = {"Material", "Shader", "NodeGraph", "GeomSubset", "Skeleton", "SkelAnimation",
                "BlendShape", "RenderSettings", "RenderProduct", "RenderVar"}
 _GPRIMS = {"Cube", "Sphere", "Cylinder", "Cone", "Capsule"}
@@ -91,7 +90,10 @@ def _matrix(gf_matrix) -> np.ndarray:
     return np.array(gf_matrix, dtype=np.float64).reshape(4, 4).T
 
 
-class _UsdReader:
+class _UsdReader(SkinnedMeshes, TemplateSubtrees):
+    """The walk over the composed stage, prim by prim, into a SourceScene; skinned meshes
+    (`usd_skinned`), PointInstancers and LOD variant sets (`usd_templates`) are its mixins."""
+
     def __init__(self, stage, path: Path, options, diag: Diagnostics):
         self.stage = stage
         self.path = path
@@ -358,127 +360,10 @@ class _UsdReader:
             count = MAX_FRAMES
         return np.linspace(lo, hi, max(count, 2))
 
-    # -- UsdSkel -------------------------------------------------------------------------------
-    def _skel_root(self, prim) -> None:
-        """Pose every mesh skinned under this SkelRoot (`usd_skel`); `_skinned` uses the frames."""
-        if not self.options.bake:
-            self._once("skel", "HW-W-USD-SKEL", "skinned meshes (UsdSkel) not baked (--no-bake): "
-                       "imported in their rest pose", prim)
-            return
-        if self.templates:  # its meshes are posed one by one in their own space (`_skinned_in_template`)
-            return
-        with self._session():
-            for skel_query, target in self._skel_targets(prim):
-                if in_template(target.GetPrim(), prim, LOD_NAME):
-                    continue  # read (and posed) with its prototype or LOD level
-                frames = self._pose(skel_query, target)
-                if frames:
-                    self.skinned[str(target.GetPrim().GetPath())] = frames
-
-    def _skel_targets(self, root_prim) -> list:
-        """(skeleton query, skinning query) of the meshes skinned under a SkelRoot, in a session."""
-        key = self.variant_key + str(root_prim.GetPath())
-        if key not in self.skel_targets:
-            SkelPoser.apply_binding_api(root_prim)
-            self.skel_targets[key] = SkelPoser(self.stage).targets(root_prim)
-        return self.skel_targets[key]
-
-    def _pose(self, skel_query, target) -> list:
-        """Stage-space frames of one skinned mesh at the bake rate (one frame if it does not move)."""
-        path = str(target.GetPrim().GetPath())
-        samples = time_samples(skel_query, target)
-        codes = self._bake_codes(samples, path) if len(samples) >= 2 else [self.rest_time.GetValue()]
-        points = UsdGeom.Mesh(target.GetPrim()).GetPointsAttr().Get(self.rest_time)
-        vertices = len(codes) * len(points or ())
-        if vertices > self.options.limits.max_vertices:
-            raise LimitError(f"baking {len(codes)} frames ({vertices} vertices) exceeds the limit "
-                             f"({self.options.limits.max_vertices} vertices); lower --bake-fps or "
-                             "use --no-bake", code="HW-E-LIMIT-FRAMES", where=path)
-        return pose(skel_query, target, codes)
-
-    def _skinned_in_template(self, prim, node) -> None:
-        """A skinned mesh of a PointInstancer prototype or an LOD level, posed in its own node's
-        space (`usd_skel.to_local`), once: the posed mesh, or its frames (a TLoop, spec 7.10),
-        shared by every copy of the prototype (spec 9.1) and switched with its level (7.13).
-
-        Not posed (rest pose, HW-W-USD-SKEL): --no-bake; no SkelRoot above it; a prototype's
-        mesh bound to a skeleton, or under a SkelRoot, outside that prototype (one skeleton placed
-        in the stage, the mesh copied per instance: no pose belongs to the copies; and UsdSkel
-        itself does not skin through an instancer)."""
-        where = str(prim.GetPath())
-        if not self.options.bake:
-            self._once("skel", "HW-W-USD-SKEL", "skinned meshes (UsdSkel) not baked (--no-bake): "
-                       "imported in their rest pose", prim)
-            return
-        key = self.variant_key + where
-        if key in self.posed:
-            node.mesh, node.baked = self.posed[key]
-            return
-        root = UsdSkel.Root.Find(prim)
-        scope = self.instanced[-1] if self.instanced else None
-        if root and scope is not None and not root.GetPath().HasPrefix(scope):
-            self.diag.warn("HW-W-USD-SKEL", f"skinned mesh of PointInstancer prototype <{scope}> has its "
-                           f"SkelRoot <{root.GetPath()}> outside that prototype (UsdSkel does not skin "
-                           "through an instancer); imported in its rest pose", where)
-            return
-        with self._session():
-            found = [(q, t) for q, t in (self._skel_targets(root.GetPrim()) if root else [])
-                     if t.GetPrim().GetPath() == prim.GetPath()]
-            if not found:
-                self._once("skel", "HW-W-USD-SKEL", "a mesh binds a skeleton outside a SkelRoot (or "
-                           "with nothing to bind); imported in its rest pose", prim)
-                return
-            skel_query, target = found[0]
-            skeleton = skel_query.GetSkeleton().GetPrim()
-            if scope is not None and not _skeleton_inside(skeleton, prim, scope):
-                self.diag.warn("HW-W-USD-SKEL", f"skinned mesh of PointInstancer prototype <{scope}> is "
-                               f"bound to skeleton <{skeleton.GetPath()}> outside that prototype: its pose "
-                               "is the skeleton's, not each instance's; imported in its rest pose", where)
-                return
-            # a skeleton in a native instance is posed in its prototype's space: so is the mesh
-            space = prim.GetPrimInPrototype() if skeleton.IsInPrototype() and prim.IsInstanceProxy() else prim
-            frames = to_local(self._pose(skel_query, target), space)
-        if not frames:
-            return
-        meshes = self._posed_meshes(prim, frames)
-        if len(meshes) > 1:
-            node.mesh, node.baked = None, BakedFrames(times=np.array([f.code for f in frames]), frames=meshes)
-            self.baked.append(node.baked)
-            self.diag.info("HW-I-USD-SKEL", f"skinned mesh baked to {len(meshes)} frames in its own space",
-                           where)
-        else:
-            node.mesh = meshes[0]
-        self.posed[key] = (node.mesh, node.baked)
-
-    def _posed_meshes(self, prim, frames) -> list:
-        """The mesh prim read in each posed frame (each named like the mesh: the frame groups,
-        ``<node>#frame<K>``, say which frame)."""
-        name = prim.GetName()
-        return [SourceMesh(name=name,
-                           primitives=self.geometry.mesh(prim, Usd.TimeCode(f.code), with_tracks=False,
-                                                         posed=f))
-                for f in frames]
-
     def _session(self):
         """Edits in the session layer (variant switches, SkelBindingAPI), undone when the outermost
         such block ends."""
         return _SessionEdit(self)
-
-    def _skinned(self, prim, node) -> None:
-        """The posed frames of a skinned mesh on a stage-space root `<mesh>#skinned` (spec 7.10)."""
-        where = str(prim.GetPath())
-        frames = self.skinned.pop(where)
-        name = prim.GetName()
-        meshes = self._posed_meshes(prim, frames)
-        holder = SourceNode(name=f"{name}#skinned", path=where)
-        if len(meshes) > 1:
-            holder.baked = BakedFrames(times=np.array([f.code for f in frames]), frames=meshes)
-            self.baked.append(holder.baked)
-            self.diag.info("HW-I-USD-SKEL", f"skinned mesh baked to {len(meshes)} frames", where)
-        else:
-            holder.mesh = meshes[0]
-        node.mesh = None
-        self.skinned_roots.append(holder)
 
     # -- transforms and their animation -------------------------------------------------------
     def _local(self, xformable, time) -> np.ndarray:
@@ -546,160 +431,6 @@ class _UsdReader:
             return (end - start) / tcps
         return None
 
-    # -- PointInstancer ------------------------------------------------------------------------
-    def _point_instancer(self, prim, node) -> None:
-        """One holder per instance drawing the prototype's meshes gathered into one shared mesh (so
-        one Prototype and an Instance per instance, spec 9.1; `usd_prototypes`), or a copy of the
-        prototype's subtree when it holds more than still transforms over meshes (meshes shared one
-        by one).  Holders are named ``<instancer>#<i>``, or by the instancer's
-        ``customData["holoweb:instanceNames"]`` (hwtool's USD export)."""
-        pi = UsdGeom.PointInstancer(prim)
-        targets = pi.GetPrototypesRel().GetTargets()
-        # a prototype that holds this instancer (itself, an ancestor, or a prototype being read
-        # above it) would draw itself for ever: not drawn, said so
-        cyclic = [t for t in targets if prim.GetPath().HasPrefix(t) or t in self.instanced]
-        if cyclic:
-            self.diag.warn("HW-W-USD-INSTANCER", "PointInstancer prototypes that contain the instancer "
-                           f"are not drawn: {', '.join(map(str, cyclic))}", str(prim.GetPath()))
-        with self._session():  # one session: the skinning targets of a SkelRoot are found once
-            protos = [None if t in cyclic else self._template(self.stage.GetPrimAtPath(t), instanced=True)
-                      for t in targets]
-        indices = np.asarray(attr_value(pi.GetProtoIndicesAttr(), self.rest_time) or [], dtype=np.int64)
-        if not len(indices):
-            return
-        # the prototype's own transform is on its copied root (or on each holder); the
-        # mask is applied below, so the transforms stay aligned with protoIndices
-        mats = instance_matrices(pi, self.rest_time)
-        if len(mats) != len(indices):
-            self.diag.warn("HW-W-USD-INSTANCER", "PointInstancer transforms do not match its "
-                           "protoIndices; instancer skipped", str(prim.GetPath()))
-            return
-        mask = pi.ComputeMaskAtTime(self.rest_time)
-        moves = self._instance_motion(pi, indices, mask)
-        names = instance_names(prim)
-        meshes = [None if p is None else prototype_mesh(p, self.nested, self.gathered) for p in protos]
-        for i, (proto, m) in enumerate(zip(indices, mats)):
-            if proto < 0 or proto >= len(protos) or protos[proto] is None:
-                continue
-            if mask is not None and len(mask) and not mask[i]:
-                continue
-            name = names[i] if i < len(names) and names[i] else f"{prim.GetName()}#{i}"
-            holder = SourceNode(name=name, matrix=m, path=f"{prim.GetPath()}[{i}]")
-            inner = np.eye(4)
-            if meshes[proto] is not None:
-                inner, holder.mesh = meshes[proto]
-                holder.matrix = m @ inner
-            elif holds_light_or_camera(protos[proto]):
-                holder.children.append(_copy_tree(protos[proto]))
-                self._once(f"prototype {targets[proto]}", "HW-I-USD-PROTOTYPE",
-                           "a PointInstancer prototype holds lights or cameras: it is copied under each "
-                           "instance (a Light is a handle on one numbered light source, a TeleportTarget "
-                           "one place: spec 8.2-8.4), each mesh shared by itself", prim, info=True)
-            else:   # one Prototype after the build (`usd_prototypes.share_prototypes`)
-                holder.children.append(wrap_prototype([_copy_tree(protos[proto])], protos[proto].name,
-                                                      holder.path))
-                self.wrapped = True
-            if moves is not None:
-                holder.tracks = matrix_tracks(moves[0], moves[1][:, i] @ inner)
-                self.tracks.extend(holder.tracks)
-            node.children.append(holder)
-
-    def _instance_motion(self, pi, indices, mask):
-        """(time codes, (K, N, 4, 4) matrices) of an instancer whose instances move (spec 7.4-7.7),
-        else None.  Instances that appear, vanish or change prototype over time cannot be
-        expressed (a HoloWeb scene's nodes are fixed): they keep the rest pose, with a warning."""
-        times = sample_times(pi)
-        if not len(times):
-            return None
-        where = str(pi.GetPath())
-        if len(times) * len(indices) > MAX_INSTANCE_MATRICES:
-            self.diag.warn("HW-W-USD-INSTANCER", f"{len(times)} samples of {len(indices)} moving instances "
-                           f"exceed {MAX_INSTANCE_MATRICES} matrices; imported in the rest pose", where)
-            return None
-        frames = []
-        for code in times:
-            t = Usd.TimeCode(float(code))
-            now = np.asarray(attr_value(pi.GetProtoIndicesAttr(), t) or [], dtype=np.int64)
-            shown = pi.ComputeMaskAtTime(t)
-            mats = instance_matrices(pi, t)
-            if (len(mats) != len(indices) or not np.array_equal(now, indices)
-                    or not np.array_equal(np.asarray(shown if shown is not None else [], dtype=bool),
-                                          np.asarray(mask if mask is not None else [], dtype=bool))):
-                self.diag.warn("HW-W-USD-INSTANCER", "PointInstancer instances appear, vanish or change "
-                               "prototype over time; imported in the rest pose", where)
-                return None
-            frames.append(mats)
-        stacked = np.array(frames, dtype=np.float64)
-        if not np.all(np.isfinite(stacked)):
-            self.diag.warn("HW-W-USD-XFORM", "PointInstancer has non-finite instance transforms over time; "
-                           "imported without its animation", where)
-            return None
-        self.diag.info("HW-I-USD-INSTANCER", f"{len(indices)} moving instances sampled at {len(times)} "
-                       "time codes", where)
-        return times, stacked
-
-    def _template(self, prim, instanced: bool = False):
-        """A prototype subtree as SourceNodes (meshes shared through the cache); `instanced`: the
-        root of a PointInstancer prototype (skinned meshes below must keep their skeleton inside)."""
-        if not prim or not prim.IsValid():
-            return None
-        # prototypes are often `over`s (not defined), so: active, loaded, not abstract
-        predicate = Usd.TraverseInstanceProxies(Usd.PrimIsActive & Usd.PrimIsLoaded
-                                                & ~Usd.PrimIsAbstract)
-        self.templates += 1
-        if instanced:
-            self.instanced.append(prim.GetPath())
-        try:
-            holder = self._walk([prim], predicate)
-        finally:
-            self.templates -= 1
-            if instanced:
-                self.instanced.pop()
-        return holder[0] if holder else None
-
-    # -- variants named like LOD ---------------------------------------------------------------
-    def _variants(self, prim, node) -> None:
-        """A variant set named like LOD becomes LOD levels, finest first (spec 7.13)."""
-        vsets = prim.GetVariantSets()
-        names = vsets.GetNames()
-        if not names:
-            return
-        lod_sets = [n for n in names if LOD_NAME.search(n)]
-        others = [n for n in names if n not in lod_sets]
-        if others:
-            listed = ", ".join(f"{n}={vsets.GetVariantSet(n).GetVariantSelection() or '(none)'}"
-                               for n in others)
-            self.diag.info("HW-I-USD-VARIANTS", f"variant sets keep their selection: {listed}",
-                           str(prim.GetPath()))
-        if not lod_sets:
-            return
-        vset = vsets.GetVariantSet(lod_sets[0])
-        choices = sorted(vset.GetVariantNames(), key=_natural)
-        if len(choices) < 2:
-            return
-        selected = vset.GetVariantSelection()
-        levels = []
-        predicate = Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)
-        with self._session():
-            for choice in choices:
-                vset.SetVariantSelection(choice)
-                self.variant_key = f"{prim.GetPath()}{{{lod_sets[0]}={choice}}}"
-                p = self.stage.GetPrimAtPath(prim.GetPath())
-                kids = [sub for sub in map(self._template, p.GetFilteredChildren(predicate))
-                        if sub is not None]
-                levels.append(SourceNode(name=f"{prim.GetName()} {choice}", mesh=self._geometry(p),
-                                         children=kids, path=f"{prim.GetPath()}{{{choice}}}"))
-            vset.SetVariantSelection(selected)
-            self.variant_key = ""
-        node.mesh, node.children = levels[0].mesh, levels[0].children
-        node.lod_levels = levels[1:]
-        # USD has no switch distances: screen coverages halve per level; the last never culls;
-        # hwtool's export keeps the LOD operator's distances in customData
-        node.lod_coverage = [0.5 ** (i + 1) for i in range(len(levels) - 1)] + [0.0]
-        node.lod_distances = _lod_distances(prim, len(levels))
-        self.diag.info("HW-I-USD-LOD", f"variant set '{lod_sets[0]}' ({', '.join(choices)}) "
-                       "imported as LOD levels, finest first", str(prim.GetPath()))
-
 
 def _prune(roots: list, containers: set[int]) -> list:
     """Drop container nodes left empty (e.g. a Scope that only holds Materials).
@@ -719,10 +450,6 @@ def _prune(roots: list, containers: set[int]) -> list:
         if parent is not None and empty(node):
             parent.children.remove(node)
     return [r for r in roots if not empty(r)]
-
-
-def _natural(name: str):
-    return [int(p) if p.isdigit() else p.lower() for p in re.split(r"(\d+)", name)]
 
 
 class _SessionEdit:
@@ -745,49 +472,6 @@ class _SessionEdit:
             self.reader.stage.GetSessionLayer().Clear()
             self.reader.skel_targets.clear()
         return False
-
-
-def _skeleton_inside(skeleton, prim, scope) -> bool:
-    """Whether the skeleton prim lies inside the PointInstancer prototype rooted at `scope`; a
-    skeleton inside a native instance there is named in that instance's prototype namespace."""
-    if skeleton.GetPath().HasPrefix(scope):
-        return True
-    p = prim
-    while p and p.IsValid() and not p.IsPseudoRoot():
-        if p.IsInstance():
-            return p.GetPath().HasPrefix(scope) and skeleton.GetPath().HasPrefix(p.GetPrototype().GetPath())
-        p = p.GetParent()
-    return False
-
-
-def _lod_distances(prim, levels: int) -> tuple[float, ...]:
-    """The LOD switch distances hwtool's USD export keeps in ``customData["holoweb:lodDistances"]``
-    (spec 7.13: finite, >= 0, decreasing, at least one per level); () when absent or unusable."""
-    value = prim.GetCustomDataByKey("holoweb:lodDistances")
-    if value is None or isinstance(value, (str, bytes, dict)):
-        return ()
-    try:
-        distances = tuple(float(d) for d in value)
-    except (TypeError, ValueError):
-        return ()
-    ok = (len(distances) >= levels and all(math.isfinite(d) and d >= 0 for d in distances)
-          and all(a >= b for a, b in zip(distances, distances[1:])))
-    return distances if ok else ()
-
-
-def _copy_tree(node):
-    """A fresh copy of a SourceNode tree that shares the meshes (for instances)."""
-    import dataclasses
-
-    root = dataclasses.replace(node, children=[])
-    stack = [(node, root)]
-    while stack:
-        src, dst = stack.pop()
-        for child in src.children:
-            copy = dataclasses.replace(child, children=[])
-            dst.children.append(copy)
-            stack.append((child, copy))
-    return root
 
 
 def read(path: Path, options, diag: Diagnostics, guard=None):
