@@ -8,8 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hwtool.diagnostics import Diagnostics, Severity
-from hwtool.importers.scenebuild import (bake_linear, build_scene, conversion_matrix, span_length, split_matrix,
-                                         trs_matrices)
+from hwtool.importers.scenebuild import (bake_linear, build_scene, conversion_matrix, span_length,
+                                         split_linear_parts, split_matrix, trs_matrices)
 from hwtool.importers.scenebuild_source import (SourceCamera, SourceLight, SourceMaterial, SourceMesh,
                                                 SourceNode, SourcePrimitive, SourceScene)
 from hwtool.importers.scenebuild_tracks import Track, dense_times, evaluate, linearize, slerp
@@ -66,6 +66,24 @@ def test_similarity_has_no_residual_and_nonuniform_is_named():
     shear = np.eye(4)
     shear[0, 1] = 0.5
     assert "shear" in split_matrix(shear).residual_kinds()
+
+
+@pytest.mark.parametrize("odd", [None, [1.0, 2.0, 0.5], [-1.0, 2.0, 0.5]])
+def test_stacked_split_matches_one_matrix_at_a_time(odd):
+    """`split_linear_parts` of a stack (read off directly when every part is a similarity, by
+    SVD otherwise, as when one part among similarities is not) gives what `split_matrix` gives
+    for each matrix alone.  The odd scales are distinct, so the polar split is unique."""
+    rng = np.random.default_rng(3)
+    scales = np.full((40, 3), 2.5)
+    if odd is not None:
+        scales[7] = odd
+    mats = trs_matrices(rng.normal(size=(40, 3)), rng.normal(size=(40, 4)), scales)
+    rots, s, residuals = split_linear_parts(mats[:, :3, :3])
+    for k, m in enumerate(mats):
+        one = split_matrix(m)
+        np.testing.assert_allclose(rots[k], one.rotation, atol=1e-12)
+        np.testing.assert_allclose(s[k], one.scale, rtol=1e-12)
+        np.testing.assert_allclose(residuals[k], one.residual, atol=1e-12)
 
 
 def test_bake_mirror_flips_winding_and_transforms_normals():
