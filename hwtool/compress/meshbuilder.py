@@ -116,6 +116,12 @@ GREEDY_MAX_TRIANGLES = 400_000
 GREEDY_MAX_VALENCE = 64
 SEND_COST = 5
 GREEDY_MARGIN = 1.01
+# The greedy walk runs a second time with fans around vertices of at least HUB_FAN triangles
+# exempt from its row ends (`greedy_walk`'s fan_valence), and the cheaper run is kept: CAD
+# meshes have hubs of 10-54 triangles re-sent 1.3-5 times each (about half their re-sends);
+# ADIS16480 0.6327 -> 0.6196 vertex commands per triangle, 1002_tray_bottom keeps the first
+# run (0.6376 with the exemption).  HUB_FAN 8: ADIS16480 0.6260; 12: 0.6196; 16: 0.6337.
+HUB_FAN = 10
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32
 MAX_RUNG_SCAN = 64
@@ -182,9 +188,15 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
     if sends > GREEDY_TRY * T and T <= GREEDY_MAX_TRIANGLES and \
             np.bincount(tris.reshape(-1), minlength=n_vertices).max() <= GREEDY_MAX_VALENCE:
         from .meshbuilder_greedy import greedy_walk
-        gv, gc = greedy_walk(tris, n, _greedy_order(tris, positions, n_vertices), np.int64(13))
+        order = _greedy_order(tris, positions, n_vertices)
+        gv, gc = greedy_walk(tris, n, order, np.int64(13), np.int64(1 << 30))
         g_ref, g_index, g_push = _assign_buffer(gv, n)
         g_sends = int((~g_ref).sum())
+        hv, hc = greedy_walk(tris, n, order, np.int64(13), np.int64(HUB_FAN))
+        h_ref, h_index, h_push = _assign_buffer(hv, n)
+        h_sends = int((~h_ref).sum())
+        if SEND_COST * h_sends + int(h_ref.sum()) < SEND_COST * g_sends + int(g_ref.sum()):
+            gv, gc, g_ref, g_index, g_push, g_sends = hv, hc, h_ref, h_index, h_push, h_sends
         if SEND_COST * g_sends + int(g_ref.sum()) < GREEDY_MARGIN * (SEND_COST * sends + int(is_ref.sum())):
             return gv, gc, g_ref, g_index, g_push
     return vertex, code, is_ref, ref_index, push

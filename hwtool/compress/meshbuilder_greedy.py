@@ -179,8 +179,14 @@ def _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m,
 
 @entry
 @njit(cache=True, nogil=True)
-def greedy_walk(tris, n, order, row_limit):
-    """Pass 1: the generalized strip sequence (vertex, replacement code)."""
+def greedy_walk(tris, n, order, row_limit, fan_valence):
+    """Pass 1: the generalized strip sequence (vertex, replacement code).
+
+    A fan step (code 2, around the window's oldest vertex) around a vertex of at least
+    `fan_valence` triangles is exempt from the rules that end a row (`row_limit` pushes,
+    FRESH_RUN new vertices): the fan's centre stays in the strip window, so finishing
+    the fan spares its re-sends, while another strip would need it from the buffer.
+    """
     T = tris.shape[0]
     off, lst = _incidence(tris, n, np.arange(T))
     adj = _adjacency(tris, off, lst)
@@ -217,9 +223,10 @@ def greedy_walk(tris, n, order, row_limit):
             if t >= 0:
                 take = True
                 needs_push = _vertex_cost(x, sent, pushed_at, npush) != _COST_REF and vleft[x] > 1
-                if needs_push and row_pushes >= row_limit:
+                hub_fan = code == 2 and off[o + 1] - off[o] >= fan_valence
+                if needs_push and row_pushes >= row_limit and not hub_fan:
                     take = False      # the row is as wide as the buffer allows: start the next one
-                if needs_push and row_refs > 0 and fresh_run >= FRESH_RUN:
+                if needs_push and row_refs > 0 and fresh_run >= FRESH_RUN and not hub_fan:
                     take = False      # past the end of the row it runs along: start the next one
         if take:
             visited[t] = True
