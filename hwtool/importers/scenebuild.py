@@ -407,7 +407,8 @@ class _Builder:
             if (mesh.frames[0] if isinstance(mesh, BakedFrames) else mesh).extras:
                 self.dropped_extras += 1
             if isinstance(mesh, BakedFrames):
-                name, nodes = f"{node_name}#frames", [self._baked(node_name, mesh, residual, where)]
+                name = f"{node_name}#frames"
+                nodes = [self._baked(node_name, mesh, residual, where, prototypes, (center, radius))]
             else:
                 name, nodes = mesh.name, self._mesh_nodes(mesh, residual, where)
             if len(uses) == 1:
@@ -549,13 +550,29 @@ class _Builder:
         uv = np.clip(np.where(finite, uv, 0.0), -1.0, 1.0)
         return dataclasses.replace(prim, texcoords=uv)
 
-    def _baked(self, node_name: str, baked: BakedFrames, residual: np.ndarray, where: str):
-        """A TLoop group with one child group per baked frame (spec 7.10)."""
+    def _baked(self, node_name: str, baked: BakedFrames, residual: np.ndarray, where: str,
+               prototypes: list, sphere: tuple):
+        """A TLoop group with one child group per baked frame (spec 7.10).  The TLoop shows
+        its frames for equal times, so a held pose (weights constant for a while) spans
+        several frames: such a run of equal frames draws one Prototype, an Instance in each
+        (spec 9.1), appended to `prototypes`; `sphere` is their (centre, radius)."""
         length = self.clip_length if self.clip_length > 0 else 1.0
         group = hw.group(f"{node_name}#frames", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
-        for i, nodes in enumerate(self._frame_nodes(baked.frames, residual, where)):
-            group.children.append(hw.group(f"{node_name}#frame{i}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0),
-                                           None, nodes))
+        per_frame = self._frame_nodes(baked.frames, residual, where)
+        i = 0
+        while i < len(per_frame):
+            end = i + 1
+            while end < len(per_frame) and _same_geoms(per_frame[end], per_frame[i]):
+                end += 1
+            contents = [per_frame[i]]
+            if end - i > 1:
+                proto = hw.prototype(f"{node_name}#frame{i}", per_frame[i], *sphere)
+                prototypes.append(proto)
+                contents = [[hw.instance(proto.name, proto)] for _ in range(i, end)]
+            for k, nodes in enumerate(contents, start=i):
+                group.children.append(hw.group(f"{node_name}#frame{k}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0),
+                                               None, nodes))
+            i = end
         if len(baked.frames) > 1:
             hw.attach_operator(group, hw.tloop(_op_name(node_name, "tloop"), length, self.options.loop),
                                xform=False, attribute=False)
@@ -697,6 +714,17 @@ def _posed_alike(first: SourceMesh, mesh: SourceMesh) -> bool:
             if x is not y and (x is None or y is None or not np.array_equal(x, y)):
                 return False
     return True
+
+
+def _same_geoms(nodes: list, others: list) -> bool:
+    """Whether two frames' nodes are the same plain Geoms: equal streams, transforms and
+    appearance (what a held frame's encode gives; anything else counts as different)."""
+    return len(nodes) == len(others) and all(
+        a.KIND == b.KIND == "Geom" and a.transform == b.transform
+        and dataclasses.astuple(a.geometry) == dataclasses.astuple(b.geometry)
+        and (a.name, a.color, a.opacity, a.material_index, a.texture_index, a.flags)
+        == (b.name, b.color, b.opacity, b.material_index, b.texture_index, b.flags)
+        for a, b in zip(nodes, others))
 
 
 def _op_name(owner: str, kind: str) -> str:

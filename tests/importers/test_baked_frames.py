@@ -18,6 +18,7 @@ from hwtool.compress.quantize import EncodeError
 from hwtool.diagnostics import Diagnostics
 from hwtool.importers import gltf, scenebuild
 from hwtool.model import Geom
+from hwtool.model.validate import validate
 from hwtool.model.walk import iter_nodes
 from hwtool.options import ConvertOptions
 
@@ -164,6 +165,40 @@ def test_frames_that_are_not_posed_alike_are_encoded_one_by_one():
                                    Diagnostics(echo=False))
     geoms = [g for g in iter_nodes(scene.roots) if g.KIND == "Geom"]
     assert len(geoms) == 3 and geoms[1].geometry.data != geoms[0].geometry.data
+
+
+def test_a_held_pose_is_one_prototype_drawn_by_each_of_its_frames(monkeypatch):
+    """Frames equal to the one before (a held pose) draw one Prototype through an Instance
+    each (spec 9.1): the TLoop still has a frame per time step (spec 7.10), each drawing
+    what the unshared build draws there."""
+    tri = np.array([[0, 1, 2]])
+    meshes = [scenebuild.SourceMesh(name="m", primitives=[scenebuild.SourcePrimitive(
+        positions=k * np.eye(3), triangles=tri)]) for k in (1.0, 2.0, 2.0, 2.0, 3.0)]
+
+    def build():
+        node = scenebuild.SourceNode(name="n", baked=scenebuild.BakedFrames(np.linspace(0, 1, 5), meshes))
+        return scenebuild.build_scene(scenebuild.SourceScene(name="s", roots=[node]), ConvertOptions(),
+                                      Diagnostics(echo=False))
+
+    def drawn(scene):
+        holder = next(n for n in iter_nodes(scene.roots) if n.KIND == "Group" and n.name == "n#frames")
+        frames = holder.children[1:]
+        out = []
+        for frame in frames:
+            (child,) = frame.children
+            geom = child.prototype.children[0] if child.KIND == "Instance" else child
+            out.append((child.KIND, geom.geometry.data, geom.transform))
+        return out
+
+    shared = build()
+    assert validate(shared) == []
+    kinds = [k for k, *_ in drawn(shared)]
+    assert kinds == ["Geom", "Instance", "Instance", "Instance", "Geom"]
+    protos = [n for n in shared.roots[0].children if n.KIND == "Prototype"]
+    assert len(protos) == 1 and len([n for n in iter_nodes(shared.roots) if n.KIND == "Geom"]) == 3
+    monkeypatch.setattr(scenebuild, "_same_geoms", lambda a, b: False)
+    unshared = build()
+    assert [d[1:] for d in drawn(shared)] == [d[1:] for d in drawn(unshared)]
 
 
 def _reference_pose(prim, deform, weights, matrices):
