@@ -121,6 +121,8 @@ GREEDY_MARGIN = 1.01
 # meshes have hubs of 10-54 triangles re-sent 1.3-5 times each (about half their re-sends);
 # ADIS16480 0.6327 -> 0.6196 vertex commands per triangle, 1002_tray_bottom keeps the first
 # run (0.6376 with the exemption).  HUB_FAN 8: ADIS16480 0.6260; 12: 0.6196; 16: 0.6337.
+# (ADIS16480's hubs are re-sent about as often as before: the finished fans change where
+# the rows run, and its valence 5-6 vertices are re-sent less.)
 HUB_FAN = 10
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32

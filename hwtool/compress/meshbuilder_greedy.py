@@ -184,8 +184,9 @@ def greedy_walk(tris, n, order, row_limit, fan_valence):
 
     A fan step (code 2, around the window's oldest vertex) around a vertex of at least
     `fan_valence` triangles is exempt from the rules that end a row (`row_limit` pushes,
-    FRESH_RUN new vertices): the fan's centre stays in the strip window, so finishing
-    the fan spares its re-sends, while another strip would need it from the buffer.
+    FRESH_RUN new vertices): the fan's centre stays in the strip window while the fan is
+    finished, where another strip would need it from the buffer (`meshbuilder.HUB_FAN`:
+    the cheaper of the runs with and without the exemption is kept).
     """
     T = tris.shape[0]
     off, lst = _incidence(tris, n, np.arange(T))
