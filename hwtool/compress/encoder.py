@@ -31,10 +31,11 @@ import numpy as np
 from ..model.geometry import BufferType, CompressedGeometry, DataPresent
 from . import huffman, layout
 from .aot import entry, njit
+from .fields import frame_fields, sent_deltas
 from .meshbuilder import drop_degenerate, sequence_buffer
-from .normals import nearest_normals_into, relative_delta, search_windows
-from .quantize import (EncodeError, bounds_of, check_bits, grid_into, quantize_colors, quantize_positions,
-                       quantize_texcoords, quantum, scale_for)
+from .normals import search_windows
+from .quantize import (EncodeError, check_bits, quantize_colors, quantize_positions, quantize_texcoords,
+                       quantum)
 from .walk_cache import WalkCache
 
 NORMAL_ABS_EXTRA = 6   # sextant + octant bits of an absolute normal
@@ -52,7 +53,6 @@ class EncodedMesh:
     stats: dict = field(default_factory=dict)
 
 
-_scale_for = njit(cache=True, nogil=True)(scale_for)
 
 _WALKS = WalkCache()
 """Walks of recent triangle sets (`walk_cache`): animation frames skip `build_mesh`."""
@@ -166,7 +166,7 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
 
 
 FRAME_CHUNK = 16
-"""Frames per `_frame_fields` call outside the batch kernels (streams of several blocks)."""
+"""Frames per `fields.frame_fields` call outside the batch kernels (streams of several blocks)."""
 FRAME_BATCH = 64
 """Frames per batch (`_encode_batch`): its fields take ~20 MB for 3,000 vertices."""
 
@@ -204,7 +204,7 @@ class _Run:
         }
 
     def buffers(self, part: int, frames: int) -> list:
-        """`_frame_fields`'s output arrays for `frames` frames of batch half `part` (0 or 1),
+        """`fields.frame_fields`'s output arrays for `frames` frames of batch half `part` (0 or 1),
         kept for the next batch: (F, S, 3), (F, S), (F, S', 6), (F, S'), (F, S') int64 with S
         sent vertices, S' = S with normals, else 0."""
         held = self.scratch.get(part)
@@ -260,7 +260,7 @@ _NO_GRIDS = (np.zeros((0, 0, 3), np.int32), np.zeros((0, 3)), np.zeros(0))
 def _encode_batch(run: _Run, batch: list, position_bits: int, normal_bits: int, window, winner,
                   seeds: dict) -> list[EncodedMesh]:
     """The frames of a batch of a `batched` run in a few kernel calls: their fields
-    (`_frame_fields`), tables (`huffman._search_frames`, each frame's search seeded by the
+    (`fields.frame_fields`), tables (`huffman._search_frames`, each frame's search seeded by the
     frame before's, through `seeds`) and layout (`layout._emit_frames`).  The fields and
     the layout of the batch's two halves run at the same time on two threads (the kernels
     release the GIL); the tables, one frame after the other, in frame order.  Which frames
@@ -389,7 +389,7 @@ def _worker():
 
 
 def _chunk_fields(run: _Run, chunk: list, position_bits: int, normal_bits: int, window, winner, part: int = 0):
-    """`_frame_fields` of a chunk of a run's frames into the run's buffers for `part`; a NaN
+    """`fields.frame_fields` of a chunk of a run's frames into the run's buffers for `part`; a NaN
     or infinity is an EncodeError."""
     p = _stacked([frame[1] for frame in chunk])
     n = _stacked([frame[2] for frame in chunk]) if run.with_normals else _NO_NORMALS
@@ -398,7 +398,7 @@ def _chunk_fields(run: _Run, chunk: list, position_bits: int, normal_bits: int, 
         grids = np.stack([frame[4][0] for frame in chunk])
         centers = np.stack([frame[4][1] for frame in chunk])
         scales = np.array([frame[4][2] for frame in chunk])
-    fields = _frame_fields(p, n, grids, centers, scales, run.top.vertex, run.top.sent_at, int(position_bits),
+    fields = frame_fields(p, n, grids, centers, scales, run.top.vertex, run.top.sent_at, int(position_bits),
                            int(normal_bits), window, winner, *run.buffers(part, len(chunk)))
     bad = int(fields[-1])
     if bad >= 0:
@@ -536,7 +536,7 @@ def _attribute_stream(colors, texcoords, color_bits, texcoord_bits, nverts,
         cshift = 15 - min(int(color_bits), 15)
         bits = min(int(color_bits), 15)
     ncomp = qcol.shape[1]
-    ccomp, c_need = _sent_deltas(np.ascontiguousarray(qcol), top.vertex, top.sent_at, cshift)
+    ccomp, c_need = sent_deltas(np.ascontiguousarray(qcol), top.vertex, top.sent_at, cshift)
     tables, tokens = huffman.choose_segment_tables(c_need, top.no_absolute, top.starts, k=ncomp,
                                                    shift=cshift, max_n=16 - cshift)
     return _AttributeStream(present, ncomp == 4 and texcoords is None, texcoords is not None, tables, tokens,
@@ -545,7 +545,7 @@ def _attribute_stream(colors, texcoords, color_bits, texcoord_bits, nverts,
 
 def _finish(run: _Run, k: int, fields, position_bits: int, normal_bits: int, mesh_ms: float,
             seeds: dict) -> EncodedMesh:
-    """Frame `k` of a chunk's `_frame_fields`: its position and normal tables, the stream's
+    """Frame `k` of a chunk's `fields.frame_fields`: its position and normal tables, the stream's
     layout and its stats.  `seeds` holds the frame before's position and normal tables (the
     token searches start from them, `huffman.choose_segment_tables`) and gets this frame's."""
     t_start = time.perf_counter()
@@ -648,123 +648,6 @@ def _block_starts(count: int) -> list[int]:
     before's tables, which needs one block (docs/encoder.md "Tables")."""
     block = max(RETABLE_BLOCK, -(-count // MAX_BLOCKS))
     return list(range(0, count, block))
-
-
-@entry
-@njit(cache=True, nogil=True)
-def _frame_fields(positions, normals, grids, given_centers, given_scales, vertex, sent_at, position_bits,
-                  normal_bits, window, winner, pcomp, p_need, n_fields, need_rel, need_abs):
-    """Per frame f of positions (F, N, 3) and normals (F, N, 3) (or (F, 0, 3): none), in one
-    call: the stream's centre and scale (`quantize.normalization`; or, when `grids` has F
-    rows, the frames' `quantize_positions` already made: grids, given_centers, given_scales),
-    the position deltas along the stream and the bits they need (`sent_deltas_into`) and,
-    with normals, the normal fields and needs (`normal_fields_into`) of the nearest table
-    normals (`normals.nearest_normals_into`; `window`, `winner` from `normals.search_windows`).
-    The deltas, needs and normal fields go into the arrays given (F rows each, S or 0 columns:
-    reused from batch to batch, since fresh ones cost a page fault per 4 KB, twice that on
-    two threads).  The last item returned is -1, or 2 f (+ 1 for its normals) of the first
-    frame with a NaN or infinity (the others are then partly unset)."""
-    F, N = positions.shape[0], positions.shape[1]
-    with_normals = normals.shape[1] == N and normals.shape[0] == F
-    centers = np.zeros((F, 3))
-    scales = np.ones(F)
-    qpos = np.zeros((N, 3), np.int32)
-    codes = np.empty((N if with_normals else 0, 4), np.int64)
-    low = -((1 << (position_bits - 1)) - 1) if position_bits > 1 else -1
-    high = (1 << (position_bits - 1)) - 1 if position_bits > 1 else 0
-    bad = -1
-    for f in range(F):
-        p = positions[f]
-        if not _finite(p):
-            bad = 2 * f
-            break
-        if with_normals and not _finite(normals[f]):
-            bad = 2 * f + 1
-            break
-        q = qpos
-        if grids.shape[0] == F:
-            q = grids[f]
-            centers[f] = given_centers[f]
-            scales[f] = given_scales[f]
-        elif N:
-            lo, hi = bounds_of(p)
-            half = 0.0
-            for c in range(3):
-                centers[f, c] = (lo[c] + hi[c]) / 2.0
-                half = max(half, hi[c] - lo[c]) if c else hi[c] - lo[c]
-            scales[f] = _scale_for(half / 2.0, position_bits)
-            grid_into(p, centers[f], scales[f], position_bits, low, high, qpos)
-        sent_deltas_into(q, vertex, sent_at, 16 - position_bits, pcomp[f], p_need[f])
-        if with_normals:
-            nearest_normals_into(normals[f], window, winner, normal_bits, codes)
-            normal_fields_into(codes, vertex, sent_at, 6 - normal_bits, n_fields[f], need_rel[f], need_abs[f])
-    return centers, scales, pcomp, p_need, n_fields, need_rel, need_abs, bad
-
-
-@njit(cache=True, nogil=True)
-def _finite(a):
-    """Whether every element of the (N, 3) array is finite (x - x is NaN for NaN and infinity)."""
-    for i in range(a.shape[0]):
-        for c in range(a.shape[1]):
-            if a[i, c] - a[i, c] != 0.0:
-                return False
-    return True
-
-
-@entry
-@njit(cache=True, nogil=True)
-def _sent_deltas(values, vertex, sent_at, shift):
-    """`sent_deltas_into` new arrays."""
-    comp = np.empty((sent_at.shape[0], values.shape[1]), np.int64)
-    need = np.empty(sent_at.shape[0], np.int64)
-    sent_deltas_into(values, vertex, sent_at, shift, comp, need)
-    return comp, need
-
-
-@njit(cache=True, nogil=True)
-def sent_deltas_into(values, vertex, sent_at, shift, comp, need):
-    """Per sent vertex: its values (N, k) s.15 minus the previous output vertex's (zero
-    before the first), 16-bit wrap, >> shift, into `comp`; and the signed bits that needs
-    (>= 1) into `need`."""
-    k = values.shape[1]
-    for j in range(sent_at.shape[0]):
-        i = sent_at[j]
-        v = vertex[i]
-        p = vertex[i - 1] if i > 0 else -1
-        magnitude = 0          # OR of x (or ~x when negative): its bits decide the count
-        nonzero = False
-        for c in range(k):
-            base = values[p, c] if p >= 0 else 0
-            x = (((values[v, c] - base + 32768) & 0xFFFF) - 32768) >> shift
-            comp[j, c] = x
-            magnitude |= ~x if x < 0 else x
-            nonzero |= x != 0
-        need[j] = huffman.unsigned_bit_count(magnitude) + 1 if nonzero else 1
-
-
-@njit(cache=True, nogil=True)
-def normal_fields_into(codes, vertex, sent_at, shift, fields, need_rel, need_abs):
-    """Per sent vertex: (sextant, octant, u, v, du, dv) >> shift relative to the previous
-    output vertex (the zero state before the first), the bits a relative token needs
-    (-1 when no wrap rule reaches it) and an absolute one needs; the writer takes (u, v)
-    or (du, dv) by the token (section 8)."""
-    for j in range(sent_at.shape[0]):
-        i = sent_at[j]
-        x = vertex[i]
-        p = vertex[i - 1] if i > 0 else -1
-        s, o, u, v = codes[x, 0], codes[x, 1], codes[x, 2], codes[x, 3]
-        if p >= 0:
-            ok, du, dv = relative_delta(codes[p, 0], codes[p, 1], codes[p, 2], codes[p, 3], s, o, u, v)
-        else:
-            ok, du, dv = relative_delta(0, 0, 0, 0, s, o, u, v)
-        fields[j, 0] = s
-        fields[j, 1] = o
-        fields[j, 2] = u >> shift
-        fields[j, 3] = v >> shift
-        fields[j, 4] = du >> shift
-        fields[j, 5] = dv >> shift
-        need_rel[j] = huffman.signed_bit_count2(du >> shift, dv >> shift) if ok else -1
-        need_abs[j] = huffman.unsigned_bit_count((u >> shift) | (v >> shift))
 
 
 @entry

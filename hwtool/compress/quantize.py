@@ -42,7 +42,7 @@ def normalization(positions: np.ndarray, bits: int) -> tuple[np.ndarray, float]:
 
 def scale_for(half: float, bits: int) -> float:
     """The stream scale for a bounding box of half-side `half` (`normalization`); written for
-    numba too (`encoder._frame_fields` compiles this very function)."""
+    numba too (`fields.frame_fields` compiles this very function)."""
     steps = (1 << (bits - 1)) - 1
     if half <= 0.0 or steps == 0:
         return max(half, 1.0) if steps else max(2 * half, 1.0)
