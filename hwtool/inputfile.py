@@ -21,3 +21,16 @@ def read_input_bytes(path: str | Path) -> bytes:
     except OSError as exc:
         raise HwIOError(f"cannot read: {exc.strerror or exc}", code="HW-E-IO-READ",
                         file=str(path)) from None
+
+
+def is_pipe_or_device(path: str | Path) -> bool:
+    """Whether `path` (followed through symlinks) is a pipe, a device or a socket: what a file a
+    reader is pointed at must not be, since reading a pipe nobody writes waits for ever and
+    /dev/zero never ends.  A missing or unreadable path is not (its reader reports it)."""
+    import stat
+
+    try:
+        mode = Path(path).stat().st_mode
+    except (OSError, ValueError):   # ValueError: a NUL byte in the name
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))

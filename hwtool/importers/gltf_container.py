@@ -229,6 +229,9 @@ def resolve_uri(asset: Asset, uri, options: ConvertOptions, where: str) -> bytes
     if not options.allow_external and not target.is_relative_to(asset.folder):
         raise FormatError(f"'{uri}' lies outside the input's folder (use --allow-external)",
                           code="HW-E-GLTF-URI-EXTERNAL", where=where)
+    if target.exists() and not target.is_file():  # reading a pipe waits for ever, /dev/zero never ends
+        raise FormatError(f"referenced file '{uri}' is not a regular file (a pipe, a device or a folder)",
+                          code="HW-E-GLTF-URI-MISSING", where=where)
     try:
         return target.read_bytes()
     except FileNotFoundError:

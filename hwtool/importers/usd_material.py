@@ -25,6 +25,7 @@ import numpy as np
 from pxr import Ar, UsdGeom, UsdShade
 
 from ..diagnostics import Diagnostics
+from ..inputfile import is_pipe_or_device
 from .scenebuild_source import SourceMaterial, SourceTexture
 from .usd_stage import attr_value, float_rows
 
@@ -157,6 +158,10 @@ class MaterialTable:
         if not self.options.allow_external and not Path(package).resolve().is_relative_to(self.root):
             self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
                            f"'{asset.path}' is outside the input's folder (use --allow-external)")
+            return None, fallback
+        if is_pipe_or_device(package):   # Ar would wait for a writer for ever
+            self.diag.warn("HW-W-USD-TEXTURE", f"material '{material_name}': texture "
+                           f"'{asset.path}' is not a regular file (a pipe or a device)")
             return None, fallback
         handle = Ar.GetResolver().OpenAsset(Ar.ResolvedPath(resolved))
         data = handle.GetBuffer() if handle else None

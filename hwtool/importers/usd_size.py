@@ -9,6 +9,10 @@ references, payloads, inherits and specializes bring, each target counted once a
 remembered. An instanceable prim's arcs are composed once, as one prototype, so a target is
 counted once however many instanceable prims use it. Cycles count once (usd-core reports
 them). Layers that do not open count nothing: `Stage.Open` reports them.
+
+Every layer path is looked at before anything opens it: one naming a pipe or a device (also
+through a symlink) is refused, as the input itself is (`formats.input_format`): usd-core would
+open and read it, and opening a pipe nobody writes waits for ever.
 """
 
 from __future__ import annotations
@@ -16,7 +20,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ..errors import LimitError
+from ..errors import FormatError, LimitError
+from ..inputfile import is_pipe_or_device
 
 
 def check_composed_size(path: Path, limits) -> list:
@@ -83,7 +88,9 @@ class _Bound:
     def asset(self, layer, asset_path: str):
         from pxr import Sdf
 
-        opened = _open(lambda: Sdf.Layer.FindOrOpen(Sdf.ComputeAssetPathRelativeToLayer(layer, asset_path)))
+        resolved = Sdf.ComputeAssetPathRelativeToLayer(layer, asset_path)
+        _refuse_special_file(resolved, asset_path, layer)
+        opened = _open(lambda: Sdf.Layer.FindOrOpen(resolved))
         if opened is not None:
             self.opened.append(opened)
         return opened
@@ -142,6 +149,15 @@ class _Bound:
                 yield target_layer, target
         for path in (*_items(spec.inheritPathList), *_items(spec.specializesList)):
             yield layer, path
+
+
+def _refuse_special_file(resolved: str, asset_path: str, layer) -> None:
+    """HW-E-USD-LAYER when a layer path names a pipe, a device or a socket (a missing file, a
+    folder or a regular file is left to usd-core, which reports what it cannot open)."""
+    if is_pipe_or_device(resolved.split("[", 1)[0]):   # "a.usdz[inner.usdc]" lives in a.usdz
+        where = Path(layer.realPath.split("[", 1)[0]).name if layer.realPath else layer.identifier
+        raise FormatError(f"USD layer '{asset_path}' is not a regular file (a pipe or a device)",
+                          code="HW-E-USD-LAYER", where=where)
 
 
 def _items(list_op) -> list:
