@@ -23,9 +23,8 @@ import numpy as np
 from pxr import UsdGeom, UsdLux
 
 from ..diagnostics import Diagnostics
-from ..errors import FormatError
 from .scenebuild_source import SourceCamera, SourceLight
-from .usd_stage import attr_value
+from .usd_stage import attr_floats, attr_value
 
 
 def light(prim, time, diag: Diagnostics) -> SourceLight:
@@ -33,7 +32,7 @@ def light(prim, time, diag: Diagnostics) -> SourceLight:
     api = UsdLux.LightAPI(prim)
 
     def get(attr, default, width=1):
-        return _floats(attr, time, default, width)
+        return attr_floats(attr, time, default, width)
 
     _warn_animated(prim, [api.GetColorAttr(), api.GetIntensityAttr(), api.GetExposureAttr()], "light", diag)
     color = np.array(get(api.GetColorAttr(), (1.0, 1.0, 1.0), 3), dtype=np.float64)
@@ -82,10 +81,10 @@ def camera(prim, time, diag: Diagnostics) -> SourceCamera:
     _warn_animated(prim, [cam.GetFocalLengthAttr(), cam.GetHorizontalApertureAttr(),
                           cam.GetVerticalApertureAttr(), cam.GetClippingRangeAttr()], "camera", diag)
 
-    focal = _floats(cam.GetFocalLengthAttr(), time, 50.0)
-    h_ap = _floats(cam.GetHorizontalApertureAttr(), time, 20.955)
-    v_ap = _floats(cam.GetVerticalApertureAttr(), time, 15.2908)
-    near, far = _floats(cam.GetClippingRangeAttr(), time, (1.0, 1000000.0), 2)
+    focal = attr_floats(cam.GetFocalLengthAttr(), time, 50.0)
+    h_ap = attr_floats(cam.GetHorizontalApertureAttr(), time, 20.955)
+    v_ap = attr_floats(cam.GetVerticalApertureAttr(), time, 15.2908)
+    near, far = attr_floats(cam.GetClippingRangeAttr(), time, (1.0, 1000000.0), 2)
     out = SourceCamera(name=prim.GetName(), znear=near, zfar=far,
                        aspect=h_ap / v_ap if v_ap > 0 else None)
     if attr_value(cam.GetProjectionAttr(), time) == UsdGeom.Tokens.orthographic:
@@ -94,23 +93,6 @@ def camera(prim, time, diag: Diagnostics) -> SourceCamera:
     else:
         out.yfov = 2.0 * math.atan(v_ap / (2.0 * focal)) if focal > 0 else 0.8
     return out
-
-
-def _floats(attr, time, default, width: int = 1):
-    """An attribute's value as a float (`width` 1) or a tuple of `width` floats; `default` when
-    it has none. A corrupt crate can give a schema's float a value of another type (a Vec3f
-    where focalLength is expected): HW-E-USD-TYPE at the attribute, not a ValueError later."""
-    value = attr_value(attr, time) if attr else None
-    if value is None:
-        return default
-    try:
-        arr = np.asarray(value, dtype=np.float64).reshape(-1)
-    except (TypeError, ValueError):
-        arr = None
-    if arr is None or arr.size != width:
-        raise FormatError(f"a {type(value).__name__} value where {attr.GetTypeName()} is expected",
-                          code="HW-E-USD-TYPE", where=str(attr.GetPath()))
-    return float(arr[0]) if width == 1 else tuple(float(x) for x in arr)
 
 
 def _warn_animated(prim, attrs, what: str, diag: Diagnostics) -> None:

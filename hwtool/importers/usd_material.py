@@ -27,7 +27,7 @@ from pxr import Ar, UsdGeom, UsdShade
 from ..diagnostics import Diagnostics
 from ..inputfile import is_pipe_or_device
 from .scenebuild_source import SourceMaterial, SourceTexture
-from .usd_stage import attr_value, float_rows
+from .usd_stage import attr_floats, attr_value, float_rows
 
 
 class MaterialTable:
@@ -98,14 +98,12 @@ class MaterialTable:
             return SourceMaterial(name=name, base_color=(*color, opacity), metallic=0.0,
                                   roughness=1.0, alpha_mode="BLEND" if opacity < 1 else "OPAQUE")
 
-        def value(input_name, default):
+        def value(input_name, default, width=1):
+            """A float or `width` floats; a corrupt value of another type is HW-E-USD-TYPE."""
             inp = shader.GetInput(input_name)
-            if not inp:
-                return default
-            v = attr_value(inp.GetAttr(), self.time)
-            return default if v is None else v
+            return attr_floats(inp.GetAttr(), self.time, default, width) if inp else default
 
-        diffuse = tuple(float(c) for c in value("diffuseColor", (0.18, 0.18, 0.18)))
+        diffuse = value("diffuseColor", (0.18, 0.18, 0.18), 3)
         texture = None
         inp = shader.GetInput("diffuseColor")
         if inp and inp.HasConnectedSource():
@@ -114,13 +112,13 @@ class MaterialTable:
                 diffuse = (1.0, 1.0, 1.0)
             elif fallback is not None:
                 diffuse = fallback
-        opacity = float(value("opacity", 1.0))
-        threshold = float(value("opacityThreshold", 0.0))
+        opacity = value("opacity", 1.0)
+        threshold = value("opacityThreshold", 0.0)
         mode = "MASK" if threshold > 0 else "BLEND" if opacity < 1.0 else "OPAQUE"
-        emissive = tuple(float(c) for c in value("emissiveColor", (0.0, 0.0, 0.0)))
-        specular_workflow = int(value("useSpecularWorkflow", 0)) == 1
-        metallic = 0.0 if specular_workflow else float(value("metallic", 0.0))
-        roughness = float(value("roughness", 0.5))
+        emissive = value("emissiveColor", (0.0, 0.0, 0.0), 3)
+        specular_workflow = value("useSpecularWorkflow", 0) == 1
+        metallic = 0.0 if specular_workflow else value("metallic", 0.0)
+        roughness = value("roughness", 0.5)
         return SourceMaterial(name=name, base_color=(*diffuse, opacity), emissive=emissive,
                               metallic=float(np.clip(metallic, 0, 1)),
                               roughness=float(np.clip(roughness, 0, 1)), alpha_mode=mode,
@@ -138,9 +136,9 @@ class MaterialTable:
             return None, None
         fallback = None
         fb = tex.GetInput("fallback")
-        fb_value = attr_value(fb.GetAttr()) if fb else None
-        if fb_value is not None:
-            fallback = tuple(float(c) for c in list(fb_value)[:3])
+        fb_value = float_rows(attr_value(fb.GetAttr())) if fb else None
+        if fb_value is not None and fb_value.ndim == 1 and fb_value.size >= 3:   # else corrupt: absent
+            fallback = tuple(float(c) for c in fb_value[:3])
         file_input = tex.GetInput("file")
         asset = attr_value(file_input.GetAttr(), self.time) if file_input else None
         if asset is None or not asset.path:

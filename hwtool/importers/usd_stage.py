@@ -77,6 +77,26 @@ def attr_value(attr, time=None):
     return value
 
 
+def attr_floats(attr, time, default, width: int = 1):
+    """An attribute's value as a float (`width` 1) or a tuple of `width` floats; `default` when
+    it has none. A corrupt crate can give a schema's float a value of another type (a Vec3f
+    where focalLength or a material's opacity is expected): HW-E-USD-TYPE at the attribute, not
+    a ValueError later."""
+    import numpy as np
+
+    value = attr_value(attr, time) if attr else None
+    if value is None:
+        return default
+    try:
+        arr = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.size != width:
+        raise FormatError(f"a {type(value).__name__} value where {attr.GetTypeName()} is expected",
+                          code="HW-E-USD-TYPE", where=str(attr.GetPath()))
+    return float(arr[0]) if width == 1 else tuple(float(x) for x in arr)
+
+
 def float_rows(value, width: int | None = None) -> np.ndarray | None:
     """A float array of rows of `width`, or None (no value, or a value of the wrong type, such
     as the `Sdf.UnregisteredValue` a corrupt type name reads back as)."""
