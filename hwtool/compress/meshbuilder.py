@@ -67,6 +67,10 @@ compression for real-time rendering", meshification):
    walk of the mirror image (`mirror_walk`, the helix turning the other way) is
    run too and kept when clearly cheaper (fandisk 0.5632 -> 0.5621 vertex
    commands per triangle, 34.69 -> 34.52 bits; rocker-arm 0.6034 -> 0.5988).
+9. Repair (`meshbuilder_repair`): on such meshes of at most REPAIR_MAX_TRIANGLES,
+   the triangles of a re-sent vertex are moved, as a strip of references, to where
+   their corners are all buffered, when that sends fewer vertices (1002_tray_bottom
+   0.6241 -> 0.6215, pirate 0.6283 -> 0.6265).
 
 Every per-vertex search advances a pointer or is bounded (MAX_FAN_SEARCH,
 MAX_RUNG_SCAN), a row runs at most seven times, and edge adjacency is linear for
@@ -124,6 +128,11 @@ GREEDY_MARGIN = 1.01
 # (ADIS16480's hubs are re-sent about as often as before: the finished fans change where
 # the rows run, and its valence 5-6 vertices are re-sent less.)
 HUB_FAN = 10
+# The repair pass (`meshbuilder_repair`: the triangles of a re-sent vertex moved to where
+# their corners are buffered) runs on meshes of at most REPAIR_MAX_TRIANGLES triangles
+# that send more than MIRROR_TRY vertices per triangle (it recounts the whole sequence for
+# each move it tries).
+REPAIR_MAX_TRIANGLES = 50_000
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32
 MAX_RUNG_SCAN = 64
@@ -200,7 +209,10 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         if SEND_COST * h_sends + int(h_ref.sum()) < SEND_COST * g_sends + int(g_ref.sum()):
             gv, gc, g_ref, g_index, g_push, g_sends = hv, hc, h_ref, h_index, h_push, h_sends
         if SEND_COST * g_sends + int(g_ref.sum()) < GREEDY_MARGIN * (SEND_COST * sends + int(is_ref.sum())):
-            return gv, gc, g_ref, g_index, g_push
+            vertex, code, is_ref, ref_index, push, sends = gv, gc, g_ref, g_index, g_push, g_sends
+    if sends > MIRROR_TRY * T and T <= REPAIR_MAX_TRIANGLES:
+        from .meshbuilder_repair import repair
+        vertex, code, is_ref, ref_index, push = repair(vertex, code, n_vertices, is_ref, ref_index, push)
     return vertex, code, is_ref, ref_index, push
 
 
