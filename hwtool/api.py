@@ -15,6 +15,9 @@ from .model.scene import Scene
 from .options import ConvertOptions
 
 
+COMPRESSED_INPUTS = ("hwb", "hwt", "cg")  # formats whose geometry arrives as compressed streams
+
+
 def read_scene(path: str | Path, options: ConvertOptions | None = None,
                diag: Diagnostics | None = None) -> Scene:
     """Read any supported input into a Scene (format from magic bytes, then extension)."""
@@ -54,11 +57,15 @@ def convert(source: str | Path, target: str | Path, options: ConvertOptions | No
     diag = diag if diag is not None else Diagnostics()
     formats.output_format(Path(target), format_name)  # fail on a bad target before reading
     scene = read_scene(source, options, diag)
+    extra = {}
+    if options.given_bits and formats.input_format(Path(source)).name in COMPRESSED_INPUTS:
+        from .optimize.requantize import requantize
+        extra["requantized"] = requantize(scene, options, diag)
     lod_stats = None
     if options.lod or options.lod_error:
         from .optimize.lod import build_lods
         lod_stats = build_lods(scene, options, diag)
     stats = write_scene(scene, target, options, diag, format_name)
     if lod_stats is not None:
-        stats = {**stats, "lod": lod_stats}
-    return stats
+        extra["lod"] = lod_stats
+    return {**stats, **extra}

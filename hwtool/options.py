@@ -28,6 +28,10 @@ class ConvertOptions:
     position_bits: int = 16
     normal_bits: int = 6
     color_bits: int = 8
+    # the quantization options the user stated (names of the fields above): an input that is
+    # already compressed (.hwb, .hwt, .cg) is re-encoded where these are coarser than its
+    # streams (hwtool.optimize.requantize); the defaults never re-quantize it
+    given_bits: frozenset[str] = frozenset()
     # references outside the input's folder (textures, .mtl, USD layers, links)
     allow_external: bool = False
     # animation import

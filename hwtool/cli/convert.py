@@ -21,6 +21,13 @@ def _fractions(ctx, param, value):
     return levels
 
 
+def _given(names) -> frozenset[str]:
+    """Which of the options `names` the user stated (command line or environment)."""
+    ctx = click.get_current_context()
+    return frozenset(n for n in names if ctx.get_parameter_source(n) not in (
+        click.core.ParameterSource.DEFAULT, click.core.ParameterSource.DEFAULT_MAP, None))
+
+
 @click.command(context_settings={"help_option_names": ["-h", "--help"]})
 @click.argument("source", type=click.Path(path_type=Path, dir_okay=False))
 @click.option("-o", "--output", "target", required=True, type=click.Path(path_type=Path, dir_okay=False),
@@ -72,7 +79,7 @@ def command(source, target, format_name, position_bits, normal_bits, color_bits,
                              color_bits=color_bits, allow_external=allow_external,
                              animation=animation, loop=loop, bake_fps=bake_fps, bake=bake,
                              lod=lod, lod_error=lod_error, obj_meters_per_unit=obj_meters_per_unit,
-                             limits=limits)
+                             limits=limits, given_bits=_given(("position_bits", "normal_bits", "color_bits")))
     diag = Diagnostics()
     report = Report("convert")
     report.input, report.output = str(source), str(target)

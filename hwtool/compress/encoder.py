@@ -66,7 +66,8 @@ def forget_walks() -> None:
 
 def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
                 lines=None, points=None, position_bits: int = 16, normal_bits: int = 6,
-                color_bits: int = 8, texcoord_bits: int = 12, walk_positions=None) -> EncodedMesh:
+                color_bits: int = 8, texcoord_bits: int = 12, walk_positions=None,
+                center_scale: tuple | None = None) -> EncodedMesh:
     """Compress one buffer of triangles, lines or points (exactly one of them).
 
     Attributes are per vertex (split vertices at hard edges before calling).
@@ -74,17 +75,20 @@ def encode_mesh(positions, triangles=None, *, normals=None, colors=None, texcoor
     reports sizes, command counts and the quantization actually used.
     `walk_positions` (N, 3), default `positions`, are what the mesh builder
     orders its start triangles by: frames of one animation given the same (the
-    rest pose, say) share one generalized mesh, built once (`walk_cache`).
+    rest pose, say) share one generalized mesh, built once (`walk_cache`).  `center_scale`,
+    default the bounding box's, is the stream's normalization (`quantize_positions`).
     """
     return encode_frames([positions], triangles, normals=None if normals is None else [normals],
                          colors=colors, texcoords=texcoords, lines=lines, points=points,
                          position_bits=position_bits, normal_bits=normal_bits, color_bits=color_bits,
-                         texcoord_bits=texcoord_bits, walk_positions=walk_positions)[0]
+                         texcoord_bits=texcoord_bits, walk_positions=walk_positions,
+                         center_scale=center_scale)[0]
 
 
 def encode_frames(positions, triangles=None, *, normals=None, colors=None, texcoords=None,
                   lines=None, points=None, position_bits: int = 16, normal_bits: int = 6,
-                  color_bits: int = 8, texcoord_bits: int = 12, walk_positions=None) -> list[EncodedMesh]:
+                  color_bits: int = 8, texcoord_bits: int = 12, walk_positions=None,
+                  center_scale: tuple | None = None) -> list[EncodedMesh]:
     """`encode_mesh` of each frame of an animation: frame f has positions ``positions[f]``
     and normals ``normals[f]`` (a sequence of (N, 3) arrays, or None); the primitives,
     colors or texture coordinates and bit counts are the same for all.
@@ -101,6 +105,7 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
     start from the frame before's tables (a local search, `huffman.choose_segment_tables`),
     so its tables may differ from what a lone encode would choose, never what it decodes
     to (docs/encoder.md: 4x fewer search steps, 0.1 % smaller on 24_animation_pointer).
+    `center_scale`, when given, normalizes every frame (`encode_mesh`).
     """
     if normals is not None and len(normals) != len(positions):
         raise EncodeError(f"{len(normals)} normal arrays for {len(positions)} frames",
@@ -119,7 +124,7 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
             continue
         p = _frame_positions(positions[f])
         n = None if normals is None or normals[f] is None else _frame_normals(normals[f], p.shape[0])
-        quantized = None
+        quantized = None if center_scale is None else quantize_positions(p, position_bits, center_scale)
         run = runs[-1] if runs else None
         if shared is not None and shared.top.n_vertices == p.shape[0]:
             top, attrs, build_ms = shared.top, shared.attrs, 0.0
@@ -127,7 +132,8 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
             t_start = time.perf_counter()
             walk_q = None
             if triangles is not None:
-                walk_q = quantize_positions(p if walk_positions is None else walk_positions, position_bits)
+                walk_q = quantized if walk_positions is None and quantized is not None else \
+                    quantize_positions(p if walk_positions is None else walk_positions, position_bits)
                 if walk_positions is None:
                     quantized = walk_q        # the frame's own grid orders its walk: not made twice
                 walk_q = walk_q[0]

@@ -55,8 +55,10 @@ def grid_limits(bits: int) -> tuple[int, int]:
     return (-top, top) if bits > 1 else (-1, 0)
 
 
-def quantize_positions(positions, bits: int = 16):
-    """(stream int32 (N,3) in s.15 with the low 16-bits bits zero, centre, scale)."""
+def quantize_positions(positions, bits: int = 16, center_scale: tuple | None = None):
+    """(stream int32 (N,3) in s.15 with the low 16-bits bits zero, centre, scale); the centre
+    and scale given in `center_scale` instead of the bounding box's (a stream re-quantized in
+    its own coordinates), with what falls outside the cube clamped to it."""
     bits = check_bits(bits, 1, 16, "position bits")
     p = np.asarray(positions, dtype=np.float64)
     if p.ndim != 2 or p.shape[1] != 3:
@@ -66,7 +68,10 @@ def quantize_positions(positions, bits: int = 16):
     if p.shape[0] == 0:
         return np.zeros((0, 3), np.int32), np.zeros(3), 1.0
     p = np.ascontiguousarray(p)
-    center, scale = normalization(p, bits)
+    if center_scale is None:
+        center, scale = normalization(p, bits)
+    else:
+        center, scale = np.asarray(center_scale[0], dtype=np.float64), float(center_scale[1])
     low, high = grid_limits(bits)
     grid = _grid(p, center, float(scale), np.int64(bits), np.int64(low), np.int64(high))
     return grid, center, float(scale)

@@ -102,6 +102,10 @@ def read_primitive(asset, mesh_index: int, prim_index: int, uv_transforms: list,
     draco = (prim.get("extensions") or {}).get("KHR_draco_mesh_compression")
     if draco is not None:
         data, indices = _draco(asset, draco, where)
+        if "draco" not in reported:   # glTF-Transform's guard: decoding a lossy codec, then coding again
+            reported.add("draco")
+            diag.warn("HW-W-REQUANTIZE", "geometry decoded from KHR_draco_mesh_compression (already "
+                      "quantized) is quantized again for HoloWeb's streams; the losses add up", where)
     else:
         if "POSITION" not in attrs:
             raise FormatError("primitive has no POSITION", code="HW-E-GLTF-SCHEMA", where=where)

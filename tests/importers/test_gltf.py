@@ -208,8 +208,9 @@ def test_draco_primitive(tmp_path):
                           "min": [-1, -1, -1], "max": [1, 1, 1]},
                          {"componentType": 5125, "count": sphere.faces.size, "type": "SCALAR"}],
            "bufferViews": [{"buffer": 0, "byteLength": len(data)}], "buffers": [{"byteLength": len(blob)}]}
-    scene, _ = read(_write(tmp_path, doc, blob))
+    scene, diag = read(_write(tmp_path, doc, blob))
     assert rendered_triangles(scene) == len(sphere.faces)
+    assert [i.code for i in diag.warnings] == ["HW-W-REQUANTIZE"]   # a lossy source coded again, said once
 
 
 def test_gpu_instancing_and_msft_lod(tmp_path):
