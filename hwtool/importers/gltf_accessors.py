@@ -51,6 +51,7 @@ def read_accessor(asset, index, *, normalize: bool = True, where: str = "") -> n
     if acc.get("bufferView") is not None:
         out = _view(asset, acc["bufferView"], acc.get("byteOffset", 0), count, dtype, width, here)
     else:
+        _check_unbacked(asset, count, here)
         out = np.zeros((count, width), dtype=dtype)
     if acc.get("sparse") is not None:
         out = _sparse(asset, acc["sparse"], out, dtype, width, here)
@@ -64,6 +65,21 @@ def read_accessor(asset, index, *, normalize: bool = True, where: str = "") -> n
     if acc.get("normalized") and normalize:
         return normalized_to_float(out)
     return out.astype(np.int64)
+
+
+UNBACKED_FLOOR = 1 << 16   # elements an accessor without a bufferView may always declare
+
+
+def _check_unbacked(asset, count: int, where: str) -> None:
+    """An accessor without a bufferView is zeros (plus its sparse values, glTF 2.0 section 3.6.2.3)
+    that no byte of the file backs: a 300-byte file declaring 50,000,000 zero positions took
+    2.7 GB.  Such accessors (morph targets over a real mesh, in practice) may declare at most one
+    element per byte of the asset's buffers, or UNBACKED_FLOOR."""
+    backed = sum(len(b) for b in asset.buffers)
+    if count > max(UNBACKED_FLOOR, backed):
+        raise FormatError(f"accessor of {count} elements without a bufferView (zeros) exceeds what the "
+                          f"asset's {backed} buffer bytes can back (one element a byte, at least "
+                          f"{UNBACKED_FLOOR})", code="HW-E-GLTF-ACCESSOR-LENGTH", where=where)
 
 
 def normalized_to_float(values: np.ndarray) -> np.ndarray:
