@@ -13,11 +13,11 @@ bits chosen again) sends fewer vertices and the 51 / 9 bit estimate drops too.
 
 Measured (16-bit bits per triangle, vertex commands per triangle): 1002_tray_bottom
 40.72 -> 40.61, 0.6241 -> 0.6215; ADIS16480 39.60 -> 39.56, 0.6196 -> 0.6179; pirate
-40.78 -> 40.71, 0.6283 -> 0.6265; rocker-arm 36.83 -> 36.82, 0.5988 -> 0.5986; fandisk
+40.78 -> 40.71, 0.6283 -> 0.6265; rocker-arm 36.83 -> 36.82, 0.5988 -> 0.5985; fandisk
 none kept (a re-sent vertex's push there feeds the next row's references, which
 cannot move).  `meshbuilder.build_mesh` runs it on meshes of at most
 `REPAIR_MAX_TRIANGLES` triangles that send more than MIRROR_TRY vertices per triangle;
-it costs 1-70 ms there (REPAIR_WORK bounds it).
+it costs 7-46 ms there (REPAIR_WORK bounds it).
 """
 
 from __future__ import annotations
@@ -25,13 +25,16 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
+from .meshbuilder import BUFFER_SIZE, REF_BITS, SEND_BITS, _assign_buffer
 
 # The latest buffered intervals of a vertex looked at (a vertex has one per push).
 MAX_INTERVALS = 4
 # Restart a full scan of candidates this many outputs before the last change.
 RESCAN_BACK = 200
-# Moves tried times the sequence's length, at most (each move is recounted in full).
+# Moves tried times the sequence's length, at most (each move is recounted in full), in
+# all and in the last phase (`repair`).
 REPAIR_WORK = 2_000_000
+LAST_PHASE_WORK = 1_000_000
 
 
 @njit(cache=True, nogil=True)
@@ -148,13 +151,10 @@ def _fit(vs, nv, off, lo, hi, restarts, before, after_from, L):
 
 
 @njit(cache=True, nogil=True)
-def _plan(vertex, code, win, ccw, start, j, off, lo, hi, restarts, feeds, feeding):
+def _plan(vertex, code, win, ccw, start, j, off, lo, hi, restarts):
     """For the re-send at output j: (first and last output of the run of triangles using
-    it, the strip's end, where the run goes), or a0 = -1 when it cannot move (also when
-    its push feeds a later reference, `feeds`: without it that one is re-sent instead)."""
+    it, the strip's end, where the run goes), or a0 = -1 when it cannot move."""
     L = vertex.shape[0]
-    if feeds[j] != feeding:
-        return -1, -1, -1, -1
     s0 = start[j]
     k = np.searchsorted(restarts, j, side="right")
     s1 = restarts[k] if k < restarts.shape[0] else L
@@ -231,8 +231,11 @@ def _splice(vertex, code, win, ccw, start, j, a0, a1, s1, p):
 
 @entry
 @njit(cache=True, nogil=True)
-def repair_candidates(vertex, code, is_ref, push, n, first, feeding):
-    """Every re-send at or after output `first` that can move: rows of (j, a0, a1, s1, p)."""
+def repair_candidates(vertex, code, is_ref, push, n, first, phase):
+    """The re-sends at or after output `first` of `phase` that can move: rows of (j, a0, a1,
+    s1, p).  Phase 0: the re-send's push feeds no later reference; 1: it does, and a re-send
+    within the next 16 pushes missed the buffer by one push made before it (without this
+    push it would be a reference: such a move can gain); 2: the other re-sends."""
     L = vertex.shape[0]
     win, ccw, start = _windows(code)
     off, lo, hi = _buffered_spans(vertex, push, n)
@@ -244,14 +247,42 @@ def repair_candidates(vertex, code, is_ref, push, n, first, feeding):
         nx = last[vertex[i]]
         feeds[i] = push[i] and nx >= 0 and is_ref[nx]
         last[vertex[i]] = i
+    # the re-sends one push fewer before them would have made references: where their
+    # vertex was pushed (else -1)
+    near = np.full(L, -1, np.int64)
+    pushed_at = np.full(n, -1, np.int64)
+    pushed_pos = np.full(n, -1, np.int64)
+    npush = 0
+    for i in range(L):
+        v = vertex[i]
+        if not is_ref[i]:
+            if pushed_at[v] >= 0 and npush - 1 - pushed_at[v] == BUFFER_SIZE:
+                near[i] = pushed_pos[v]
+            if push[i]:
+                pushed_at[v] = npush
+                pushed_pos[v] = i
+                npush += 1
     sent = np.zeros(n, np.bool_)
     plans = np.empty((L, 5), np.int64)
     count = 0
     for j in range(L):
         if is_ref[j]:
             continue
-        if sent[vertex[j]] and j >= first:
-            a0, a1, s1, p = _plan(vertex, code, win, ccw, start, j, off, lo, hi, restarts, feeds, feeding)
+        if sent[vertex[j]] and j >= first and feeds[j] == (phase > 0):
+            if phase > 0:
+                rescue = False
+                pushes = 0
+                for r in range(j + 1, L):
+                    if near[r] >= 0 and near[r] < j:
+                        rescue = True
+                        break
+                    if push[r]:
+                        pushes += 1
+                        if pushes > BUFFER_SIZE:
+                            break
+                if rescue != (phase == 1):
+                    continue
+            a0, a1, s1, p = _plan(vertex, code, win, ccw, start, j, off, lo, hi, restarts)
             if a0 >= 0:
                 plans[count, 0] = j
                 plans[count, 1] = a0
@@ -276,17 +307,18 @@ def repair(vertex: np.ndarray, code: np.ndarray, n_vertices: int, is_ref, ref_in
     returns ``(vertex, code, is_ref, ref_index, push)`` as `build_mesh` does.
 
     Each move tried costs two passes over the sequence, so at most REPAIR_WORK // length
-    are tried: first the re-sends whose push feeds no later reference (they rarely fail),
-    then the others (about one in 15-150 of them saves a send)."""
-    from .meshbuilder import REF_BITS, SEND_BITS, _assign_buffer
+    are tried, in the phases of `repair_candidates` (the last at most LAST_PHASE_WORK //
+    length: about one in 15-150 of its moves saves a send)."""
     n = np.int32(n_vertices)
     sends = int((~is_ref).sum())
     tries = REPAIR_WORK // max(len(vertex), 1)
-    for feeding in (False, True):
+    for phase in range(3):
         first = 0
         changed = True
+        if phase == 2:
+            tries = min(tries, LAST_PHASE_WORK // max(len(vertex), 1))
         while changed and tries > 0:
-            plans = repair_candidates(vertex, code, is_ref, push, n, np.int64(first), feeding)
+            plans = repair_candidates(vertex, code, is_ref, push, n, np.int64(first), np.int64(phase))
             changed = False
             for j, a0, a1, s1, p in plans[:tries].tolist():
                 tries -= 1
