@@ -65,7 +65,7 @@ def command(source, target, format_name, position_bits, normal_bits, color_bits,
 
     \b
     Inputs:  .hwb .hwt .glb .gltf .obj .usd .usda .usdc .usdz .cg .ply .stl .off
-    Outputs: .hwb .hwt .glb .gltf .obj .usd .usda .usdc .cg
+    Outputs: .hwb .hwt .glb .gltf .obj .usd .usda .usdc .usdz .cg
     """
     from ..api import convert
     from ..atomic import write_text

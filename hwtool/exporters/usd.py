@@ -1,4 +1,4 @@
-"""HoloWeb scene -> USD (`.usda` text, `.usdc`/`.usd` crate) through usd-core.
+"""HoloWeb scene -> USD (`.usda` text, `.usdc`/`.usd` crate, `.usdz` package) through usd-core.
 
 The node tree comes from `scenetree.export_tree`.  Mapping:
 
@@ -75,7 +75,7 @@ CAMERA_FOV = math.radians(60.0)
 
 
 def write(scene, path, options, diag: Diagnostics) -> dict:
-    """Write `scene` as a USD layer at `path` (.usda text, .usdc/.usd binary)."""
+    """Write `scene` as a USD layer at `path` (.usda text, .usdc/.usd binary, .usdz package)."""
     from pxr import Sdf, Usd, UsdGeom
 
     path = Path(path)
@@ -99,6 +99,9 @@ def write(scene, path, options, diag: Diagnostics) -> dict:
         stage.SetStartTimeCode(0.0)
         stage.SetEndTimeCode(tree.clip_length * TIME_CODES_PER_SECOND)
     layer = stage.GetRootLayer()
+    if path.suffix.lower() == ".usdz":
+        _export_package(layer, path, writer.images.files)
+        return writer.stats
     for target, data in writer.images.files:
         write_bytes(target, data)
     if path.suffix.lower() == ".usda":
@@ -124,6 +127,56 @@ def _export_binary(layer, path: Path) -> None:
         except OSError:
             pass
     write_bytes(path, data)
+
+
+def _export_package(layer, path: Path, images: list) -> None:
+    """A `.usdz` package (USD's zip of a root layer and its assets): the layer as crate,
+    first, then the texture images under the names the layer gives them (beside it), built
+    in a scratch folder and written atomically, with the zip's times removed
+    (`_without_times`) so the bytes are the same in every run."""
+    import shutil
+
+    from pxr import Sdf
+
+    directory = path.parent if str(path.parent) else Path(".")
+    scratch = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=directory))
+    try:
+        root = scratch / f"{path.stem}.usdc"
+        if not layer.Export(str(root), args={"format": "usdc"}):
+            raise HwIOError("usd-core could not write the layer", code="HW-E-IO-WRITE", file=str(path))
+        package = Sdf.ZipFileWriter.CreateNew(str(scratch / "package.usdz"))
+        package.AddFile(str(root), root.name)
+        for target, data in images:
+            (scratch / target.name).write_bytes(data)
+            package.AddFile(str(scratch / target.name), target.name)
+        package.Save()
+        data = _without_times((scratch / "package.usdz").read_bytes())
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    write_bytes(path, data)
+
+
+_DOS_EPOCH = (0, 0x21)   # 00:00:00, 1980-01-01: zip's earliest time and date
+
+
+def _without_times(data: bytes) -> bytes:
+    """The zip with every entry's modification time set to zip's epoch (usd-core stamps the
+    time of writing; CONTRACT.md: no timestamps in outputs).  Stored entries only, as usdz
+    has them, so no checksum covers the fields."""
+    import struct
+
+    out = bytearray(data)
+    end = data.rfind(b"PK\x05\x06")
+    count, _, offset = struct.unpack_from("<HII", data, end + 10)
+    for _ in range(count):
+        if data[offset:offset + 4] != b"PK\x01\x02":
+            raise HwIOError("usd-core wrote an unreadable .usdz", code="HW-E-IO-WRITE")
+        struct.pack_into("<HH", out, offset + 12, *_DOS_EPOCH)
+        local = struct.unpack_from("<I", data, offset + 42)[0]
+        struct.pack_into("<HH", out, local + 10, *_DOS_EPOCH)
+        name, extra, comment = struct.unpack_from("<HHH", data, offset + 28)
+        offset += 46 + name + extra + comment
+    return bytes(out)
 
 
 def _fits_float(node: ExportNode) -> bool:

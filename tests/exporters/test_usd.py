@@ -13,7 +13,7 @@ from . import reference, scenes
 pxr = pytest.importorskip("pxr")
 
 
-@pytest.fixture(scope="module", params=[".usda", ".usdc"])
+@pytest.fixture(scope="module", params=[".usda", ".usdc", ".usdz"])
 def stage_path(request, tmp_path_factory):
     path = tmp_path_factory.mktemp("usd") / f"showcase{request.param}"
     stats = usd.write(scenes.showcase(), path, None, Diagnostics(echo=False))
@@ -110,6 +110,21 @@ def test_usda_is_deterministic(tmp_path):
     usd.write(scenes.showcase(), a, None, Diagnostics(echo=False))
     usd.write(scenes.showcase(), b, None, Diagnostics(echo=False))
     assert a.read_text().replace("a_0.png", "X") == b.read_text().replace("b_0.png", "X")
+
+
+def test_usdz_is_one_deterministic_package(tmp_path):
+    """A .usdz holds the layer (first, as USD requires) and its texture images, nothing is
+    written beside it, and it carries no time of writing (usd-core's zip writer stamps one)."""
+    import zipfile
+    out = tmp_path / "out" / "showcase.usdz"
+    out.parent.mkdir()
+    usd.write(scenes.showcase(), out, None, Diagnostics(echo=False))
+    assert sorted(p.name for p in out.parent.iterdir()) == ["showcase.usdz"]
+    with zipfile.ZipFile(out) as package:
+        entries = package.infolist()
+        assert package.testzip() is None
+    assert entries[0].filename == "showcase.usdc" and any(e.filename.endswith(".png") for e in entries[1:])
+    assert {e.date_time for e in entries} == {(1980, 1, 1, 0, 0, 0)}
 
 
 def test_hwtool_reads_its_usd_back(tmp_path):
