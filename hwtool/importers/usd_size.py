@@ -34,7 +34,7 @@ def check_composed_size(path: Path, limits) -> list:
     root = _open(lambda: Sdf.Layer.FindOrOpen(str(path)))
     if root is None:
         return []
-    bound = _Bound()
+    bound = _Bound(limits.max_depth)
     bound.opened.append(root)
     # plain Python recursion (no C call in between), a few frames per level of specs
     old = sys.getrecursionlimit()
@@ -61,9 +61,14 @@ def _open(opener):
 
 
 class _Bound:
-    def __init__(self) -> None:
-        self.memo: dict[tuple[str, str], int] = {}
+    """Keys are (layer identifier, Sdf.Path): a path's text grows with its depth, so text keys of a
+    20,000-deep chain of prims took 1.4 GB (MemoryError) before the depth limit was reached."""
+
+    def __init__(self, max_depth: int) -> None:
+        self.memo: dict[tuple, int] = {}
         self.busy: set = set()
+        self.max_depth = max_depth
+        self.depth = 0             # prim() calls open: prims nested, through arcs too
         self.shared = 0            # prototypes of instanceable prims, each counted once
         self.shared_keys: set = set()
         self.opened: list = []
@@ -96,7 +101,7 @@ class _Bound:
         return opened
 
     def prim(self, layer, path) -> int:
-        key = (layer.identifier, str(path))
+        key = (layer.identifier, path)
         if key in self.memo:
             return self.memo[key]
         if key in self.busy:
@@ -104,8 +109,14 @@ class _Bound:
         spec = layer.GetPrimAtPath(path)
         if spec is None:
             return 0
+        if self.depth >= self.max_depth:
+            text = str(path)   # a deep path is long: the start and the name say where
+            raise LimitError(f"USD: prims nested more than {self.max_depth:,} deep", code="HW-E-LIMIT-DEPTH",
+                             where=text if len(text) <= 120 else f"{text[:60]}.../{path.name}")
         self.busy.add(key)
+        self.depth += 1
         count = self.spec(layer, spec)
+        self.depth -= 1
         self.busy.discard(key)
         self.memo[key] = count
         return count
@@ -126,9 +137,9 @@ class _Bound:
             target_count = self.prim(target_layer, target)
             if not instanceable:
                 count += max(target_count - 1, 0)
-            elif (target_layer.identifier, str(target)) not in self.shared_keys:
+            elif (target_layer.identifier, target) not in self.shared_keys:
                 # one prototype per target: its root and everything below
-                self.shared_keys.add((target_layer.identifier, str(target)))
+                self.shared_keys.add((target_layer.identifier, target))
                 self.shared += target_count
         return count
 

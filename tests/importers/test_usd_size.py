@@ -51,7 +51,7 @@ def test_the_bound_is_what_usd_core_composes(tmp_path, instanceable):
     """On these layers (no variants, no overlapping sublayers) the bound is exact: 16,369 prims
     for 12 doubling levels, 71 when the references are instanceable (one prototype per level)."""
     path = write(tmp_path, _doubling(12, instanceable))
-    bound = _Bound()
+    bound = _Bound(Limits().max_depth)
     assert bound.layer(Sdf.Layer.FindOrOpen(str(path))) + bound.shared == _composed(path)
 
 
@@ -63,3 +63,22 @@ def test_references_doubling_per_level_are_refused_before_composing(tmp_path):
         load(path, limits=Limits(max_nodes=16_368))
     assert err.value.code == "HW-E-LIMIT-NODES" and "16,369 prims" in str(err.value)
     check_composed_size(path, Limits(max_nodes=16_369))
+
+
+def _chain(levels: int) -> str:
+    return "".join(f'def Xform "x{k}" {{\n' for k in range(levels)) + MESH + "}\n" * levels
+
+
+def test_prims_nested_past_max_depth_are_refused_before_composing(tmp_path):
+    """The depth is counted, not left to RecursionError (which came at about twice the limit: a
+    1,500-deep chain passed a limit of 1,000), and the walk keys prims by Sdf.Path: text keys of
+    a 20,000-deep chain, each as long as its depth, took 1.4 GB (MemoryError, found by hand)."""
+    path = write(tmp_path, _chain(1500))
+    with pytest.raises(LimitError) as err:
+        check_composed_size(path, Limits(max_depth=1000))
+    assert err.value.code == "HW-E-LIMIT-DEPTH" and "1,000 deep" in err.value.message
+    assert err.value.where.startswith("/x0/x1/") and err.value.where.endswith(".../x1000")
+    check_composed_size(path, Limits(max_depth=1501))
+    path = write(tmp_path, _chain(20_000), "deep.usda")
+    with pytest.raises(LimitError, match="10,000 deep"):
+        check_composed_size(path, Limits())
