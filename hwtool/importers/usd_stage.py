@@ -201,7 +201,7 @@ def read(path: Path, options, diag: Diagnostics):
     Importing `usd` imports pxr (about 0.2 s); the child's own interpreter start and pxr import
     run meanwhile on the other core, so the guard costs little wall time.
     """
-    with CrateGuard(path) as guard:
+    with CrateGuard(path, getattr(options, "limits", None)) as guard:
         from . import usd
 
         return usd.read(path, options, diag, guard=guard)
@@ -213,7 +213,7 @@ def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None 
     `guard` is the path's CrateGuard when the caller started it earlier; else one runs here.
     """
     if guard is None:
-        with CrateGuard(path) as own:
+        with CrateGuard(path, options.limits) as own:
             return open_stage(path, options, diag, own)
     from pxr import Usd
 
@@ -242,6 +242,16 @@ try:
     from pxr import Usd
 except ImportError:
     sys.exit(3)
+# the parent walks the layers' specs first (usd_size), and a corrupt crate can crash that walk
+# too (fixtures/fuzz/usd/usdz_word_2639_segfault_in_root_prims.usdz): so does the child
+sys.path.insert(0, sys.argv[3])
+from hwtool.errors import HwError
+from hwtool.importers.usd_size import check_composed_size
+from hwtool.options import Limits
+try:
+    layers = check_composed_size(sys.argv[1], Limits(max_nodes=int(sys.argv[4]), max_depth=int(sys.argv[5])))
+except HwError:
+    sys.exit(0)  # the parent's own walk refuses the file the same way, before opening the stage
 # boost.python prints (to sys.stderr) a string value it cannot convert and returns None
 sys.stderr = io.StringIO()
 stage = Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadAll)
@@ -258,6 +268,7 @@ for layer in stage.GetUsedLayers():  # as _self_contained does
 if "UnicodeDecodeError" in sys.stderr.getvalue():
     sys.exit(4)
 """
+_HWTOOL_HOME = str(Path(__file__).resolve().parents[2])  # the child imports usd_size from here
 _NO_PXR_WITHOUT_SITE = 3  # the child's exit code when `-S` left pxr unimportable
 _VALUE_NOT_UTF8 = 4  # the child's exit code when a string value could not be decoded
 _safe_digests: dict[str, bytes] = {}  # resolved path -> digest of bytes that opened cleanly
@@ -323,14 +334,19 @@ class CrateGuard:
     interpreter start and a pxr import, about 0.2 s of CPU; it starts when the guard is made and
     is waited for only in `wait`, right before the parent's own open.  A child that fails
     normally (pxr raised) is left to the parent, which reports it properly.  Leaving the `with`
-    block kills and reaps a child still running (no zombies).
+    block kills and reaps a child still running (no zombies).  The child walks the layers' specs
+    first, as the parent's `usd_size.check_composed_size` will, under the same limits: that walk
+    reaches the crate reader too, and is where a refused file stops in both.
 
     Bytes whose stage opened cleanly in the child and then in this process, using no layer
     outside the file, are remembered by digest: reading the same bytes again skips the child.
     """
 
-    def __init__(self, path: Path):
+    def __init__(self, path: Path, limits=None):
+        from ..options import Limits
+
         path = Path(path)
+        self.limits = limits or Limits()
         if path.suffix.lower() == ".usdz":
             _check_usdz(path)
         self.child = None
@@ -346,7 +362,8 @@ class CrateGuard:
 
     def _spawn(self, flags: list[str]) -> None:
         try:
-            command = [sys.executable, *flags, "-c", _PROBE, str(self.path), _pxr_home()]
+            command = [sys.executable, *flags, "-c", _PROBE, str(self.path), _pxr_home(), _HWTOOL_HOME,
+                       str(self.limits.max_nodes), str(self.limits.max_depth)]
             self.child = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL)
         except OSError:  # no way to start a child: open in-process as before
