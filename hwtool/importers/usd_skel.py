@@ -105,8 +105,11 @@ def pose(skel_query, target, codes) -> list[PosedFrame]:
             return []
         world = _rows(skel_query.GetSkeleton().ComputeLocalToWorldTransform(time))
         skinned = np.asarray(points, dtype=np.float64)
-        stage_points = skinned @ world[:3, :3] + world[3, :3]
-        linear = _normal_maps(skel_query, target, xforms, len(skinned), time) @ world[:3, :3]
+        # a corrupt transform (1e999 in a bind matrix) gives non-finite products: the mesh reader
+        # skips non-finite points (HW-W-USD-TOPOLOGY); numpy's warnings would go to stderr
+        with np.errstate(invalid="ignore", over="ignore"):
+            stage_points = skinned @ world[:3, :3] + world[3, :3]
+            linear = _normal_maps(skel_query, target, xforms, len(skinned), time) @ world[:3, :3]
         frames.append(PosedFrame(float(code), stage_points, linear))
     return frames
 

@@ -77,7 +77,8 @@ class TemplateSubtrees:
             inner = np.eye(4)
             if meshes[proto] is not None:
                 inner, holder.mesh = meshes[proto]
-                holder.matrix = m @ inner
+                with np.errstate(invalid="ignore", over="ignore"):   # non-finite: scenebuild refuses it
+                    holder.matrix = m @ inner
             elif holds_light_or_camera(protos[proto]):
                 holder.children.append(_copy_tree(protos[proto]))
                 self._once(f"prototype {targets[proto]}", "HW-I-USD-PROTOTYPE",
@@ -89,7 +90,9 @@ class TemplateSubtrees:
                                                       holder.path))
                 self.wrapped = True
             if moves is not None:
-                holder.tracks = matrix_tracks(moves[0], moves[1][:, i] @ inner)
+                with np.errstate(invalid="ignore", over="ignore"):   # overflow: non-finite, refused downstream
+                    moved = moves[1][:, i] @ inner
+                holder.tracks = matrix_tracks(moves[0], moved)
                 self.tracks.extend(holder.tracks)
             node.children.append(holder)
 
