@@ -5,8 +5,9 @@ first child is an LOD operator and whose other children are the levels,
 coarsest first (spec 7.13: the distances decrease, and the index of the first
 distance below the viewer's distance picks the child, so the nearest viewers
 see the last child).  The full mesh is the original Geom, kept bit for bit;
-the simplified levels are re-encoded with the conversion's quantization (texture
-coordinates on the grid level 0 used, `stream_texcoord_bits`).
+the simplified levels are re-encoded on the grids level 0 uses (`streambits`: its own
+position, normal, color and texture coordinate bits, or coarser ones the user stated),
+so a level is never finer than the mesh it simplifies.
 
 Distances (`lodchain.switch_distances`) are derived from each level's
 measured symmetric Hausdorff error at the reference view (60 degrees vertical
@@ -31,6 +32,7 @@ from ..model import LOD, BufferType, Flags, GenOri, Geom, Group, Instance, Proto
 from ..options import ConvertOptions
 from .lodchain import REFERENCE, Level, chain_by_error, chain_by_fractions, drop_dominated, switch_distances
 from .simplify import weld
+from .streambits import reencode_bits, stream_bits, stream_texcoord_bits
 
 MIN_TRIANGLES = 16  # smaller meshes gain nothing from an LOD chain
 
@@ -115,6 +117,7 @@ def _lod_group(geom: Geom, path: str, options: ConvertOptions, diag: Diagnostics
         return None
     distances = switch_distances(levels, diagonal)
     texcoord_bits = stream_texcoord_bits(decoded.texcoords) if decoded.texcoords is not None else 12
+    bits = reencode_bits(stream_bits(decoded), options)
     name = geom.name
     level_nodes = []
     for k, level in enumerate(levels):
@@ -127,31 +130,14 @@ def _lod_group(geom: Geom, path: str, options: ConvertOptions, diag: Diagnostics
             colors=mesh.take(colors), texcoords=mesh.take(texcoords),
             name=f"{name}.lod{k}" if name else f"lod{k}", color=geom.color, opacity=geom.opacity,
             material_index=geom.material_index, texture_index=geom.texture_index,
-            position_bits=options.position_bits, normal_bits=options.normal_bits,
-            color_bits=options.color_bits, texcoord_bits=texcoord_bits))
+            position_bits=bits["position_bits"], normal_bits=bits.get("normal_bits", 6),
+            color_bits=bits.get("color_bits", 8), texcoord_bits=texcoord_bits))
         level_nodes[-1].flags = geom.flags
     operator = LOD(name=f"{name}.lod" if name else "lod",
                    transform=GenOri(translation=tuple(float(v) for v in (lo + hi) / 2)),
                    distances=tuple(distances))
     meshes.append(_report(path, levels, distances, diagonal))
     return Group(name=name, flags=Flags.ELE_ANI_PRESENT, children=[operator] + level_nodes[::-1])
-
-
-def stream_texcoord_bits(texcoords) -> int:
-    """Bits per unit of the finest grid a decoded stream's texture coordinates lie on (spec 12.13.5:
-    s.15 values, quantized to `bits` with the low 15 - bits zero).
-
-    The importers choose the bits per texture (more for a texture repeated many times, where
-    the stream holds the coordinates divided by the Texture's scale), so the coarser levels,
-    whose vertices are level-0 vertices, are re-encoded on the same grid: every coordinate
-    exactly as level 0 has it.
-    """
-    q = np.rint(np.asarray(texcoords, dtype=np.float64) * 32768.0).astype(np.int64).ravel()
-    q = q[q != 0]
-    if not len(q):
-        return 1
-    lowest = int((q & -q).min())      # the lowest set bit of any coordinate
-    return 15 - (lowest.bit_length() - 1)
 
 
 def _report(path: str, levels: list[Level], distances: list[float], diagonal: float) -> dict:

@@ -23,16 +23,13 @@ import numpy as np
 from ..diagnostics import Diagnostics
 from ..model import BufferType, Geom, Scene, children_of
 from ..options import ConvertOptions
-from .lod import stream_texcoord_bits
 from .simplify import weld
-
-QUANTIZED = {"position_bits": 16, "normal_bits": 6, "color_bits": 15}  # the most a stream holds
-
+from .streambits import reencode_bits, stream_bits, stream_texcoord_bits
 
 def requantize(scene: Scene, options: ConvertOptions, diag: Diagnostics) -> dict:
     """Re-encode every Geom whose stream is finer than `options.given_bits` ask (in place);
     warns once with what changed and returns the report's `requantized` stats."""
-    asked = {name: getattr(options, name) for name in options.given_bits if name in QUANTIZED}
+    asked = {name: getattr(options, name) for name in sorted(options.given_bits)}
     changed, kept = 0, 0
     before = after = 0
     seen: set[int] = set()
@@ -46,7 +43,7 @@ def requantize(scene: Scene, options: ConvertOptions, diag: Diagnostics) -> dict
         if not isinstance(node, Geom) or not node.geometry.data:
             continue
         size = len(node.geometry.data)
-        if _requantize_geom(node, asked):
+        if _requantize_geom(node, options):
             changed += 1
             before += size
             after += len(node.geometry.data)
@@ -60,34 +57,16 @@ def requantize(scene: Scene, options: ConvertOptions, diag: Diagnostics) -> dict
             "stream_bytes_before": before, "stream_bytes_after": after}
 
 
-def stream_bits(decoded) -> dict[str, int]:
-    """The quantization a decoded stream's fields lie on: position, normal and color bits
-    (the low bits every value leaves zero; spec 12.13.3-12.13.5)."""
-    bits = {"position_bits": 16 - _zero_low_bits(decoded.positions_fixed, 16)}
-    if decoded.normal_codes is not None:
-        bits["normal_bits"] = 6 - _zero_low_bits(decoded.normal_codes[:, 2:4], 6)
-    if decoded.colors is not None and decoded.colors_fixed is not None:
-        bits["color_bits"] = 15 - _zero_low_bits(decoded.colors_fixed[:, :decoded.colors.shape[1]], 15)
-    return bits
-
-
-def _zero_low_bits(values, width: int) -> int:
-    """How many low bits (at most `width`) are zero in every one of the integers."""
-    ored = int(np.bitwise_or.reduce(np.asarray(values, dtype=np.int64).ravel() & ((1 << width) - 1),
-                                    initial=0))
-    return width if ored == 0 else (ored & -ored).bit_length() - 1
-
-
-def _requantize_geom(geom: Geom, asked: dict[str, int]) -> bool:
-    """Re-encode `geom` at the coarser of its own and the asked bits; False (left as it is)
-    when no asked bit count is below the stream's."""
+def _requantize_geom(geom: Geom, options: ConvertOptions) -> bool:
+    """Re-encode `geom` at the coarser of its own and the stated bits (`reencode_bits`);
+    False (left as it is) when no stated bit count is below the stream's."""
     from ..compress.decoder import decode
     from ..compress.encoder import encode_mesh
 
     decoded = decode(geom.geometry)
     own = stream_bits(decoded)
-    bits = {name: min(asked.get(name, own_bits), own_bits) for name, own_bits in own.items()}
-    if all(bits[name] >= own[name] for name in own):
+    bits = reencode_bits(own, options)
+    if bits == own:
         return False
     kind = geom.geometry.buffer_type
     primitives = {BufferType.TRIANGLE: decoded.triangles, BufferType.LINE: decoded.lines,

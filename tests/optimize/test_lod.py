@@ -184,7 +184,7 @@ def test_build_lods_levels_keep_appearance():
 def test_coarser_levels_keep_the_texcoord_bits_of_level_0(bits):
     """Every coarser level's texture coordinates are level-0 values, on level 0's grid (not 12 bits)."""
     from hwtool.compress.decoder import decode
-    from hwtool.optimize.lod import stream_texcoord_bits
+    from hwtool.optimize.streambits import stream_texcoord_bits
 
     p, t, n = sphere(radius=10.0, rings=24, segments=32)
     uv = np.c_[np.arctan2(p[:, 2], p[:, 0]) / math.pi, p[:, 1] / 10.0] * 0.999
@@ -202,8 +202,28 @@ def test_coarser_levels_keep_the_texcoord_bits_of_level_0(bits):
         assert {tuple(row) for row in np.round(coarse * 32768).astype(np.int64)} <= allowed
 
 
+@pytest.mark.parametrize("given, want", [((), (10, 4, 5)), (("position_bits",), (8, 4, 5)),
+                                         (("position_bits", "color_bits"), (8, 4, 5))])
+def test_coarser_levels_are_never_finer_than_level_0(given, want):
+    """Levels are re-encoded at level 0's own bits (an 11-bit .hwb does not grow 16-bit levels),
+    or at coarser ones the user stated; stating finer ones changes nothing."""
+    from hwtool.compress.decoder import decode
+    from hwtool.optimize.streambits import stream_bits
+
+    p, t, n = sphere(radius=10.0, rings=24, segments=32)
+    ball = make_geom(p, t, normals=n, colors=np.clip(0.5 + 0.5 * n, 0, 1), name="ball",
+                     position_bits=10, normal_bits=4, color_bits=5)
+    scene = Scene([HRoot(name="r", children=[ball])])
+    build_lods(scene, ConvertOptions(lod=(1.0, 0.5), position_bits=8, color_bits=12,
+                                     given_bits=frozenset(given)), Diagnostics(echo=False))
+    op, coarse, full = scene.roots[0].children[0].children
+    assert full is ball
+    bits = stream_bits(decode(coarse.geometry))
+    assert (bits["position_bits"], bits["normal_bits"], bits["color_bits"]) == want
+
+
 def test_stream_texcoord_bits_of_trivial_coordinates():
-    from hwtool.optimize.lod import stream_texcoord_bits
+    from hwtool.optimize.streambits import stream_texcoord_bits
 
     assert stream_texcoord_bits(np.zeros((3, 2))) == 1
     assert stream_texcoord_bits(np.array([[0.5, -0.25], [2.0 ** -15, 0.0]])) == 15

@@ -15,7 +15,8 @@ from hwtool.compress.geom import decode_geom, make_geom
 from hwtool.diagnostics import Diagnostics
 from hwtool.model import GenOri, Group, HRoot, Scene
 from hwtool.model.walk import iter_nodes
-from hwtool.optimize.requantize import requantize, stream_bits
+from hwtool.optimize.requantize import requantize
+from hwtool.optimize.streambits import stream_bits
 from hwtool.options import ConvertOptions
 
 from exporters.scenes import sphere
