@@ -76,7 +76,7 @@ from .usd_skel import has_skel_binding
 from .usd_skinned import SkinnedMeshes
 from .usd_stage import ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
 from .usd_templates import TemplateSubtrees
-from .usd_visibility import first_sample, hidden, switch_cycle
+from .usd_visibility import Inherited, first_sample, switch_cycle
 
 MAX_SAMPLES = 4000  # time samples per animated prim
 MAX_FRAMES = 1000  # baked frames per deforming mesh
@@ -122,6 +122,7 @@ class _UsdReader(SkinnedMeshes, TemplateSubtrees):
         self.gathered: dict = {}  # a prototype's meshes gathered into one (`usd_prototypes.gather_meshes`)
         self.prototype_names: dict[str, str] = {}  # native instance prototype -> the name it is known by
         self.switched: set[str] = set()  # prims shown one at a time by a TLoop (`_visibility`)
+        self.inherited = Inherited(self.rest_time, self.switched)
         self.switches: list = []  # (node, prim, time code of its time 0) of each such TLoop
         self.node_count = 0
         self.warned: set[str] = set()
@@ -208,7 +209,7 @@ class _UsdReader(SkinnedMeshes, TemplateSubtrees):
         imageable = UsdGeom.Imageable(prim)
         light_off = False
         if imageable:
-            off = hidden(prim, self.rest_time, self.switched)
+            off = self.inherited.hidden(prim)
             light_off = off and self._switched_off_light(prim)
             if light_off:
                 off = False   # a light switched off (as hwtool writes one): a Light with on/off false
@@ -217,13 +218,13 @@ class _UsdReader(SkinnedMeshes, TemplateSubtrees):
                 self._once("invisible", "HW-I-USD-INVISIBLE", "invisible prims are skipped", prim,
                            info=True)
                 return None
-            purpose = imageable.ComputePurpose()
+            purpose = self.inherited.purpose(imageable)
             if purpose in (UsdGeom.Tokens.guide, UsdGeom.Tokens.proxy):
                 return None
         self.node_count += 1
         if self.node_count > self.options.limits.max_nodes:
             raise LimitError(f"more than {self.options.limits.max_nodes} prims", code="HW-E-LIMIT-NODES")
-        where = str(prim.GetPath())
+        where = self.inherited.path(prim)
         node = SourceNode(name=prim.GetName(), path=where)
         if prim.IsA(UsdGeom.Xformable):
             node.matrix, node.tracks = self._transform(prim)
@@ -263,6 +264,7 @@ class _UsdReader(SkinnedMeshes, TemplateSubtrees):
                 if t0 is None:
                     t0 = first_sample(prim)
                 self.switched.update(str(c.GetPath()) for c in prim.GetChildren())
+                self.inherited.forget()
                 self.switches.append((node, prim, t0))
                 return
         self._unswitched_visibility(prim)
@@ -274,11 +276,11 @@ class _UsdReader(SkinnedMeshes, TemplateSubtrees):
         own = UsdGeom.Imageable(prim).GetVisibilityAttr().Get(self.rest_time)
         parent = prim.GetParent()
         return own == UsdGeom.Tokens.invisible and not (parent and not parent.IsPseudoRoot()
-                                                        and hidden(parent, self.rest_time, self.switched))
+                                                        and self.inherited.hidden(parent))
 
     def _unswitched_visibility(self, prim) -> None:
-        where = str(prim.GetPath())
-        if where not in self.switched and len(UsdGeom.Imageable(prim).GetVisibilityAttr().GetTimeSamples()) > 1:
+        if len(UsdGeom.Imageable(prim).GetVisibilityAttr().GetTimeSamples()) > 1 and \
+                (where := self.inherited.path(prim)) not in self.switched:
             self.diag.warn("HW-W-USD-VISIBILITY", "visibility animation not imported (HoloWeb switches "
                            "only between the children of a group, shown one at a time): drawn as at the "
                            "start", where)

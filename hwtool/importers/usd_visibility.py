@@ -82,19 +82,64 @@ def switch_cycle(prim, t0: float | None, tcps: float) -> tuple[float, bool] | No
     return cycle, comes_back
 
 
-def hidden(prim, time, switched: set[str]) -> bool:
-    """Whether `prim` is invisible at `time`: its own visibility or an ancestor's, except that the
-    frames of a switch (paths in `switched`) and what is below them count as visible."""
-    from pxr import UsdGeom
+class Inherited:
+    """Visibility, purpose and the path's text, which a prim has from its ancestors, each computed
+    once per prim from its parent's (the walk asks for parents first).  pxr's ComputeVisibility and
+    ComputePurpose walk every ancestor, and it builds a path's text anew: O(depth) a prim, a
+    9,000-deep chain of Xforms took 75 s."""
 
-    if not switched:
-        return UsdGeom.Imageable(prim).ComputeVisibility(time) == UsdGeom.Tokens.invisible
-    p = prim
-    while p and p.IsValid() and not p.IsPseudoRoot():
-        if str(p.GetPath()) in switched:
-            return False
-        imageable = UsdGeom.Imageable(p)
-        if imageable and imageable.GetVisibilityAttr().Get(time) == UsdGeom.Tokens.invisible:
-            return True
-        p = p.GetParent()
-    return False
+    def __init__(self, time, switched: set[str]):
+        self.time = time
+        self.switched = switched       # the reader's set, which grows during the walk (`forget`)
+        self.hidden_of: dict = {}      # Sdf.Path -> bool
+        self.purpose_of: dict = {}     # Sdf.Path -> UsdGeom.Imageable.PurposeInfo
+        self.text_of: dict = {}        # Sdf.Path -> str(path), the strings the nodes keep anyway
+
+    def forget(self) -> None:
+        """`switched` changed: answers given before may no longer hold."""
+        self.hidden_of.clear()
+
+    def hidden(self, prim) -> bool:
+        """Whether `prim` is invisible at `time`: its own visibility or an ancestor's, except that the
+        frames of a switch (paths in `switched`) and what is below them count as visible."""
+        from pxr import UsdGeom
+
+        chain, p, answer = [], prim, False
+        while p and p.IsValid() and not p.IsPseudoRoot():
+            key = p.GetPath()
+            if key in self.hidden_of:
+                answer = self.hidden_of[key]
+                break
+            if self.switched and str(key) in self.switched:
+                break
+            imageable = UsdGeom.Imageable(p)
+            if imageable and imageable.GetVisibilityAttr().Get(self.time) == UsdGeom.Tokens.invisible:
+                answer = True
+                break
+            chain.append(key)
+            p = p.GetParent()
+        if p and p.IsValid() and not p.IsPseudoRoot():
+            self.hidden_of[p.GetPath()] = answer
+        for key in chain:              # below the answering prim, each answers as it does
+            self.hidden_of[key] = answer
+        return answer
+
+    def purpose(self, imageable) -> str:
+        """`imageable.ComputePurpose()`, from its parent's purpose when the parent is imageable and known."""
+        from pxr import UsdGeom
+
+        prim = imageable.GetPrim()
+        parent = prim.GetParent()
+        known = self.purpose_of.get(parent.GetPath()) if parent and UsdGeom.Imageable(parent) else None
+        info = imageable.ComputePurposeInfo(known) if known is not None else imageable.ComputePurposeInfo()
+        self.purpose_of[prim.GetPath()] = info
+        return info.purpose
+
+    def path(self, prim) -> str:
+        """`str(prim.GetPath())`, from its parent's text when known."""
+        key = prim.GetPath()
+        text = self.text_of.get(key)
+        if text is None:
+            above = self.text_of.get(key.GetParentPath())
+            text = self.text_of[key] = f"{above}/{key.name}" if above is not None else str(key)
+        return text
