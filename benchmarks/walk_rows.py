@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_codec import load_meshes  # noqa: E402
 
-from hwtool.compress import meshbuilder, meshbuilder_graph  # noqa: E402
+from hwtool.compress import meshbuilder, meshbuilder_buffer, meshbuilder_graph  # noqa: E402
 
 _PATCHES = [
     ("def _row_walk(tris, n, row_cap):", "def _row_walk(tris, n, row_cap, rowstart, info, qlist):"),
@@ -43,6 +43,7 @@ def instrumented_walk():
     src = Path(meshbuilder.__file__).read_text()
     src = src.replace("from .aot import entry, njit", "from numba import njit\n\n\ndef entry(f):\n    return f")
     src = src.replace("from .meshbuilder_graph", "from hwtool.compress.meshbuilder_graph")
+    src = src.replace("from .meshbuilder_buffer", "from hwtool.compress.meshbuilder_buffer")
     for old, new in _PATCHES:
         if old not in src:
             raise SystemExit(f"meshbuilder.py changed: anchor not found: {old.strip()!r}")
@@ -63,7 +64,7 @@ def analyse(name, f, n, walk):
     info = np.full((3 * T + 16, 2), -1, np.int64)
     qlist = np.full((3 * T + 16, 16), -1, np.int64)
     vert, code = walk(f, np.int64(n), np.int64(14), rowstart, info, qlist)
-    is_ref = meshbuilder._assign_buffer(vert, np.int32(n))[0]
+    is_ref = meshbuilder_buffer.assign_buffer(vert, np.int32(n))[0]
     first = np.zeros(len(vert), bool)
     seen = np.zeros(n, bool)
     for i in np.flatnonzero(~is_ref):

@@ -32,7 +32,8 @@ from ..model.geometry import BufferType, CompressedGeometry, DataPresent
 from . import huffman, layout
 from .aot import entry, njit
 from .fields import frame_fields, sent_deltas
-from .meshbuilder import drop_degenerate, sequence_buffer
+from .meshbuilder import drop_degenerate
+from .meshbuilder_buffer import sequence_buffer
 from .normals import search_windows
 from .quantize import (EncodeError, check_bits, quantize_colors, quantize_positions, quantize_texcoords,
                        quantum)

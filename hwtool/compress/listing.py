@@ -103,7 +103,7 @@ class _Disassembler:
         r = self.r
         if r.remaining == 0:
             return []
-        header, header_len = r.read(8, "header"), 8
+        header = r.read(8, "header")
         header_at = 0
         count = r.read(5, "V_NO_OP count")
         fill = r.read(count, "V_NO_OP fill")

@@ -60,7 +60,7 @@ compression for real-time rendering", meshification):
 6. Restarts put a buffered corner first, so a sent one is coded relative to a
    neighbour, not to where the last strip ended (bunny 33.96 -> 33.57 bits per
    triangle at 16-bit positions).
-7. Buffer: pass 2 (`_assign_buffer`) decides push bits and references from the
+7. Buffer: pass 2 (`assign_buffer`) decides push bits and references from the
    known future of each vertex: a vertex is pushed only when its next use is
    then a buffer reference.
 8. Mirror: where the walk sends more than MIRROR_TRY vertices per triangle, the
@@ -91,15 +91,9 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
+from .meshbuilder_buffer import NEVER, assign_buffer
 from .meshbuilder_graph import _counting_order, _edge_adjacency, _edge_slot, _incidence, _levels
 
-BUFFER_SIZE = 16
-"""Mesh buffer entries (spec 12.4)."""
-
-# Pass 2 pushes a vertex only when its next use is at most PUSH_REACH output vertices
-# later: a push that waits longer rarely survives 16 newer pushes, and while it waits it
-# pushes out vertices needed sooner.
-PUSH_REACH = 55
 # The greedy walk is tried when the row walk sends more than GREEDY_TRY vertices per
 # triangle (scanned and sphere meshes: 0.54-0.60, CAD meshes 0.68-0.79), on meshes of at
 # most GREEDY_MAX_TRIANGLES triangles whose vertices have at most GREEDY_MAX_VALENCE
@@ -157,7 +151,6 @@ TRIAL_PAYS = 0.1
 TRIAL_SPARSE = 8
 SEND_BITS = 51
 REF_BITS = 9
-_NEVER = -(1 << 40)
 
 
 def drop_degenerate(triangles: np.ndarray) -> tuple[np.ndarray, int]:
@@ -186,11 +179,11 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         return z, z.copy(), np.zeros(0, np.bool_), z.copy(), np.zeros(0, np.bool_)
     n = np.int32(n_vertices)
     vertex, code = _row_walk(tris, np.int64(n_vertices), np.int64(row_limit))
-    is_ref, ref_index, push = _assign_buffer(vertex, n)
+    is_ref, ref_index, push = assign_buffer(vertex, n)
     sends = int((~is_ref).sum())
     if sends > MIRROR_TRY * T:
         m_vertex, m_code = mirror_walk(tris, n_vertices, row_limit)
-        m_ref, m_index, m_push = _assign_buffer(m_vertex, n)
+        m_ref, m_index, m_push = assign_buffer(m_vertex, n)
         m_sends = int((~m_ref).sum())
         if SEND_BITS * m_sends + REF_BITS * int(m_ref.sum()) < \
                 MIRROR_MARGIN * (SEND_BITS * sends + REF_BITS * int(is_ref.sum())):
@@ -201,10 +194,10 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         from .meshbuilder_greedy import greedy_walk
         order = _greedy_order(tris, positions, n_vertices)
         gv, gc = greedy_walk(tris, n, order, np.int64(13), np.int64(1 << 30))
-        g_ref, g_index, g_push = _assign_buffer(gv, n)
+        g_ref, g_index, g_push = assign_buffer(gv, n)
         g_sends = int((~g_ref).sum())
         hv, hc = greedy_walk(tris, n, order, np.int64(13), np.int64(HUB_FAN))
-        h_ref, h_index, h_push = _assign_buffer(hv, n)
+        h_ref, h_index, h_push = assign_buffer(hv, n)
         h_sends = int((~h_ref).sum())
         if SEND_COST * h_sends + int(h_ref.sum()) < SEND_COST * g_sends + int(g_ref.sum()):
             gv, gc, g_ref, g_index, g_push, g_sends = hv, hc, h_ref, h_index, h_push, h_sends
@@ -242,15 +235,6 @@ def _greedy_order(tris, positions, n_vertices):
     p = np.asarray(positions, dtype=np.float64)
     axis = int(np.argmax(p.max(axis=0) - p.min(axis=0)))
     return np.argsort(p[tris, axis].min(axis=1), kind="stable").astype(np.int32)
-
-
-def sequence_buffer(vertex: np.ndarray, n_vertices: int):
-    """Push bits and references for any output sequence (line and point buffers too).
-
-    Returns ``(is_ref, ref_index, push)`` as `build_mesh` does.
-    """
-    v = np.ascontiguousarray(vertex, dtype=np.int32)
-    return _assign_buffer(v, np.int32(n_vertices))
 
 
 def triangles_of(vertex: np.ndarray, code: np.ndarray) -> np.ndarray:
@@ -369,7 +353,7 @@ def _row_walk(tris, n, row_cap):
     adj = _edge_adjacency(tris, n, off, lst)
     vptr = off[:-1].copy()
     done = np.zeros(T, np.bool_)
-    rowid = np.full(n, _NEVER, np.int64)
+    rowid = np.full(n, NEVER, np.int64)
     pidx = np.zeros(n, np.int64)
     caps = np.empty(len(ROW_TRIES), np.int64)
     ncaps = 0
@@ -860,48 +844,3 @@ def _join_row(v, rowid, pidx, rowlist, nrow, cur_row):
     return nrow, 0
 
 
-@njit(cache=True, nogil=True)
-def _simulate(vertex, n, allow_push, is_ref, ref_index, push):
-    pushed_at = np.full(n, _NEVER, np.int64)
-    npush = 0
-    for i in range(vertex.shape[0]):
-        v = vertex[i]
-        age = npush - 1 - pushed_at[v]
-        if pushed_at[v] != _NEVER and age < BUFFER_SIZE:
-            is_ref[i] = True
-            ref_index[i] = age
-            push[i] = False
-        else:
-            is_ref[i] = False
-            ref_index[i] = 0
-            push[i] = allow_push[i]
-            if push[i]:
-                pushed_at[v] = npush
-                npush += 1
-
-
-@entry
-@njit(cache=True, nogil=True)
-def _assign_buffer(vertex, n):
-    """Pass 2: push only vertices whose next use is then a buffer reference."""
-    L = vertex.shape[0]
-    nxt = np.full(L, -1, np.int64)
-    last = np.full(n, -1, np.int64)
-    for i in range(L - 1, -1, -1):
-        nxt[i] = last[vertex[i]]
-        last[vertex[i]] = i
-    allow = (nxt >= 0) & (nxt - np.arange(L) <= PUSH_REACH)
-    is_ref = np.zeros(L, np.bool_)
-    ref_index = np.zeros(L, np.int32)
-    push = np.zeros(L, np.bool_)
-    for _ in range(6):
-        _simulate(vertex, n, allow, is_ref, ref_index, push)
-        changed = False
-        for i in range(L):
-            if push[i] and not is_ref[nxt[i]]:
-                allow[i] = False
-                changed = True
-        if not changed:
-            break
-    _simulate(vertex, n, allow, is_ref, ref_index, push)
-    return is_ref, ref_index, push

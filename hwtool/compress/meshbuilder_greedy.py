@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
-from .meshbuilder import _NEVER, BUFFER_SIZE, _incidence, _orientation_ok, _third
+from .meshbuilder import _incidence, _orientation_ok, _third
+from .meshbuilder_buffer import BUFFER_SIZE, NEVER
 
 # Tuning (measured on the benchmark meshes, BENCHMARKS.md): a row that runs along an
 # earlier one ends after FRESH_RUN consecutive new vertices (it has passed the end of
@@ -41,7 +42,7 @@ _COST_REF, _COST_NEW, _COST_RESEND = 0, 1, 3
 
 @njit(cache=True, nogil=True)
 def _vertex_cost(x, sent, pushed_at, npush):
-    if pushed_at[x] != _NEVER and npush - 1 - pushed_at[x] < BUFFER_SIZE:
+    if pushed_at[x] != NEVER and npush - 1 - pushed_at[x] < BUFFER_SIZE:
         return _COST_REF
     if not sent[x]:
         return _COST_NEW
@@ -196,7 +197,7 @@ def greedy_walk(tris, n, order, row_limit, fan_valence):
     for v in range(n):
         vleft[v] = off[v + 1] - off[v]
     sent = np.zeros(n, np.bool_)
-    pushed_at = np.full(n, _NEVER, np.int64)
+    pushed_at = np.full(n, NEVER, np.int64)
     ring = np.full(BUFFER_SIZE, -1, np.int64)
     npush = 0
     out_v = np.empty(3 * T, np.int32)

@@ -8,7 +8,7 @@ it (a contiguous run of its strip: the vertex enters the strip window there and 
 it for good) are cut out; the strip's rest resumes by a restart on its window (same
 orientation, so its later codes stay), and the run becomes such a strip of references
 at the latest strip boundary before it (else the latest after it) where its corners
-are buffered.  The change is kept only when the exact recount (`_assign_buffer`, push
+are buffered.  The change is kept only when the exact recount (`assign_buffer`, push
 bits chosen again) sends fewer vertices and the 51 / 9 bit estimate drops too.
 
 Measured (16-bit bits per triangle, vertex commands per triangle): 1002_tray_bottom
@@ -25,7 +25,8 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
-from .meshbuilder import BUFFER_SIZE, REF_BITS, SEND_BITS, _assign_buffer
+from .meshbuilder import REF_BITS, SEND_BITS
+from .meshbuilder_buffer import BUFFER_SIZE, assign_buffer
 
 # The latest buffered intervals of a vertex looked at (a vertex has one per push).
 MAX_INTERVALS = 4
@@ -324,7 +325,7 @@ def repair(vertex: np.ndarray, code: np.ndarray, n_vertices: int, is_ref, ref_in
                 tries -= 1
                 v2, c2 = apply_plan(vertex, code, np.int64(j), np.int64(a0), np.int64(a1), np.int64(s1),
                                     np.int64(p))
-                r2, i2, p2 = _assign_buffer(v2, n)
+                r2, i2, p2 = assign_buffer(v2, n)
                 s2 = int((~r2).sum())
                 if s2 < sends and SEND_BITS * s2 + REF_BITS * (len(v2) - s2) < \
                         SEND_BITS * sends + REF_BITS * (len(vertex) - sends):

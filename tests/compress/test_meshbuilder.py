@@ -6,8 +6,8 @@ import numpy as np
 import trimesh
 from hypothesis import given, settings, strategies as st
 
-from hwtool.compress.meshbuilder import (BUFFER_SIZE, build_mesh, drop_degenerate,
-                                         sequence_buffer, triangles_of)
+from hwtool.compress.meshbuilder import build_mesh, drop_degenerate, triangles_of
+from hwtool.compress.meshbuilder_buffer import BUFFER_SIZE, sequence_buffer
 
 
 def canonical(tris):
@@ -125,7 +125,7 @@ def test_sequence_buffer_for_points():
 
 
 def test_push_only_when_next_use_is_within_reach():
-    from hwtool.compress.meshbuilder import PUSH_REACH
+    from hwtool.compress.meshbuilder_buffer import PUSH_REACH
     m = trimesh.creation.icosphere(4)
     vertex, code, is_ref, ref_index, push = build_mesh(np.asarray(m.faces), len(m.vertices),
                                                        np.asarray(m.vertices))
@@ -177,10 +177,11 @@ def test_high_valence_stays_linear():
 def test_greedy_walk_kept_where_it_wins():
     """A cylinder's caps are fans with few BFS levels: the row walk alone sends
     0.68 vertices per triangle, the greedy walk 0.55, and build_mesh keeps the latter."""
-    from hwtool.compress.meshbuilder import _assign_buffer, _row_walk
+    from hwtool.compress.meshbuilder import _row_walk
+    from hwtool.compress.meshbuilder_buffer import assign_buffer
     m = trimesh.creation.cylinder(radius=1, height=5, sections=64)
     tris = np.ascontiguousarray(m.faces, dtype=np.int32)
     v, c = _row_walk(tris, np.int64(len(m.vertices)), np.int64(14))
-    band_sent = int((~_assign_buffer(v, np.int32(len(m.vertices)))[0]).sum())
+    band_sent = int((~assign_buffer(v, np.int32(len(m.vertices)))[0]).sum())
     _, _, is_ref = check(tris, len(m.vertices))
     assert int((~is_ref).sum()) < band_sent

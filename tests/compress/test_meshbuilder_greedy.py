@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from hwtool.compress.meshbuilder import _assign_buffer, triangles_of
+from hwtool.compress.meshbuilder import triangles_of
+from hwtool.compress.meshbuilder_buffer import assign_buffer
 from hwtool.compress.meshbuilder_greedy import greedy_walk
 
 
@@ -28,7 +29,7 @@ def sends(tris, n, fan_valence):
     order = np.arange(len(tris), dtype=np.int32)
     vertex, code = greedy_walk(tris, np.int32(n), order, np.int64(13), np.int64(fan_valence))
     assert oriented(triangles_of(vertex, code)) == oriented(tris)
-    return int((~_assign_buffer(vertex, np.int32(n))[0]).sum())
+    return int((~assign_buffer(vertex, np.int32(n))[0]).sum())
 
 
 def test_hub_fans_exempt_from_row_ends():

@@ -7,8 +7,8 @@ import numpy as np
 import trimesh
 
 from hwtool.compress.meshbuilder import (MIRROR_MARGIN, MIRROR_TRY, REF_BITS, SEND_BITS, _row_walk,
-                                         build_mesh, drop_degenerate, mirror_walk,
-                                         sequence_buffer, triangles_of)
+                                         build_mesh, drop_degenerate, mirror_walk, triangles_of)
+from hwtool.compress.meshbuilder_buffer import sequence_buffer
 
 
 def oriented(tris):

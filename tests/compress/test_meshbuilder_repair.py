@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import trimesh
 
-from hwtool.compress.meshbuilder import (BUFFER_SIZE, _assign_buffer, _greedy_order, _row_walk,
-                                         build_mesh, triangles_of)
+from hwtool.compress.meshbuilder import _greedy_order, _row_walk, build_mesh, triangles_of
+from hwtool.compress.meshbuilder_buffer import BUFFER_SIZE, assign_buffer
 from hwtool.compress.meshbuilder_greedy import greedy_walk
 from hwtool.compress.meshbuilder_repair import repair
 
@@ -48,13 +48,13 @@ def walks():
 @pytest.mark.parametrize("case", range(3))
 def test_repair_keeps_triangles_and_buffer(case):
     tris, n, (vertex, code) = list(walks())[case]
-    is_ref, ref_index, push = _assign_buffer(vertex, np.int32(n))
+    is_ref, ref_index, push = assign_buffer(vertex, np.int32(n))
     v2, c2, r2, i2, p2 = repair(vertex, code, n, is_ref, ref_index, push)
     assert oriented(triangles_of(v2, c2)) == oriented(triangles_of(vertex, code)) == oriented(tris)
     assert references_valid(v2, r2, i2, p2)
     assert (~r2).sum() <= (~is_ref).sum()
     # the buffer use is pass 2's for the new sequence
-    for a, b in zip((r2, i2, p2), _assign_buffer(v2, np.int32(n))):
+    for a, b in zip((r2, i2, p2), assign_buffer(v2, np.int32(n))):
         assert np.array_equal(a, b)
 
 
@@ -62,7 +62,7 @@ def test_repair_saves_a_send():
     """On the greedy walk of icosphere(3) some re-sent vertex's triangles fit where their
     corners were all buffered: moved there as references, one send fewer."""
     tris, n, (vertex, code) = next(walks())
-    is_ref, ref_index, push = _assign_buffer(vertex, np.int32(n))
+    is_ref, ref_index, push = assign_buffer(vertex, np.int32(n))
     r2 = repair(vertex, code, n, is_ref, ref_index, push)[2]
     assert (~r2).sum() < (~is_ref).sum()
 
