@@ -111,10 +111,31 @@ class _Reader:
         scene = ref(scenes, index, "scene", "/scene")
         if len(scenes) > 1:
             self.diag.warn("HW-W-GLTF-SCENES", f"only scene {index} of {len(scenes)} imported", "/scenes")
-        roots = scene.get("nodes") or []
+        where = f"/scenes/{index}/nodes"
+        roots: dict[int, None] = {}
+        for r in scene.get("nodes") or []:
+            ref(self.nodes_raw, r, "node", where)
+            roots[r] = None
+        # a root listed twice, or one that is another node's child, would be drawn once per
+        # listing: a 2 MB scene listing one node 1,000,000 times made that many copies (glTF
+        # 2.0 3.5.2: root nodes are unique and MUST NOT be children)
+        if len(roots) < len(scene.get("nodes")):
+            self.diag.warn("HW-W-GLTF-SCENE-ROOTS", f"{len(scene['nodes']) - len(roots)} repeated "
+                           "root node(s) of the scene drawn once", where)
+        below: dict[int, bool] = {}   # node -> whether a listed root is among its ancestors
         for r in roots:
-            ref(self.nodes_raw, r, "node", f"/scenes/{index}/nodes")
-        return list(roots)
+            chain, n = [], self.parents.get(r)
+            while n is not None and n not in below and n not in roots:
+                chain.append(n)
+                n = self.parents.get(n)
+            answer = n is not None and (n in roots or below[n])
+            below.update((c, answer) for c in chain)
+            below[r] = answer
+        owned = [r for r in roots if below[r]]
+        if owned:
+            self.diag.warn("HW-W-GLTF-SCENE-ROOTS", f"{len(owned)} root node(s) of the scene below "
+                           f"other roots (first: node {owned[0]}) drawn only there", where)
+        return [r for r in roots if not below[r]]
 
     # -- top level
     def scene(self) -> SourceScene:
