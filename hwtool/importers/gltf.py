@@ -195,7 +195,12 @@ class _Reader:
             levels = []
             for i in lod.get("ids") or []:
                 ref(self.nodes_raw, i, "node", f"/nodes/{index}/extensions/MSFT_lod/ids")
-                levels.append(src_nodes.get(i) or self._subtree(i))
+                level = src_nodes.get(i) or self._subtree(i)
+                if _reaches(level, node):   # the node itself, an ancestor, a LOD chain back: a cycle
+                    self.diag.warn("HW-W-GLTF-LOD", f"MSFT_lod level node {i} leads back to node {index} "
+                                   "(a cycle); level dropped", f"/nodes/{index}/extensions/MSFT_lod/ids")
+                    continue
+                levels.append(level)
             node.lod_levels = levels
             cov = (raw.get("extras") or {}).get("MSFT_screencoverage")
             if isinstance(cov, list) and all(isinstance(c, (int, float)) for c in cov):
@@ -376,6 +381,20 @@ def uv_transform(ext: dict) -> np.ndarray:
     c, s = math.cos(r), math.sin(r)
     return (np.array([[1, 0, ox], [0, 1, oy], [0, 0, 1.0]]) @ np.array([[c, s, 0], [-s, c, 0], [0, 0, 1.0]])
             @ np.diag([sx, sy, 1.0]))
+
+
+def _reaches(start: SourceNode, target: SourceNode) -> bool:
+    """Whether `target` is `start` or lies below it, through children and LOD levels."""
+    stack, seen = [start], set()
+    while stack:
+        n = stack.pop()
+        if n is target:
+            return True
+        if id(n) not in seen:
+            seen.add(id(n))
+            stack.extend(n.children)
+            stack.extend(n.lod_levels)
+    return False
 
 
 def _name(value) -> str:
