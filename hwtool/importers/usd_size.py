@@ -31,7 +31,9 @@ def check_composed_size(path: Path, limits) -> list:
     Returns the layers it opened: held while `Stage.Open` runs, they are not parsed twice."""
     from pxr import Sdf
 
-    root = _open(lambda: Sdf.Layer.FindOrOpen(str(path)))
+    # a root layer that does not open fails here with pxr's own error, as Stage.Open would (a
+    # corrupt crate's error can take pxr 10 s to write: once, not again in Stage.Open)
+    root = Sdf.Layer.FindOrOpen(str(path))
     if root is None:
         return []
     bound = _Bound(limits.max_depth)

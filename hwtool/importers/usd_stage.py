@@ -117,19 +117,26 @@ def float_rows(value, width: int | None = None) -> np.ndarray | None:
     return arr
 
 
+MESSAGE_CHARS = 2000   # of one pxr diagnostic: a corrupt crate's listed 4,000,000 bad specs (158 MB)
+
+
 def stable_text(text: str) -> str:
     """pxr's diagnostic text on one line and the same in every run: memory addresses removed.
 
     The session layer every stage has (`@anon:0x55d3...:f-session.usda@`) is dropped from
     layer-stack names, other anonymous layers keep their tag without the address, and a
     pointer (`<0x7f...>`) goes; paths, prim names and the message itself stay, so the text
-    still says what the problem is.
+    still says what the problem is.  At most MESSAGE_CHARS of it are kept.
     """
-    text = " ".join(text.split())
+    text = " ".join(_capped(text).split())
     text = _INSTANTIATING.sub("", text)
     text = _SESSION_LAYER.sub("", text)
     text = _ANONYMOUS_LAYER.sub("anon:", text)
     return _ADDRESS.sub("", text)
+
+
+def _capped(text: str) -> str:
+    return text if len(text) <= MESSAGE_CHARS else text[:MESSAGE_CHARS] + " ..."
 
 
 def tf_message(exc: BaseException) -> tuple[str, str | None]:
@@ -137,11 +144,11 @@ def tf_message(exc: BaseException) -> tuple[str, str | None]:
     texts = []
     for arg in getattr(exc, "args", ()) or ():
         try:
-            texts.append(str(getattr(arg, "commentary", arg)))
+            texts.append(_capped(str(getattr(arg, "commentary", arg))))
         except UnicodeDecodeError:  # pxr quotes the offending bytes, which may not be UTF-8
             texts.append("the file is not valid text or USD (bytes that are not UTF-8)")
     try:
-        fallback = str(exc)
+        fallback = _capped(str(exc))
     except UnicodeDecodeError:
         fallback = "the file could not be read"
     text = next((t for t in texts if t.strip()), fallback).strip()
