@@ -149,7 +149,9 @@ class _Builder:
         self._place_cameras()
         content = self._environment(content)
         self._report_extras()
-        return hw.scene(self.src.name, [*appearance, *prototypes, *content])
+        scene = hw.scene(self.src.name, [*appearance, *prototypes, *content])
+        _check_depth(scene, self.options.limits.max_depth)
+        return scene
 
     def _estimate_bounds(self) -> float:
         """Bounding box of the rest-pose scene in vworld units; returns its diagonal."""
@@ -714,6 +716,21 @@ def _posed_alike(first: SourceMesh, mesh: SourceMesh) -> bool:
             if x is not y and (x is None or y is None or not np.array_equal(x, y)):
                 return False
     return True
+
+
+def _check_depth(scene, limit: int) -> None:
+    """LimitError when the built tree nests deeper than `limit` (`--max-depth`, as the .hwb
+    and .hwt readers count it: roots at 0): a source's deep node chain, with the groups the
+    mapping adds, would otherwise be written as a file no reader accepts."""
+    from ..binary.structure import node_label
+    from ..model import children_of
+    stack = [(root, 0) for root in scene.roots]
+    while stack:
+        node, depth = stack.pop()
+        if depth > limit:
+            raise LimitError(f"the scene nests deeper than {limit} levels (at {node_label(node)}; "
+                             f"--max-depth)", code="HW-E-LIMIT-DEPTH")
+        stack.extend((kid, depth + 1) for kid in children_of(node))
 
 
 def _same_geoms(nodes: list, others: list) -> bool:

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hwtool.binary.structure import preorder
 from hwtool.diagnostics import Diagnostics, Severity
 from hwtool.importers.scenebuild import (bake_linear, build_scene, conversion_matrix, span_length,
                                          split_linear_parts, split_matrix, trs_matrices)
@@ -393,3 +394,24 @@ def test_huge_transforms_and_spans_do_not_overflow():
     assert similarity.scale == pytest.approx(2e200) and np.allclose(similarity.residual, np.eye(3))
     assert stretched.scale == pytest.approx(6 ** (1 / 3) * 1e200)
     assert np.allclose(np.diag(stretched.residual), np.array([1, 2, 3]) / 6 ** (1 / 3))
+
+
+def test_a_chain_deeper_than_max_depth_is_refused_before_it_is_written():
+    """A source chain of nodes nests one group per node under the HRoot; past `--max-depth`
+    (as the .hwb/.hwt readers count it) the build is HW-E-LIMIT-DEPTH, so no file is written
+    that no reader would accept."""
+    from hwtool.errors import LimitError
+    from hwtool.options import ConvertOptions, Limits
+
+    def chain(n):
+        node = SourceNode(name=f"n{n - 1}")
+        for i in range(n - 2, -1, -1):
+            node = SourceNode(name=f"n{i}", children=[node])
+        return SourceScene(name="s", roots=[node])
+
+    limits = Limits(max_depth=40)
+    scene = build_scene(chain(40), ConvertOptions(limits=limits), Diagnostics(echo=False))
+    assert max(d for _, d in preorder(scene)) == 40          # deepest group exactly at the limit
+    with pytest.raises(LimitError) as caught:
+        build_scene(chain(41), ConvertOptions(limits=limits), Diagnostics(echo=False))
+    assert caught.value.code == "HW-E-LIMIT-DEPTH" and "'n40'" in caught.value.one_line()
