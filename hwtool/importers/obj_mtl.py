@@ -152,28 +152,38 @@ def _material_of(mtl: MtlMaterial, texture: int | None):
         alpha_mode="BLEND" if opacity < 1.0 else "OPAQUE", texture=texture, extras=extras)
 
 
+def _read_library(mtl_path: Path, found: dict, diag: Diagnostics) -> str | None:
+    """Parse one .mtl into `found` (first definition of a name wins); why not, or None."""
+    try:
+        text = decode_text(mtl_path.read_bytes())
+        materials = parse_mtl(text, diag, mtl_path.name)
+    except FormatError as exc:
+        return exc.message + (f" at {exc.where}" if exc.where else "")
+    except OSError as exc:
+        return exc.strerror or str(exc)
+    for key, value in materials.items():
+        found.setdefault(key, value)
+    return None
+
+
 def load_materials(data: ObjData, path: Path, options, diag: Diagnostics):
     """Materials and textures of the `mtllib`s, by name; problems are warnings."""
     from .scenebuild_source import SourceTexture
 
     root = path.parent
     found: dict[str, MtlMaterial] = {}
+    # each file is read once however often it is named: 5,000 `mtllib a.mtl` lines (65 KB) over a
+    # 140 KB library parsed it 5,000 times, 105 s
+    tried: dict[Path, str | None] = {}
 
     def load(name: str) -> str | None:
         """Read one .mtl into `found` (first definition of a name wins); why not, or None."""
         mtl_path, why = resolve_reference(name, root, root, options.allow_external)
         if mtl_path is None:
             return why
-        try:
-            text = decode_text(mtl_path.read_bytes())
-            materials = parse_mtl(text, diag, mtl_path.name)
-        except FormatError as exc:
-            return exc.message + (f" at {exc.where}" if exc.where else "")
-        except OSError as exc:
-            return exc.strerror or str(exc)
-        for key, value in materials.items():
-            found.setdefault(key, value)
-        return None
+        if mtl_path not in tried:
+            tried[mtl_path] = _read_library(mtl_path, found, diag)
+        return tried[mtl_path]
 
     for name, line in data.mtllibs:
         why = load(name)
