@@ -67,15 +67,28 @@ FILTER = {0: (9728, 9728), 1: (9729, 9729), 2: (9729, 9987)}   # (mag, min)
 
 
 def write(scene, path, options, diag: Diagnostics) -> dict:
-    """Write `scene` as .glb or .gltf (+ .bin) at `path`; returns statistics for the report.
+    """Write `scene` at `path` as .glb when its extension says so, else as .gltf (+ .bin);
+    returns statistics for the report."""
+    if Path(path).suffix.lower() == ".glb":
+        return write_glb(scene, path, options, diag)
+    return write_gltf(scene, path, options, diag)
 
-    ``-`` writes a .gltf to standard output with its buffer as a data URI.
-    """
+
+def write_glb(scene, path, options, diag: Diagnostics) -> dict:
+    """Write `scene` as binary glTF (GLB) at `path`, whatever its extension (``-f glb``;
+    ``-`` is standard output)."""
+    document, binary, stats = build(scene, diag, getattr(options, "limits", None))
+    write_bytes(Path(path), glb_bytes(document, binary))
+    return stats
+
+
+def write_gltf(scene, path, options, diag: Diagnostics) -> dict:
+    """Write `scene` as .gltf JSON at `path` with its buffer in a .bin beside it, whatever
+    its extension (``-f gltf``); ``-`` writes one self-contained document to standard output,
+    the buffer as a data URI."""
     path = Path(path)
     document, binary, stats = build(scene, diag, getattr(options, "limits", None))
-    if path.suffix.lower() == ".glb":
-        write_bytes(path, glb_bytes(document, binary))
-    elif str(path) == "-":  # .gltf on stdout: one self-contained document
+    if str(path) == "-":  # .gltf on stdout: one self-contained document
         if binary:
             document["buffers"][0]["uri"] = ("data:application/octet-stream;base64,"
                                              + base64.b64encode(binary).decode("ascii"))

@@ -237,3 +237,18 @@ def test_hostile_structure_fails_cleanly(tmp_path):
     with pytest.raises(LimitError):
         gltf.write(Scene([HRoot(children=[deep])]), tmp_path / "b.glb", None, Diagnostics(echo=False))
     assert not (tmp_path / "b.glb").exists()
+
+
+@pytest.mark.parametrize("name, fmt, magic", [("out.dat", "glb", b"glTF"), ("out.glb", "gltf", b"{")])
+def test_the_stated_format_wins_over_the_extension(tmp_path, name, fmt, magic):
+    """`convert -f glb` writes binary glTF and `-f gltf` JSON (+ .bin), whatever the name says."""
+    from click.testing import CliRunner
+
+    from hwtool.binary.writer import to_bytes
+    from hwtool.cli import main as cli_main
+    src = tmp_path / "in.hwb"
+    src.write_bytes(to_bytes(scenes.showcase()))
+    result = CliRunner().invoke(cli_main, ["convert", str(src), "-o", str(tmp_path / name), "-f", fmt])
+    assert result.exit_code == 0, result.output
+    assert (tmp_path / name).read_bytes()[:len(magic)] == magic
+    assert (tmp_path / "out.bin").exists() == (fmt == "gltf")
