@@ -71,7 +71,7 @@ class _Reader:
         self.meshes: dict[int, tuple[SourceMesh, list[Deform]]] = {}
         self.reported: set = set()
         self.textures: list[SourceTexture] = []
-        self.image_texture: dict[tuple, int | None] = {}  # (image, sampler) -> texture
+        self.image_texture: dict[tuple, int | None] = {}  # (image, wrap s, wrap t, filter) -> texture
         self.uv_transforms: list[np.ndarray | None] = []
         self.materials = [self._material(i, m) for i, m in enumerate(self.raw.get("materials") or [])]
         self.parents = self._check_graph()
@@ -288,7 +288,16 @@ class _Reader:
                 source = alt.get("source")
         if source is None:
             return None
-        key = (source, tex.get("sampler"))
+        sampler = ref(self.raw.get("samplers"), tex["sampler"], "sampler", f"/textures/{index}/sampler") \
+            if tex.get("sampler") is not None else {}
+        wrap = {33071: "clamp", 33648: "mirror"}
+        min_filter, mag_filter = sampler.get("minFilter"), sampler.get("magFilter")
+        filtering = ("mipmap" if min_filter in (None, 9984, 9985, 9986, 9987) and mag_filter != 9728
+                     else "nearest" if mag_filter == 9728 or min_filter == 9728 else "linear")
+        wrap_s, wrap_t = wrap.get(sampler.get("wrapS"), "repeat"), wrap.get(sampler.get("wrapT"), "repeat")
+        # one texture per image and sampling, not per sampler index: 10,000 samplers of one image
+        # made 10,000 copies of its bytes
+        key = (source, wrap_s, wrap_t, filtering)
         if key in self.image_texture:
             return self.image_texture[key]
         image = ref(self.raw.get("images"), source, "image", f"/textures/{index}/source")
@@ -312,16 +321,9 @@ class _Reader:
             return None
         uri = image.get("uri") if isinstance(image.get("uri"), str) else ""
         uri = "" if uri.startswith("data:") else uri
-        sampler = ref(self.raw.get("samplers"), tex["sampler"], "sampler", f"/textures/{index}/sampler") \
-            if tex.get("sampler") is not None else {}
-        wrap = {33071: "clamp", 33648: "mirror"}
-        min_filter, mag_filter = sampler.get("minFilter"), sampler.get("magFilter")
-        filtering = ("mipmap" if min_filter in (None, 9984, 9985, 9986, 9987) and mag_filter != 9728
-                     else "nearest" if mag_filter == 9728 or min_filter == 9728 else "linear")
         self.textures.append(SourceTexture(name=_name(image.get("name")) or uri or f"image{source}",
                                            data=data, mime_type=str(image.get("mimeType") or ""), uri=uri,
-                                           wrap_s=wrap.get(sampler.get("wrapS"), "repeat"),
-                                           wrap_t=wrap.get(sampler.get("wrapT"), "repeat"), filter=filtering))
+                                           wrap_s=wrap_s, wrap_t=wrap_t, filter=filtering))
         self.image_texture[key] = len(self.textures) - 1
         return self.image_texture[key]
 
