@@ -25,6 +25,7 @@ import numpy as np
 from ..errors import UnsupportedError
 
 BACKENDS = ("fast-simplification", "pymeshlab")
+SIMPLIFY_SIZE = 1000.0   # the bounding-box diagonal fast-simplification works at
 
 
 @dataclass
@@ -85,8 +86,15 @@ def _fast(positions: np.ndarray, triangles: np.ndarray, target: int) -> Simplifi
         remap[used] = np.arange(len(used))
         sub = _fast(positions[used], remap[triangles].astype(np.int32), target)
         return SimplifiedMesh(sub.positions, sub.triangles, used[sub.source_vertex])
+    # Its collapse thresholds are absolute: the same mesh simplified at a diagonal of 0.25
+    # kept 4x the error it kept at 250 (bunny at 25 %: 0.31 % against 0.077 % of the
+    # diagonal, flat from 250 up), so it works on the mesh scaled to a diagonal of SIZE.
+    lo = positions.min(axis=0)
+    span = float(np.linalg.norm(positions.max(axis=0) - lo))
+    unit = SIMPLIFY_SIZE / span if 0.0 < span < np.inf else 1.0
     points, faces, collapses = fast_simplification.simplify(
-        positions, triangles, target_count=target, return_collapses=True, preserve_border=True)
+        (positions - lo) * unit, triangles, target_count=target, return_collapses=True, preserve_border=True)
+    points = np.asarray(points, dtype=np.float64) / unit + lo
     # Survivors (never collapsed into another vertex) come out in input order.
     survivors = np.setdiff1d(np.arange(len(positions)), collapses[:, 1] if len(collapses) else [])
     if len(survivors) != len(points):
@@ -99,7 +107,7 @@ def _meshlab(positions: np.ndarray, triangles: np.ndarray, target: int) -> Simpl
     try:
         import pymeshlab
     except ImportError as exc:
-        raise UnsupportedError("the pymeshlab backend needs `pip install hwtool[meshlab]`",
+        raise UnsupportedError("the pymeshlab backend needs the meshlab extra (`pip install -e '.[meshlab]'`)",
                                code="HW-E-LOD-BACKEND") from exc
     meshset = pymeshlab.MeshSet()
     meshset.add_mesh(pymeshlab.Mesh(positions, triangles))

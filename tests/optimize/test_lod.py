@@ -291,3 +291,14 @@ def test_hausdorff_of_a_mesh_with_zero_area_triangles():
     p = np.vstack([p, p[:1]])                       # a duplicate of vertex 0 ...
     t = np.vstack([t, [(0, len(p) - 1, 1)]])        # ... in a zero-area triangle
     assert hausdorff(p, t, p, t[:-1]) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_simplification_does_not_depend_on_the_units():
+    """The same mesh in metres or in centimetres keeps the same triangles at the same relative
+    error (fast-simplification's own thresholds are absolute: 0.31 % against 0.077 % of the
+    diagonal for the bunny at 25 % before the mesh was scaled for it)."""
+    p, t = grid(40)
+    p = p + np.c_[np.zeros((len(p), 2)), 0.03 * np.sin(9 * p[:, 0]) * np.cos(7 * p[:, 1])]
+    small, large = simplify(p * 0.01, t, 0.25), simplify(p * 100.0, t, 0.25)
+    np.testing.assert_array_equal(small.triangles, large.triangles)
+    np.testing.assert_allclose(small.positions * 1e4, large.positions, rtol=1e-9, atol=1e-9)
