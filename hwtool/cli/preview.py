@@ -104,6 +104,9 @@ def command(source, output, time_, times, animate, camera, fit, turntable, size,
         raise click.UsageError("--camera is an alternative to --fit and --turntable")
     if times is not None and turntable:
         raise click.UsageError("--times and --turntable are alternatives")
+    if times is not None and click.get_current_context().get_parameter_source("time_") not in (
+            click.core.ParameterSource.DEFAULT, None):
+        raise click.UsageError("--time and --times are alternatives")
     width, height = size
     frames = [(t, AZIMUTH) for t in parse_times(times)] if times is not None else \
         [(time_, AZIMUTH + 360.0 * i / turntable) for i in range(turntable)] if turntable else [(time_, AZIMUTH)]
@@ -130,19 +133,22 @@ def command(source, output, time_, times, animate, camera, fit, turntable, size,
     progress = _Progress(len(frames))
     images, shots = [], []
     steady = None  # one automatic camera for a whole --times sequence, framing every frame
-    if camera is None and times is not None:
-        steady = previewer.camera(frames[0][0], width, height, fov=fov, over=[t for t, _ in frames])
-    with report.timed("render"):
-        for i, (t, azimuth) in enumerate(frames):
-            progress.step(i)
-            shot = previewer.shot(t, width, height, samples=samples, name=camera, fov=fov, azimuth=azimuth,
-                                  camera=steady)
-            shots.append(shot)
-            if animate:
-                images.append(shot.result.image)
-            else:
-                write_bytes(targets[i], png_bytes(shot.result.image))
-        progress.close()
+    try:
+        if camera is None and times is not None:
+            steady = previewer.camera(frames[0][0], width, height, fov=fov, over=[t for t, _ in frames])
+        with report.timed("render"):
+            for i, (t, azimuth) in enumerate(frames):
+                progress.step(i)
+                shot = previewer.shot(t, width, height, samples=samples, name=camera, fov=fov,
+                                      azimuth=azimuth, camera=steady)
+                shots.append(shot)
+                if animate:
+                    images.append(shot.result.image)
+                else:
+                    write_bytes(targets[i], png_bytes(shot.result.image))
+            progress.close()
+    except HwError as exc:   # a camera the file does not have names the file, as read errors do
+        raise exc.with_file(str(source))
     if animate:
         step_ms = (frames[1][0] - frames[0][0]) * 1000.0 if times is not None else 1000.0 / 24.0
         with report.timed("write"):

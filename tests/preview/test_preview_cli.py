@@ -92,6 +92,7 @@ def test_preview_animate_writes_an_animated_png(files, tmp_path, args, count):
     (("--samples", "3"), ExitCode.USAGE),
     (("--animate",), ExitCode.USAGE),
     (("--camera", "door", "--fit"), ExitCode.USAGE),
+    (("--times", "0:1:0.5", "--time", "2"), ExitCode.USAGE),
 ])
 def test_preview_usage_errors_exit_2(files, tmp_path, args, code):
     r = _invoke("preview", files / "a.hwb", "-o", tmp_path / "x.png", *args)
@@ -102,6 +103,7 @@ def test_preview_usage_errors_exit_2(files, tmp_path, args, code):
 def test_preview_unknown_camera_names_the_known_ones(files, tmp_path):
     r = _invoke("preview", files / "a.hwb", "-o", tmp_path / "x.png", "--camera", "nowhere")
     assert "door" in r.stderr and "[HW-E-PREVIEW-CAMERA]" in r.stderr
+    assert r.stderr.startswith(f"error: {files / 'a.hwb'}: ")     # one line naming the file (CONTRACT)
 
 
 def test_preview_input_and_io_errors(files, tmp_path):
