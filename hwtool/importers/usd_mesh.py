@@ -236,7 +236,7 @@ class MeshReader:
     # -- Points, BasisCurves --------------------------------------------------------------------
     def points(self, prim, time) -> list:
         pts = float_rows(attr_value(UsdGeom.Points(prim).GetPointsAttr(), time), 3)
-        if pts is None:
+        if pts is None or not self._finite(pts, prim, "Points"):
             return []
         colors = self._vertex_colors(prim, time, len(pts))
         return [SourcePrimitive(positions=pts, points=np.arange(len(pts)), colors=colors,
@@ -246,7 +246,8 @@ class MeshReader:
         curves = UsdGeom.BasisCurves(prim)
         pts = float_rows(attr_value(curves.GetPointsAttr(), time), 3)
         counts = np.asarray(attr_value(curves.GetCurveVertexCountsAttr(), time) or [], dtype=np.int64)
-        if pts is None or not len(counts) or counts.sum() > len(pts) or np.any(counts < 0):
+        if pts is None or not len(counts) or counts.sum() > len(pts) or np.any(counts < 0) \
+                or not self._finite(pts, prim, "BasisCurves"):
             return []
         if attr_value(curves.GetTypeAttr()) != "linear":
             self.diag.warn("HW-W-USD-CURVES", "cubic curves drawn as lines through their control "
@@ -266,6 +267,14 @@ class MeshReader:
         colors = self._vertex_colors(prim, time, len(pts))
         return [SourcePrimitive(positions=pts, lines=np.concatenate(segments), colors=colors,
                                 material=self.material_of(prim))]
+
+    def _finite(self, pts, prim, what: str) -> bool:
+        """Whether every point is finite; else the prim is skipped, as a mesh is (the encoder's
+        refusal named no prim)."""
+        if np.all(np.isfinite(pts)):
+            return True
+        self.diag.warn("HW-W-USD-TOPOLOGY", f"{what} prim has non-finite points; skipped", where=str(prim.GetPath()))
+        return False
 
     def _vertex_colors(self, prim, time, n: int):
         values, interp = _primvar(prim, "displayColor", time, 3)
