@@ -12,8 +12,9 @@ nearest point on the *other* surface is found exactly among candidate faces
   the bounding-box diagonal of A; distances under `TOLERANCE` of the diagonal
   are floating-point rounding and count as 0;
 - normal angle error: the angle between a sample's face normal and the normal
-  of the nearest face on the other side, in degrees (mean, 95th percentile,
-  max), orientation included (a flipped face counts 180);
+  of the nearest face on the other side (of the faces within `NORMAL_TIE` of the
+  nearest, the best aligned), in degrees (mean, 95th percentile, max),
+  orientation included (a flipped face counts 180);
 - vertex and triangle counts, names present on one side only, and the
   animation length (latest end of any one-shot / cycle of any elemental
   operator, spec 7.1.3).
@@ -32,6 +33,11 @@ SAMPLES = 20000
 CANDIDATES = 12
 SEED = 20261213
 TOLERANCE = 1e-9  # of the diagonal: closer than this is the same point (float rounding)
+# Of the diagonal: faces this little farther than the nearest one count as nearest when a
+# sample's normal is compared (a sample on an edge or corner is as near to every face there,
+# up to the other side's rounding: against a float32 export of the same bunny, 1e-9 picked a
+# neighbour face by its rounding, and the corners read 1.2 degrees mean, 91 max).
+NORMAL_TIE = 1e-5
 ALIGNED = 0.999  # cosine: a nearest face turned further from the sample's is searched again
 
 
@@ -59,14 +65,14 @@ def _face_normals(tri_xyz: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return cross / np.where(area > 0, area, 1.0)[:, None], area / 2.0
 
 
-def _exact(points, corners, cand, normals=None, face_normals=None, tolerance=0.0):
+def _exact(points, corners, cand, normals=None, face_normals=None, tie=0.0):
     """(distance, face) of the closest candidate: cand is (n, k) face indices per point.
 
     Exact point-triangle distances (the optimize area's kernel, one candidate
     column at a time).  With `normals` (the points' own face normals), among
-    candidates within `tolerance` of the closest the best-aligned face wins (a
+    candidates within `tie` of the closest the best-aligned face wins (a
     point on an edge, or on back-to-back faces, is as near to both; its own
-    side's face is the one to compare with).
+    side's face is the one to compare with); the distance is the closest's.
     """
     from ..optimize._distance_kernel import min_point_triangle_distances
 
@@ -78,13 +84,14 @@ def _exact(points, corners, cand, normals=None, face_normals=None, tolerance=0.0
     if normals is None:
         best = dist.argmin(axis=1)
     else:
-        tied = dist <= dist.min(axis=1, keepdims=True) + tolerance
+        tied = dist <= dist.min(axis=1, keepdims=True) + tie
         align = np.einsum("nkj,nj->nk", face_normals[cand], normals)
         best = np.where(tied, align, -np.inf).argmax(axis=1)
+        return dist.min(axis=1), cand[rows, best]
     return dist[rows, best], cand[rows, best]
 
 
-def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, normals=None):
+def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, normals=None, tie=None):
     """(distance, nearest face) from each point to the triangle surface, exactly.
 
     First guess: the owners of the `CANDIDATES` nearest of the surface's own
@@ -94,9 +101,11 @@ def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, norm
     bounding radius; faces are binned by radius so each bin is one ball query --
     is measured too, for the points farther than `tolerance` and, with `normals`,
     for those whose match is turned more than `ALIGNED` from their own face (at
-    edges, or the other side of a double-sided sheet): as near, the better-aligned
-    face wins (see `_exact`).
+    edges, or the other side of a double-sided sheet): as near (within `tie`, default
+    `tolerance`), the better-aligned face wins (see `_exact`); the distance is always
+    the nearest face's.
     """
+    tie = tolerance if tie is None else tie
     from scipy.spatial import cKDTree
 
     tri_xyz = np.ascontiguousarray(vertices[triangles], dtype=np.float64)
@@ -110,13 +119,14 @@ def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, norm
     _, near_centroids = cKDTree(centroids).query(points, k=k2)
     cand = np.concatenate([owners[near_samples.reshape(len(points), k1)],
                            near_centroids.reshape(len(points), k2)], axis=1)
-    distance, face = _exact(points, tri_xyz, cand, normals, face_normals, tolerance)
+    distance, face = _exact(points, tri_xyz, cand, normals, face_normals, tie)
     align = np.einsum("ij,ij->i", face_normals[face], normals) if normals is not None else None
     # refine the points that may be off, and those matched to a face turned from theirs (an edge,
     # the other side of a double-sided sheet)
     todo = np.flatnonzero((distance > tolerance) | ((align < ALIGNED) if align is not None else False))
     if todo.size == 0:
         return distance, face
+    matched = distance.copy()   # the distance to the face chosen so far
     bins = np.floor(np.log2(np.maximum(radius, 1e-300))).astype(np.int64)
     for b in np.unique(bins):
         members = np.flatnonzero(bins == b)
@@ -128,8 +138,9 @@ def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, norm
         owner_point = np.repeat(todo, counts)
         faces = members[np.concatenate([np.asarray(h, dtype=np.int64) for h in hits if h])]
         d, _ = _exact(points[owner_point], tri_xyz, faces[:, None])
-        # nearer by more than the tolerance wins; as near, the better-aligned face wins
-        near = np.round(d / tolerance) if tolerance > 0 else d
+        np.minimum.at(distance, owner_point, d)          # the surface's distance, whichever face
+        # nearer by more than the tie wins; as near, the better-aligned face wins
+        near = np.round(d / tie) if tie > 0 else d
         a = np.einsum("ij,ij->i", face_normals[faces], normals[owner_point]) if align is not None \
             else np.zeros(len(d))
         order = np.lexsort((-a, near, owner_point))
@@ -137,11 +148,11 @@ def nearest_on_surface(points, vertices, triangles, samples, tolerance=0.0, norm
         first[1:] = owner_point[order][1:] != owner_point[order][:-1]
         pick = order[first]
         who = owner_point[pick]
-        better = d[pick] < distance[who] - tolerance
+        better = d[pick] < matched[who] - tie
         if align is not None:
-            better |= (d[pick] <= distance[who] + tolerance) & (a[pick] > align[who])
+            better |= (d[pick] <= distance[who] + tie) & (a[pick] > align[who])
             align[who[better]] = a[pick][better]
-        distance[who[better]] = np.minimum(d[pick][better], distance[who[better]])  # the surface's distance
+        matched[who[better]] = d[pick][better]
         face[who[better]] = faces[pick][better]
     return distance, face
 
@@ -187,10 +198,11 @@ def compare(frame_a: Frame, frame_b: Frame, scene_a: Scene, scene_b: Scene) -> d
     samples_a = surface_samples(va, ta, SAMPLES, SEED)
     samples_b = surface_samples(vb, tb, SAMPLES, SEED + 1)
     tolerance = diagonal * TOLERANCE
+    tie = diagonal * NORMAL_TIE
     normals_a, _ = _face_normals(va[ta])
     normals_b, _ = _face_normals(vb[tb])
-    d_ab, f_ab = nearest_on_surface(samples_a[0], vb, tb, samples_b, tolerance, normals_a[samples_a[1]])
-    d_ba, f_ba = nearest_on_surface(samples_b[0], va, ta, samples_a, tolerance, normals_b[samples_b[1]])
+    d_ab, f_ab = nearest_on_surface(samples_a[0], vb, tb, samples_b, tolerance, normals_a[samples_a[1]], tie)
+    d_ba, f_ba = nearest_on_surface(samples_b[0], va, ta, samples_a, tolerance, normals_b[samples_b[1]], tie)
     d_ab = np.where(d_ab <= tolerance, 0.0, d_ab)  # rounding of the closest-point arithmetic
     d_ba = np.where(d_ba <= tolerance, 0.0, d_ba)
     cos_ab = np.einsum("ij,ij->i", normals_a[samples_a[1]], normals_b[f_ab])

@@ -36,6 +36,20 @@ def test_identical_surfaces_are_zero_apart_even_with_large_and_small_faces_side_
     assert out["normal_angle_deg"]["max"] == 0.0
 
 
+def test_a_float32_copy_has_the_same_normals():
+    """A sample on an edge or corner is as near to every face there; against the same mesh
+    rounded to float32 (an export), the best-aligned of those is compared, not whichever
+    face the rounding put a hair nearer (that read a mean of 1.2 degrees on the bunny)."""
+    import trimesh
+    ball = trimesh.creation.icosphere(4, radius=20.0)
+    p = np.asarray(ball.vertices) + [1234.5, -321.0, 77.0]   # away from the origin: coarser float32
+    t = np.asarray(ball.faces)
+    out = geodiff.compare(_frame((p, t)), _frame((p.astype(np.float32).astype(float), t)), EMPTY, EMPTY)
+    angles = out["surface"]["normal_angle_deg"]
+    assert out["surface"]["hausdorff_rel"] < 1e-6
+    assert angles["p95"] < 0.01 and angles["max"] < 0.5
+
+
 def test_a_parallel_offset_is_measured_exactly():
     a = _grid(10, 100.0, z=0.0)
     b = _grid(13, 100.0, z=2.5)  # other triangulation, 2.5 cm above
