@@ -74,7 +74,7 @@ from .usd_prototypes import (collapse_instance_groups, gather_meshes, holds_ligh
                              share_prototypes, wrap_prototype)
 from .usd_skel import has_skel_binding
 from .usd_skinned import SkinnedMeshes
-from .usd_stage import ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
+from .usd_stage import attr_value, ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
 from .usd_templates import TemplateSubtrees
 from .usd_visibility import Inherited, first_sample, switch_cycle
 
@@ -337,6 +337,7 @@ class _UsdReader(SkinnedMeshes, TemplateSubtrees):
                            where)
             return
         codes = self._bake_codes(samples, where)
+        self._check_bake(len(codes), points, where)
         frames = [SourceMesh(name=prim.GetName(),          # the frame groups say which frame
                              primitives=self.geometry.mesh(prim, Usd.TimeCode(float(c)),
                                                            with_tracks=False))
@@ -361,6 +362,16 @@ class _UsdReader(SkinnedMeshes, TemplateSubtrees):
                            f"capped to {MAX_FRAMES}", where)
             count = MAX_FRAMES
         return np.linspace(lo, hi, max(count, 2))
+
+    def _check_bake(self, frames: int, points_attr, where: str) -> None:
+        """HW-E-LIMIT-FRAMES when `frames` baked frames of a mesh would pass Limits.max_vertices, for
+        deforming points as for skinned meshes: two time samples far apart bake MAX_FRAMES frames
+        (a 2,562-point mesh: 570 MB), so the bake is bounded by the cap, not by the file's size."""
+        vertices = frames * len(attr_value(points_attr, self.rest_time) or ())
+        if vertices > self.options.limits.max_vertices:
+            raise LimitError(f"baking {frames} frames ({vertices} vertices) exceeds the limit "
+                             f"({self.options.limits.max_vertices} vertices); lower --bake-fps or "
+                             "use --no-bake", code="HW-E-LIMIT-FRAMES", where=where)
 
     def _session(self):
         """Edits in the session layer (variant switches, SkelBindingAPI), undone when the outermost

@@ -12,8 +12,8 @@ skinned".
 
 A mixin: it reads and fills the reader's state (`options`, `diag`, `stage`,
 `templates`, `instanced`, `skinned`, `skinned_roots`, `skel_targets`, `posed`,
-`baked`, `variant_key`, `geometry`) and uses its `_session`, `_bake_codes` and
-`_once`.
+`baked`, `variant_key`, `geometry`) and uses its `_session`, `_bake_codes`, `_check_bake`
+and `_once`.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ from __future__ import annotations
 import numpy as np
 from pxr import Usd, UsdGeom, UsdSkel  # imported only to read USD
 
-from ..errors import LimitError
 from .scenebuild_source import BakedFrames, SourceMesh, SourceNode
 from .usd_skel import SkelPoser, in_template, pose, time_samples, to_local
 from .usd_templates import LOD_NAME
@@ -59,12 +58,7 @@ class SkinnedMeshes:
         path = str(target.GetPrim().GetPath())
         samples = time_samples(skel_query, target)
         codes = self._bake_codes(samples, path) if len(samples) >= 2 else [self.rest_time.GetValue()]
-        points = UsdGeom.Mesh(target.GetPrim()).GetPointsAttr().Get(self.rest_time)
-        vertices = len(codes) * len(points or ())
-        if vertices > self.options.limits.max_vertices:
-            raise LimitError(f"baking {len(codes)} frames ({vertices} vertices) exceeds the limit "
-                             f"({self.options.limits.max_vertices} vertices); lower --bake-fps or "
-                             "use --no-bake", code="HW-E-LIMIT-FRAMES", where=path)
+        self._check_bake(len(codes), UsdGeom.Mesh(target.GetPrim()).GetPointsAttr(), path)
         return pose(skel_query, target, codes)
 
     def _skinned_in_template(self, prim, node) -> None:
