@@ -15,7 +15,9 @@ plus ``format``, ``bytes``, ``nodes`` (count per kind; unknown records as
 ``unknown:<id>``), ``node_count``, ``roots`` (HRoot positions, exact text),
 ``triangles``, ``lines``, ``points`` (summed over the file's Geom nodes, not
 multiplied by instancing), ``geometry_bytes`` (all compressed geometry,
-Geom and Collision), ``bounds`` and ``nonfinite_placements``.
+Geom and Collision), ``bits_per_triangle`` (how well it compressed: the bytes of
+the Geoms drawing triangles, in bits, over their triangles; null without
+triangles), ``bounds`` and ``nonfinite_placements``.
 
 ``bounds`` is the axis-aligned box, in centimetres, of every Geom's decoded
 vertices at time 0, as ``{"min": [x, y, z], "max": [x, y, z]}`` (null when
@@ -104,7 +106,7 @@ def geometry_stats(scene, limits=None) -> dict:
             hit = by_object[id(cg)] = decoded[key]
         return hit[0]
 
-    triangles = lines = points = 0
+    triangles = lines = points = triangle_bytes = 0
     for node, _ in _walk(scene):
         if isinstance(node, Geom):
             d = decode(node)
@@ -112,6 +114,8 @@ def geometry_stats(scene, limits=None) -> dict:
                 triangles += len(d.triangles)
                 lines += len(d.lines)
                 points += len(d.points)
+                if len(d.triangles):
+                    triangle_bytes += len(node.geometry.data)
 
     hroots = [r for r in scene.roots if isinstance(r, HRoot)]
     origin = hroots[0].position if hroots else None
@@ -144,8 +148,9 @@ def geometry_stats(scene, limits=None) -> dict:
     bounds = None
     if np.all(np.isfinite(lo)):
         bounds = {"min": [float(v) for v in lo], "max": [float(v) for v in hi]}
-    return {"triangles": triangles, "lines": lines, "points": points, "bounds": bounds,
-            "nonfinite_placements": nonfinite}
+    return {"triangles": triangles, "lines": lines, "points": points,
+            "bits_per_triangle": 8.0 * triangle_bytes / triangles if triangles else None,
+            "bounds": bounds, "nonfinite_placements": nonfinite}
 
 
 def _place(stack: list, decode, placed: dict) -> None:
@@ -321,8 +326,10 @@ def _print_text(path: Path, info: dict, scene, tree_limit: int) -> None:
             click.echo(line)
     click.echo("  counts: " + ", ".join(f"{k} {v}" for k, v in info["nodes"].items()))
     if "triangles" in info:
+        per_triangle = info["bits_per_triangle"]
         click.echo(f"  geometry: {info['triangles']} triangles, {info['lines']} lines, "
-                   f"{info['points']} points")
+                   f"{info['points']} points" + (f"; {per_triangle:.2f} bits per triangle in the "
+                                                 f"triangle streams" if per_triangle else ""))
         b = info["bounds"]
         if b is not None:
             lo = ", ".join(f"{v:g}" for v in b["min"])

@@ -87,6 +87,7 @@ def test_inspect_json_keys_and_bounds(runner, scenes):
         assert key in doc
     assert doc["nodes"] == {"Geom": 2, "HRoot": 2}
     assert doc["triangles"] == 8 and doc["geometry_bytes"] == 128
+    assert doc["bits_per_triangle"] == 8 * 128 / 8      # how well it compressed: both Geoms draw triangles
     lo, hi = doc["bounds"]["min"], doc["bounds"]["max"]
     # the tetrahedron spans the normalized cube (+-0.99997) scaled by 100 around sol's origin ...
     assert lo == pytest.approx([-99.99695] * 3, abs=1e-3)
@@ -208,3 +209,17 @@ def test_bin2text_hex_keeps_streams_as_hex_and_reads_back_the_same(runner, scene
     assert "commands {" not in text and "data hex {" in text
     r = runner.invoke(main, ["text2bin", str(out), "-o", "-"])
     assert r.stdout_bytes == (scenes / "every_kind.hwb").read_bytes()
+
+
+def test_bits_per_triangle_counts_only_the_triangle_streams():
+    import numpy as np
+
+    from hwtool.cli.inspect import geometry_stats
+    from hwtool.compress.geom import make_geom
+    from hwtool.model import HRoot, Scene
+    p = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    tris = make_geom(p, np.array([[0, 1, 2], [0, 2, 3]]))
+    wire = make_geom(p, lines=np.array([[0, 1], [1, 2], [2, 3]]))
+    assert geometry_stats(Scene([HRoot(children=[wire])]))["bits_per_triangle"] is None
+    both = geometry_stats(Scene([HRoot(children=[tris, wire])]))
+    assert both["bits_per_triangle"] == 8 * len(tris.geometry.data) / 2
