@@ -12,7 +12,8 @@ first -- and finds the TLoop that shows the same child on every interval
 between samples: its cycle from the first switch (child 1 gives way to child
 2 at alpha 0.51 / (n - 1)), looping when the first child comes back, else
 one-shot (USD holds the last sample).  Anything else keeps its rest
-visibility (the caller warns).
+visibility (the caller warns).  `Inherited` says which prims the walk skips as
+hidden (and their purpose), once per prim.
 """
 
 from __future__ import annotations
