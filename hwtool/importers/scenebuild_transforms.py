@@ -79,12 +79,6 @@ def split_matrix(matrix: np.ndarray) -> SplitTransform:
     unit = float(np.abs(a).max())
     unit = unit if 0 < unit < np.inf else 1.0
     a = a / unit  # factored at unit size, so the products below cannot overflow
-    gram = a.T @ a
-    s2 = gram[0, 0]
-    det = float(np.linalg.det(a))
-    if det > 0 and np.abs(gram - s2 * _EYE3).max() <= 1e-12 * s2:  # a similarity: no SVD needed
-        s = det ** (1.0 / 3.0)
-        return SplitTransform(m[:3, 3].copy(), a / s, s * unit, _EYE3)
     r, s, residual = split_linear_parts(a[None])
     return SplitTransform(m[:3, 3].copy(), r[0], float(s[0]) * unit, residual[0])
 
@@ -172,9 +166,8 @@ def rotations_to_quats(r: np.ndarray) -> np.ndarray:
 def split_linear_parts(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Polar split of (K, 3, 3) linear parts: (rotations, uniform scales, residuals), as `split_matrix`.
 
-    When every part is a similarity (the common animated rotation and uniform scale) the
-    split is read off directly, as `split_matrix` does for one matrix: the batched SVD
-    cost ~1 ms a track."""
+    When every part is a similarity (a rotation and uniform scale: most matrices, and most
+    animated tracks) the split is read off directly, without the SVD (~1 ms a track)."""
     a = np.asarray(a, dtype=np.float64)
     if len(a):
         with np.errstate(over="ignore", invalid="ignore"):  # huge parts: not finite, so the SVD below
