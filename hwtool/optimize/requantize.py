@@ -11,9 +11,10 @@ cannot add precision back, so finer bits than a stream's leave it as it is.
 
 The stream is re-quantized in its own normalized coordinates (centre 0, scale 1: the
 coarser grid is a subset of the finer one), so the Geom's Transform stays as it is, a
-`.cg` (which has none) keeps its coordinates, and normals are not turned.  Vertices the decoder repeats (a vertex
-sent twice) are welded first, so the mesh builder sees the mesh, not the old stream's
-strips.  A Geom drawn through several Instances is one object, re-encoded once.
+`.cg` (which has none) keeps its coordinates, and normals are not turned.  Vertices the
+decoder repeats (a vertex sent twice) are welded first, so the mesh builder sees the mesh,
+not the old stream's strips.  A Geom drawn through several Instances is one object,
+re-encoded once.
 """
 
 from __future__ import annotations
@@ -25,6 +26,9 @@ from ..model import BufferType, Geom, Scene, children_of
 from ..options import ConvertOptions
 from .simplify import weld
 from .streambits import reencode_bits, stream_bits, stream_texcoord_bits
+
+_PRIMITIVES = {BufferType.TRIANGLE: "triangles", BufferType.LINE: "lines", BufferType.POINT: "points"}
+
 
 def requantize(scene: Scene, options: ConvertOptions, diag: Diagnostics) -> dict:
     """Re-encode every Geom whose stream is finer than `options.given_bits` ask (in place);
@@ -68,21 +72,19 @@ def _requantize_geom(geom: Geom, options: ConvertOptions) -> bool:
     bits = reencode_bits(own, options)
     if bits == own:
         return False
-    kind = geom.geometry.buffer_type
-    primitives = {BufferType.TRIANGLE: decoded.triangles, BufferType.LINE: decoded.lines,
-                  BufferType.POINT: decoded.points}[kind]
+    kind = _PRIMITIVES[geom.geometry.buffer_type]
     colors = decoded.colors
     if colors is not None:  # the values the encoder quantized (c * (2^bits - 1), rounded), not the s.15 ones
         shift = 15 - own["color_bits"]
         levels = (1 << own["color_bits"]) - 1
         colors = (decoded.colors_fixed[:, :colors.shape[1]].astype(np.int64) >> shift) / levels
     positions, primitives, normals, colors, texcoords = weld(
-        decoded.positions, np.asarray(primitives, dtype=np.int64), decoded.normals, colors, decoded.texcoords)
-    key = {BufferType.TRIANGLE: "triangles", BufferType.LINE: "lines", BufferType.POINT: "points"}[kind]
-    options = {key: primitives, "normals": normals, "colors": colors, "texcoords": texcoords,
-               "position_bits": bits["position_bits"], "normal_bits": bits.get("normal_bits", 6),
-               "color_bits": bits.get("color_bits", 8)}
+        decoded.positions, np.asarray(getattr(decoded, kind), dtype=np.int64), decoded.normals, colors,
+        decoded.texcoords)
+    arguments = {kind: primitives, "normals": normals, "colors": colors, "texcoords": texcoords,
+                 "position_bits": bits["position_bits"], "normal_bits": bits.get("normal_bits", 6),
+                 "color_bits": bits.get("color_bits", 8)}
     if texcoords is not None:
-        options["texcoord_bits"] = stream_texcoord_bits(texcoords)
-    geom.geometry = encode_mesh(positions, **options, center_scale=(np.zeros(3), 1.0)).geometry
+        arguments["texcoord_bits"] = stream_texcoord_bits(texcoords)
+    geom.geometry = encode_mesh(positions, **arguments, center_scale=(np.zeros(3), 1.0)).geometry
     return True
