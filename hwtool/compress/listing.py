@@ -283,7 +283,7 @@ class _Assembler:
         words = first.split()
         if words[:1] != ["nop"] or "implicit" not in words:
             self.fail("a listing starts with the implicit no-op: 'nop N implicit'")
-        count, fill = self.nop_fields(words[1:], implicit=True)
+        count, fill = self.nop_fields(words[1:])
         self.pieces.append(Piece("", _bin(count, 5) + fill))
         tail = None
         for no, text in entries[1:]:
@@ -336,7 +336,7 @@ class _Assembler:
             self.fail(f"{what} must be {width if width is not None else 'a string of'} bits of 0/1, got '{text}'")
         return text
 
-    def nop_fields(self, words: list[str], implicit: bool = False) -> tuple[int, str]:
+    def nop_fields(self, words: list[str]) -> tuple[int, str]:
         count = self.int_word(words, "no-op count", 0, 31)
         fields = self.kv(words[1:])
         fill = self.bits_value(fields.get("fill", "0" * count), "fill", count)
