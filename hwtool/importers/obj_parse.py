@@ -292,7 +292,7 @@ class _Numbers:
         rows, lines = self.rows, self.lines
         if rows:
             if self.cap is not None and self.done + len(rows) > self.cap:
-                raise LimitError(f"more than {self.cap} vertices",
+                raise LimitError(f"more than {self.cap} vertices", code="HW-E-LIMIT-VERTICES",
                                  where=at_line(lines[self.cap - self.done], 1))
             block = _numeric_rows(rows, lines, self.what, self.least, self.most)
             if self.what == "v" and not np.all(np.isfinite(block[:, :3])):

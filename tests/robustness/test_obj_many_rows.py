@@ -69,6 +69,7 @@ def test_the_vertex_cap_names_the_first_vertex_past_it(cap):
     with pytest.raises(LimitError) as info:
         _parse("\n".join(_vertices(ROWS)) + "\n", max_vertices=cap)
     assert f"more than {cap} vertices" in str(info.value) and f"at {cap + 1}:1" in str(info.value)
+    assert info.value.code == "HW-E-LIMIT-VERTICES"          # as glTF and USD say it
     assert len(_parse("\n".join(_vertices(ROWS)) + "\n", max_vertices=ROWS).positions) == ROWS
 
 
