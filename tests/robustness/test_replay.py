@@ -18,7 +18,10 @@ FILES = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md") 
 
 # corpus files whose bug is left to its owner (see test_sweep.KNOWN); hangs and
 # crashes run only with HWTOOL_FUZZ_KNOWN=1 (a hang costs a whole time bound)
-KNOWN_FILES: dict[str, str] = {}
+KNOWN_FILES: dict[str, str] = {
+    "matrix_denormal_entry_det_divide_warning.usda": "scenebuild_transforms.split_linear_parts: np.linalg.det of "
+    "a matrix with a denormal entry warns 'divide by zero' on stderr (its np.errstate lacks divide=)",
+}
 KNOWN_FATAL_FILES: dict[str, str] = {}
 
 
@@ -29,5 +32,5 @@ def test_every_corpus_input_is_decoded_or_cleanly_rejected(worker_pool):
     worker_pool.run(cases)
     bad = [c for c in findings(cases) if c.name not in {**KNOWN_FILES, **KNOWN_FATAL_FILES} and not _known(c.id)]
     assert not bad, "\n".join(c.describe() for c in bad)
-    stray = stray_output(cases)
+    stray = stray_output([c for c in cases if c.name not in KNOWN_FILES])
     assert not stray, "\n".join(stray)
