@@ -170,7 +170,7 @@ def split_linear_parts(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     animated tracks) the split is read off directly, without the SVD (~1 ms a track)."""
     a = np.asarray(a, dtype=np.float64)
     if len(a):
-        with np.errstate(over="ignore", invalid="ignore"):  # huge parts: not finite, so the SVD below
+        with np.errstate(all="ignore"):  # huge or denormal parts: not similar, so the SVD below
             gram = np.transpose(a, (0, 2, 1)) @ a
             s2 = gram[:, 0, 0]
             det = np.linalg.det(a)

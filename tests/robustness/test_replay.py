@@ -18,10 +18,7 @@ FILES = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md") 
 
 # corpus files whose bug is left to its owner (see test_sweep.KNOWN); hangs and
 # crashes run only with HWTOOL_FUZZ_KNOWN=1 (a hang costs a whole time bound)
-KNOWN_FILES: dict[str, str] = {
-    "matrix_denormal_entry_det_divide_warning.usda": "scenebuild_transforms.split_linear_parts: np.linalg.det of "
-    "a matrix with a denormal entry warns 'divide by zero' on stderr (its np.errstate lacks divide=)",
-}
+KNOWN_FILES: dict[str, str] = {}
 KNOWN_FATAL_FILES: dict[str, str] = {}
 
 
