@@ -74,7 +74,8 @@ from .usd_prototypes import (collapse_instance_groups, gather_meshes, holds_ligh
                              share_prototypes, wrap_prototype)
 from .usd_skel import has_skel_binding
 from .usd_skinned import SkinnedMeshes
-from .usd_stage import attr_value, ensure_hw_error, open_stage, pxr_diagnostics, stage_metadata
+from .usd_stage import (CRATE_CHATTER, attr_value, ensure_hw_error, open_stage, pxr_diagnostics,
+                        quiet_stderr, stage_metadata)
 from .usd_templates import TemplateSubtrees
 from .usd_visibility import Inherited, first_sample, switch_cycle
 
@@ -496,7 +497,8 @@ def read(path: Path, options, diag: Diagnostics, guard=None):
     path = Path(path)
     stage = open_stage(path, options, diag, guard)
     try:
-        with pxr_diagnostics(diag):
+        # the walk reads values lazily: the crate reader's chatter on fd 2 becomes a warning
+        with pxr_diagnostics(diag), quiet_stderr(diag, only=CRATE_CHATTER):
             reader = _UsdReader(stage, path, options, diag)
             source = reader.build()
     except HwError:

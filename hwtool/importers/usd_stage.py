@@ -226,7 +226,7 @@ def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None 
 
     path = Path(path)
     guard.wait()
-    with pxr_diagnostics(diag), _quiet_stderr(diag):
+    with pxr_diagnostics(diag), quiet_stderr(diag):
         layers = check_composed_size(path, options.limits)  # held: parsed once
         stage = Usd.Stage.Open(str(path), Usd.Stage.LoadAll)
         del layers
@@ -457,9 +457,13 @@ def _pxr_home() -> str:
 
 
 @contextlib.contextmanager
-def _quiet_stderr(diag: Diagnostics):
+def quiet_stderr(diag: Diagnostics, only: re.Pattern | None = None):
     """Catch what pxr's C++ prints straight to file descriptor 2 (e.g. the crate reader's
-    `failed call to posix_madvise`) and report it as one warning instead."""
+    `failed call to posix_madvise`) and report it as one warning instead.
+
+    `only`: catch just the lines it matches and write every other line back to fd 2 unchanged,
+    in order, when the block ends -- for the importer's walk, during which hwtool's own
+    warnings are echoed to the same descriptor (the crate reader reads values lazily there)."""
     import os
     import sys
     import tempfile
@@ -475,11 +479,19 @@ def _quiet_stderr(diag: Diagnostics):
             os.dup2(saved, 2)
             os.close(saved)
             sink.seek(0)
-            lines = [stable_text(ln) for ln in sink.read().decode("utf-8", "replace").splitlines()
-                     if ln.strip()]
+            text = sink.read().decode("utf-8", "replace")
+            passed = [ln for ln in text.splitlines(keepends=True) if only is not None and not only.search(ln)]
+            if passed:
+                sys.stderr.write("".join(passed))
+                sys.stderr.flush()
+    lines = [stable_text(ln) for ln in text.splitlines() if ln.strip() and (only is None or only.search(ln))]
     if lines:
         more = f" (and {len(lines) - 1} more line(s))" if len(lines) > 1 else ""
         diag.warn("HW-W-USD", f"usd: {lines[0][:300]}{more}")
+
+
+# what usd-core's crate reader prints on fd 2 when a value it reads lazily is corrupt
+CRATE_CHATTER = re.compile(r"^failed call to posix_madvise")
 
 
 def _check_usdz(path: Path) -> None:

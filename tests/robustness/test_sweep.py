@@ -39,11 +39,8 @@ KNOWN = {
 
 
 # Output on fd 2 that is not hwtool's, left to its owner: a message pxr's Python
-# bindings print themselves for one corrupt crate value; the crate reader's own
-# posix_madvise complaint when the importer's walk reads a corrupt value lazily, after
-# usd_stage's capture of fd 2 around Stage.Open has ended
-# (fixtures/fuzz/usd/usdz_flip_bit_18115_posix_madvise_on_stderr.usdz).
-KNOWN_STRAY = re.compile(r"TypeError: No to_python \(by-value\) converter|failed call to posix_madvise")
+# bindings print themselves for one corrupt crate value.
+KNOWN_STRAY = re.compile(r"TypeError: No to_python \(by-value\) converter")
 
 
 def _known(case_id: str) -> str | None:
