@@ -25,7 +25,7 @@ import numpy as np
 from ..errors import UnsupportedError
 
 BACKENDS = ("fast-simplification", "pymeshlab")
-SIMPLIFY_SIZE = 1000.0   # the bounding-box diagonal fast-simplification works at
+SIMPLIFY_SIZE = 100.0    # the bounding-box diagonal fast-simplification works at
 
 
 @dataclass
@@ -86,9 +86,12 @@ def _fast(positions: np.ndarray, triangles: np.ndarray, target: int) -> Simplifi
         remap[used] = np.arange(len(used))
         sub = _fast(positions[used], remap[triangles].astype(np.int32), target)
         return SimplifiedMesh(sub.positions, sub.triangles, used[sub.source_vertex])
-    # Its collapse thresholds are absolute: the same mesh simplified at a diagonal of 0.25
-    # kept 4x the error it kept at 250 (bunny at 25 %: 0.31 % against 0.077 % of the
-    # diagonal, flat from 250 up), so it works on the mesh scaled to a diagonal of SIZE.
+    # Its thresholds are absolute, so it works on the mesh scaled to a diagonal of
+    # SIMPLIFY_SIZE (Hausdorff error at 50 / 25 / 10 % of the triangles, % of the diagonal,
+    # at diagonals 0.25 / 30 / 100 / 1000: bunny 0.23, 0.31, 0.64 / 0.036, 0.091, 0.18 /
+    # 0.043, 0.093, 0.21 / 0.03, 0.077, 0.17; fandisk at 30 / 100 / 1000: 0.005, 0.42, 0.89
+    # / 0.004, 0.80, 0.77 / 0.43, 0.99, 6.2; rocker-arm 0.08, 0.23, 0.52 / 0.08, 0.16, 0.34
+    # / 0.07, 0.27, 0.36; horse best at 100).
     lo = positions.min(axis=0)
     span = float(np.linalg.norm(positions.max(axis=0) - lo))
     unit = SIMPLIFY_SIZE / span if 0.0 < span < np.inf else 1.0
