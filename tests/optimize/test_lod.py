@@ -295,8 +295,8 @@ def test_hausdorff_of_a_mesh_with_zero_area_triangles():
 
 def test_simplification_does_not_depend_on_the_units():
     """The same mesh in metres or in centimetres keeps the same triangles at the same relative
-    error (fast-simplification's own thresholds are absolute: 0.31 % against 0.077 % of the
-    diagonal for the bunny at 25 % before the mesh was scaled for it)."""
+    error (fast-simplification's own thresholds are absolute: before the mesh was scaled for
+    it, the bunny at 25 % kept 0.31 % of its diagonal as error in metres, 0.09 % in cm)."""
     p, t = grid(40)
     p = p + np.c_[np.zeros((len(p), 2)), 0.03 * np.sin(9 * p[:, 0]) * np.cos(7 * p[:, 1])]
     small, large = simplify(p * 0.01, t, 0.25), simplify(p * 100.0, t, 0.25)
