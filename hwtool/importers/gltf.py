@@ -259,7 +259,7 @@ class _Reader:
             emissive=tuple(float(v) for v in emissive * float(strength)),
             metallic=float(pbr.get("metallicFactor", 1.0)), roughness=float(pbr.get("roughnessFactor", 1.0)),
             alpha_mode=str(raw.get("alphaMode", "OPAQUE")), alpha_cutoff=float(raw.get("alphaCutoff", 0.5)),
-            double_sided=bool(raw.get("doubleSided", False)), unlit="KHR_materials_unlit" in ext,
+            unlit="KHR_materials_unlit" in ext,
             extras=raw.get("extras") or {})
         if mat.alpha_mode == "MASK":
             self.diag.warn("HW-W-GLTF-ALPHA-MASK", f"alpha cutoff of material '{mat.name or index}' has no "

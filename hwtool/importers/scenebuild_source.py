@@ -75,7 +75,6 @@ class SourceMaterial:
     roughness: float = 1.0
     alpha_mode: str = "OPAQUE"  # OPAQUE, MASK, BLEND
     alpha_cutoff: float = 0.5
-    double_sided: bool = False
     unlit: bool = False
     texture: int | None = None  # index into SourceScene.textures (base color texture)
     extras: dict[str, Any] = dataclasses.field(default_factory=dict)
