@@ -71,6 +71,11 @@ compression for real-time rendering", meshification):
    the triangles of a re-sent vertex are moved, as a strip of references, to where
    their corners are all buffered, when that sends fewer vertices (1002_tray_bottom
    0.6241 -> 0.6215, pirate 0.6283 -> 0.6265).
+10. Rollouts (`meshbuilder_rollout`): where the repaired walk still sends more than
+   ROLLOUT_TRY vertices per triangle on a mesh of at most ROLLOUT_MAX_TRIANGLES, the greedy
+   walk is run once more with each strip end and start chosen by short rollouts, repaired,
+   and kept when its bit estimate is lower (1002_tray_bottom 0.6215 -> 0.5885, ADIS16480
+   0.6179 -> 0.5726, pirate 0.6265 -> 0.6184).
 
 Every per-vertex search advances a pointer or is bounded (MAX_FAN_SEARCH,
 MAX_RUNG_SCAN), a row runs at most seven times, and edge adjacency is linear for
@@ -127,6 +132,13 @@ HUB_FAN = 10
 # that send more than MIRROR_TRY vertices per triangle (it recounts the whole sequence for
 # each move it tries).
 REPAIR_MAX_TRIANGLES = 50_000
+# The rollout walk (`meshbuilder_rollout`: the greedy walk's strip ends and starts chosen by
+# rollouts, about 0.1 ms per triangle) runs on meshes of at most ROLLOUT_MAX_TRIANGLES
+# triangles whose repaired walk still sends more than ROLLOUT_TRY vertices per triangle
+# (the CAD parts 0.62, pirate 0.63; not rocker-arm, 0.599, where it sends 0.62 against the
+# row walk's 0.60), and kept when the bit estimate is lower.
+ROLLOUT_TRY = 0.61
+ROLLOUT_MAX_TRIANGLES = 20_000
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32
 MAX_RUNG_SCAN = 64
@@ -206,6 +218,18 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
     if sends > MIRROR_TRY * T and T <= REPAIR_MAX_TRIANGLES:
         from .meshbuilder_repair import repair
         vertex, code, is_ref, ref_index, push = repair(vertex, code, n_vertices, is_ref, ref_index, push)
+        sends = int((~is_ref).sum())
+        if sends > ROLLOUT_TRY * T and T <= ROLLOUT_MAX_TRIANGLES:
+            from .meshbuilder_rollout import ROLLOUT_STARTS, ROLLOUT_TRIANGLES, rollout_walk
+            order = _greedy_order(tris, positions, n_vertices)
+            rv, rc = rollout_walk(tris, n, order, np.int64(13), np.int64(ROLLOUT_TRIANGLES),
+                                  np.int64(ROLLOUT_STARTS))
+            r_ref, r_index, r_push = assign_buffer(rv, n)
+            rv, rc, r_ref, r_index, r_push = repair(rv, rc, n_vertices, r_ref, r_index, r_push)
+            r_sends = int((~r_ref).sum())
+            if SEND_BITS * r_sends + REF_BITS * int(r_ref.sum()) < \
+                    SEND_BITS * sends + REF_BITS * int(is_ref.sum()):
+                vertex, code, is_ref, ref_index, push = rv, rc, r_ref, r_index, r_push
     return vertex, code, is_ref, ref_index, push
 
 

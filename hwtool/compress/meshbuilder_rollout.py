@@ -1,0 +1,416 @@
+"""The greedy walk with its choices made by rollouts (spec 12.3, 12.4; compressed-geometry.md
+section 10), for small meshes the cheap walks handle badly (CAD parts).
+
+`meshbuilder_greedy.greedy_walk` decides by fixed rules where a strip ends (a row of
+`row_limit` pushes, FRESH_RUN new vertices past the row it follows) and where the next
+one starts (a closed-in triangle whose corners are buffered, else next to the oldest
+buffered vertex with triangles left).  On CAD parts (hubs of valence 10-54, long thin
+fans, few BFS levels) those rules leave many sent vertices behind with triangles still
+to draw.  Here each such choice is tried: before every step that sends a vertex, going
+on is weighed against ending the strip there; at every restart, the default rule's
+start, the best triangle of each buffered vertex with triangles left (newest first) and
+the step the row rules refused.  Each is judged by a rollout: the greedy rules run on a
+copy of the walk's state for ROLLOUT_TRIANGLES triangles, charged SEND_CHARGE per sent
+vertex, RESTART_CHARGE per restart and SEND_CHARGE per sent vertex it leaves outside the
+buffer and the strip window with triangles left (a later re-send).  The cheapest is
+taken, the default on a tie.  Every step is one of the greedy walk's (`_best_step_ahead`:
+a step only where the strip reproduces the triangle's own orientation), so every
+triangle comes out exactly once in its own orientation.  The walk uses the start order
+only as `greedy_walk` does (`walk_cache`'s key holds).
+
+Measured (after the repair pass; vertex commands per triangle, bits per triangle at
+16 / 11-bit positions; before: the cheapest of the row walk, its mirror and the greedy
+walk, repaired): 1002_tray_bottom 0.6215 -> 0.5885, 40.61 -> 38.84, 31.32 -> 30.03;
+ADIS16480 0.6179 -> 0.5726, 39.56 -> 37.44, 30.31 -> 28.88; pirate 0.6265 -> 0.6184,
+40.71 -> 39.56, 31.30 -> 30.24.  Variants (tray / ADIS16480 / pirate, vertex commands,
+16-bit bits): only the restarts tried, RESTART_CHARGE 18: 0.5940 / 0.5832 / 0.6232,
+38.94 / 37.67 / 39.52; with the refused step as a start: 0.5965 / 0.5788 / 0.6269,
+39.07 / 37.39 / 39.73; RESTART_CHARGE 30 / 45 there: 0.5920 / 0.5828 / 0.6299 and
+0.5887 / 0.5818 / 0.6303; every sending step tried (kept) with RESTART_CHARGE 18 / 30:
+0.5909 / 0.5753 / 0.6142, 39.41 / 37.96 / 39.58 and 0.5920 / 0.5753 / 0.6142, 39.56 /
+37.86 / 39.58; with the hub fans kept out of row ends (`meshbuilder.HUB_FAN`): 0.5876 /
+0.5773 / 0.6184; ROLLOUT_TRIANGLES 64 / 96 / 192 (restarts only, RESTART_CHARGE 18): no
+better than 32.
+It is slow (a rollout of 32 triangles per sending step and up to 18 per restart: about
+0.1 ms per triangle), so `meshbuilder.build_mesh` runs it only on meshes of at most
+ROLLOUT_MAX_TRIANGLES whose cheap walks send more than ROLLOUT_TRY per triangle.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .aot import entry, njit
+from .meshbuilder import _incidence
+from .meshbuilder_buffer import BUFFER_SIZE, NEVER
+from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLACK, _adjacency,
+                                 _best_step, _best_step_ahead, _open_neighbours, _step_weight,
+                                 _vertex_cost)
+
+# Triangles each rollout draws, and the most starts tried at a restart.
+ROLLOUT_TRIANGLES = 32
+ROLLOUT_STARTS = 17
+# A rollout's charges, in bits: a send is 51 less the reference it replaces (9); a restart
+# is two more references, but charged as measured best (18 and 30 end more strips: more
+# restarts than the sends they save are worth in the stream).
+SEND_CHARGE = 42
+RESTART_CHARGE = 45
+
+# Slots of the walk's scalar state.
+_NPUSH, _NSTACK, _GPTR, _REMAINING, _O, _M, _N, _CCW, _HAVE, _CUR = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
+_ROW_PUSHES, _ROW_REFS, _FRESH, _ROW_START, _NOUT, _SENDS, _RESTARTS = 10, 11, 12, 13, 14, 15, 16
+_NSLOTS = 17
+
+
+@njit(cache=True, nogil=True)
+def _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, t, x, code):
+    """Take strip step (t, x, code): `greedy_walk`'s bookkeeping of a step."""
+    npush = st[_NPUSH]
+    is_ref = _vertex_cost(x, sent, pushed_at, npush) == _COST_REF
+    visited[t] = True
+    st[_CUR] = t
+    st[_REMAINING] -= 1
+    for k in range(3):
+        vleft[tris[t, k]] -= 1
+    if code == 3:
+        st[_O] = st[_M]
+        st[_M] = st[_N]
+        st[_N] = x
+        st[_CCW] = 1 - st[_CCW]
+    else:
+        st[_M] = st[_N]
+        st[_N] = x
+    out_v[st[_NOUT]] = x
+    out_c[st[_NOUT]] = code
+    st[_NOUT] += 1
+    if is_ref:
+        st[_ROW_REFS] += 1
+        st[_FRESH] = 0
+    else:
+        st[_FRESH] += 1
+        st[_SENDS] += 1
+        sent[x] = True
+        if vleft[x] > IN_WINDOW_SLACK:
+            pushed_at[x] = npush
+            ring[npush % BUFFER_SIZE] = x
+            st[_NPUSH] = npush + 1
+            st[_ROW_PUSHES] += 1
+    stack[st[_NSTACK]] = x
+    st[_NSTACK] += 1
+
+
+@njit(cache=True, nogil=True)
+def _steps(tris, adj, off, lst, row_limit, visited, vleft, sent, pushed_at, ring,
+           stack, st, out_v, out_c, stop, held, ask):
+    """Strip steps until the walk needs a restart (returns 1; 2 when only the row rules
+    stopped it, the step it refused in `held`: triangle, vertex, code), until a step would
+    send a vertex when `ask` (returns 3, the step in `held`), or until at most `stop`
+    triangles are left (returns 0): `greedy_walk`'s step loop, without its hub fans."""
+    while st[_REMAINING] > stop:
+        if st[_HAVE] == 0:
+            return 1
+        npush = st[_NPUSH]
+        score, t, x, code = _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush,
+                                             st[_O], st[_M], st[_N], st[_CCW] != 0, st[_CUR])
+        if t < 0:
+            st[_HAVE] = 0
+            return 1
+        needs_push = _vertex_cost(x, sent, pushed_at, npush) != _COST_REF and vleft[x] > 1
+        if needs_push and (st[_ROW_PUSHES] >= row_limit or (
+                st[_ROW_REFS] > 0 and st[_FRESH] >= FRESH_RUN)):
+            st[_HAVE] = 0
+            held[0] = t
+            held[1] = x
+            held[2] = code
+            return 2
+        if ask and needs_push:
+            held[0] = t
+            held[1] = x
+            held[2] = code
+            return 3
+        _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, t, x, code)
+    return 0
+
+
+@njit(cache=True, nogil=True)
+def _start_at(tris, adj, off, lst, visited, sent, pushed_at, npush, v):
+    """v's open triangle whose corners cost least (buffered, then new, then re-sent), or -1."""
+    best = 1 << 30
+    seed = -1
+    for j in range(off[v], off[v + 1]):
+        s = lst[j]
+        if visited[s]:
+            continue
+        c = 0
+        for k in range(3):
+            c += _step_weight(_vertex_cost(tris[s, k], sent, pushed_at, npush))
+        c += 10 * _open_neighbours(tris, s, adj, off, lst, visited)
+        if c < best:
+            best = c
+            seed = s
+    return seed
+
+
+@njit(cache=True, nogil=True)
+def _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring, stack, st):
+    """`greedy_walk`'s restart rule: the triangle its next strip starts from."""
+    npush = st[_NPUSH]
+    seed_t = -1
+    for age in range(BUFFER_SIZE - 1, -1, -1):
+        p = npush - 1 - age
+        if p < 0 or seed_t >= 0:
+            continue
+        v = ring[p % BUFFER_SIZE]
+        if v < 0 or pushed_at[v] != p or vleft[v] == 0:
+            continue
+        for j in range(off[v], off[v + 1]):
+            s = lst[j]
+            if visited[s] or _open_neighbours(tris, s, adj, off, lst, visited) > HOLE_OPEN:
+                continue
+            waste = 0
+            for k in range(3):
+                waste += _step_weight(_vertex_cost(tris[s, k], sent, pushed_at, npush))
+            if waste < 100:
+                seed_t = s
+                break
+    if seed_t >= 0:
+        return seed_t
+    seed_v = -1
+    for p in range(max(st[_ROW_START], npush - BUFFER_SIZE), npush):
+        v = ring[p % BUFFER_SIZE]
+        if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
+            seed_v = v
+            break
+    for age in range(BUFFER_SIZE - 1, -1, -1):
+        if seed_v >= 0:
+            break
+        p = npush - 1 - age
+        if p < 0:
+            continue
+        v = ring[p % BUFFER_SIZE]
+        if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
+            seed_v = v
+    while seed_v < 0 and st[_NSTACK] > 0:
+        st[_NSTACK] -= 1
+        if vleft[stack[st[_NSTACK]]] > 0:
+            seed_v = stack[st[_NSTACK]]
+    if seed_v >= 0:
+        return _start_at(tris, adj, off, lst, visited, sent, pushed_at, npush, seed_v)
+    g = st[_GPTR]
+    while visited[order[g]]:
+        g += 1
+    st[_GPTR] = g
+    return order[g]
+
+
+@njit(cache=True, nogil=True)
+def _restart(tris, adj, off, lst, visited, vleft, sent, pushed_at, ring, stack, st, out_v, out_c,
+             seed_t):
+    """A new strip at `seed_t`, in the rotation and direction that continue best."""
+    npush = st[_NPUSH]
+    best = 1 << 30
+    bo = bm = bn = -1
+    bccw = True
+    for k in range(3):
+        for flip in range(2):
+            if flip == 0:
+                a, b, c = tris[seed_t, k], tris[seed_t, (k + 1) % 3], tris[seed_t, (k + 2) % 3]
+                cw = True
+            else:
+                a, b, c = tris[seed_t, (k + 1) % 3], tris[seed_t, k], tris[seed_t, (k + 2) % 3]
+                cw = False
+            visited[seed_t] = True
+            sc, s_t, _, _ = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, a, b, c,
+                                       cw, seed_t)
+            visited[seed_t] = False
+            if s_t < 0:
+                sc = 1 << 20
+            if sc < best:
+                best, bo, bm, bn, bccw = sc, a, b, c, cw
+    visited[seed_t] = True
+    st[_REMAINING] -= 1
+    for k in range(3):
+        vleft[tris[seed_t, k]] -= 1
+    st[_O] = bo
+    st[_M] = bm
+    st[_N] = bn
+    st[_CCW] = 1 if bccw else 0
+    st[_CUR] = seed_t
+    st[_HAVE] = 1
+    st[_ROW_PUSHES] = 0
+    st[_ROW_REFS] = 0
+    st[_FRESH] = 0
+    st[_ROW_START] = npush
+    st[_RESTARTS] += 1
+    for k in range(3):
+        v = (bo, bm, bn)[k]
+        out_v[st[_NOUT]] = v
+        out_c[st[_NOUT]] = (1 if bccw else 0) if k == 0 else 3
+        st[_NOUT] += 1
+        if _vertex_cost(v, sent, pushed_at, st[_NPUSH]) != _COST_REF:
+            sent[v] = True
+            st[_SENDS] += 1
+            if vleft[v] > min(k, IN_WINDOW_SLACK):
+                pushed_at[v] = st[_NPUSH]
+                ring[st[_NPUSH] % BUFFER_SIZE] = v
+                st[_NPUSH] += 1
+        stack[st[_NSTACK]] = v
+        st[_NSTACK] += 1
+
+
+@njit(cache=True, nogil=True)
+def _stranded(sent, vleft, pushed_at, npush, st):
+    """Sent vertices with triangles left that are neither buffered nor in the strip window."""
+    c = 0
+    for v in range(sent.shape[0]):
+        if sent[v] and vleft[v] > 0 and (pushed_at[v] == NEVER or npush - 1 - pushed_at[v] >= BUFFER_SIZE):
+            if st[_HAVE] == 0 or (v != st[_O] and v != st[_M] and v != st[_N]):
+                c += 1
+    return c
+
+
+@njit(cache=True, nogil=True)
+def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
+             visited, vleft, sent, pushed_at, ring, stack, st,
+             r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v, r_out_c, r_held):
+    """The cost of starting at triangle `start` (-1: taking the step `held` instead) and
+    going on by the greedy rules for `horizon` triangles, on a copy of the state."""
+    r_visited[:] = visited
+    r_vleft[:] = vleft
+    r_sent[:] = sent
+    r_pushed[:] = pushed_at
+    r_ring[:] = ring
+    r_stack[:st[_NSTACK]] = stack[:st[_NSTACK]]
+    r_st[:] = st
+    r_st[_NOUT] = 0
+    stop = max(st[_REMAINING] - horizon, 0)
+    if start >= 0:
+        _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
+                 r_out_v, r_out_c, start)
+    else:
+        r_st[_HAVE] = 1
+        _apply_step(tris, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_visited, r_st, r_out_v,
+                    r_out_c, held[0], held[1], held[2])
+    while r_st[_REMAINING] > stop:
+        r_st[_NOUT] = 0
+        if _steps(tris, adj, off, lst, row_limit, r_visited, r_vleft, r_sent, r_pushed,
+                  r_ring, r_stack, r_st, r_out_v, r_out_c, stop, r_held, False) == 0:
+            break
+        r_st[_NOUT] = 0
+        s = _default_seed(tris, adj, off, lst, order, r_visited, r_vleft, r_sent, r_pushed, r_ring,
+                          r_stack, r_st)
+        _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
+                 r_out_v, r_out_c, s)
+    return SEND_CHARGE * (r_st[_SENDS] - st[_SENDS]) + \
+        RESTART_CHARGE * (r_st[_RESTARTS] - st[_RESTARTS]) + \
+        SEND_CHARGE * _stranded(r_sent, r_vleft, r_pushed, r_st[_NPUSH], r_st)
+
+
+@entry
+@njit(cache=True, nogil=True)
+def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
+    """Pass 1 as `greedy_walk` (vertex, replacement code), each sending step weighed
+    against ending the strip, each restart the cheapest of up to `max_starts` starts and
+    the step the rules refused, by rollouts of `horizon` triangles."""
+    T = tris.shape[0]
+    off, lst = _incidence(tris, n, np.arange(T))
+    adj = _adjacency(tris, off, lst)
+    visited = np.zeros(T, np.bool_)
+    vleft = np.zeros(n, np.int64)
+    for v in range(n):
+        vleft[v] = off[v + 1] - off[v]
+    sent = np.zeros(n, np.bool_)
+    pushed_at = np.full(n, NEVER, np.int64)
+    ring = np.full(BUFFER_SIZE, -1, np.int64)
+    stack = np.empty(3 * T, np.int32)
+    st = np.zeros(_NSLOTS, np.int64)
+    st[_REMAINING] = T
+    out_v = np.empty(3 * T, np.int32)
+    out_c = np.empty(3 * T, np.int32)
+    held = np.zeros(3, np.int64)
+    # the rollouts' copies
+    r_visited = visited.copy()
+    r_vleft = vleft.copy()
+    r_sent = sent.copy()
+    r_pushed = pushed_at.copy()
+    r_ring = ring.copy()
+    r_stack = np.empty(3 * T, np.int32)
+    r_st = st.copy()
+    r_out_v = np.empty(3 * T, np.int32)
+    r_out_c = np.empty(3 * T, np.int32)
+    r_held = np.zeros(3, np.int64)
+    starts = np.empty(max_starts + 1, np.int64)
+    while st[_REMAINING] > 0:
+        why = _steps(tris, adj, off, lst, row_limit, visited, vleft, sent, pushed_at,
+                     ring, stack, st, out_v, out_c, 0, held, True)
+        if st[_REMAINING] == 0:
+            break
+        if why == 3:
+            # a step that sends a vertex: taken unless ending the row here is cheaper
+            r_st[:] = st
+            r_stack[:st[_NSTACK]] = stack[:st[_NSTACK]]
+            s = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
+                              r_stack, r_st)
+            c_on = _rollout(tris, adj, off, lst, order, row_limit, horizon, -1,
+                            held, visited, vleft, sent, pushed_at, ring, stack, st,
+                            r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
+                            r_out_c, r_held)
+            c_end = _rollout(tris, adj, off, lst, order, row_limit, horizon, s,
+                             held, visited, vleft, sent, pushed_at, ring, stack, st,
+                             r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
+                             r_out_c, r_held)
+            if c_on <= c_end:
+                _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c,
+                            held[0], held[1], held[2])
+                continue
+            st[_HAVE] = 0
+        # candidate starts: the default rule's first (it wins ties), then each buffered vertex's
+        r_st[:] = st
+        r_stack[:st[_NSTACK]] = stack[:st[_NSTACK]]
+        starts[0] = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
+                                  r_stack, r_st)
+        ns = 1
+        npush = st[_NPUSH]
+        for age in range(BUFFER_SIZE):
+            if ns >= max_starts:
+                break
+            p = npush - 1 - age
+            if p < 0:
+                break
+            v = ring[p % BUFFER_SIZE]
+            if v < 0 or pushed_at[v] != p or vleft[v] == 0:
+                continue
+            s = _start_at(tris, adj, off, lst, visited, sent, pushed_at, npush, v)
+            dup = False
+            for i in range(ns):
+                if starts[i] == s:
+                    dup = True
+            if s >= 0 and not dup:
+                starts[ns] = s
+                ns += 1
+        if why >= 2:
+            starts[ns] = -1
+            ns += 1
+        best = 0
+        if ns > 1:
+            best_cost = 1 << 62
+            for i in range(ns):
+                cost = _rollout(tris, adj, off, lst, order, row_limit, horizon, starts[i],
+                                held, visited, vleft, sent, pushed_at, ring, stack, st,
+                                r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
+                                r_out_c, r_held)
+                if cost < best_cost:
+                    best_cost = cost
+                    best = i
+        if starts[best] < 0:
+            st[_HAVE] = 1
+            _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, held[0],
+                        held[1], held[2])
+            continue
+        if best == 0:
+            # the default rule's own side effects (stack pops, start pointer) as greedy_walk has them
+            starts[0] = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
+                                      stack, st)
+        _restart(tris, adj, off, lst, visited, vleft, sent, pushed_at, ring, stack, st, out_v, out_c,
+                 starts[best])
+    return out_v[:st[_NOUT]].copy(), out_c[:st[_NOUT]].copy()
