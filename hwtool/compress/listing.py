@@ -31,7 +31,6 @@ from dataclasses import dataclass
 from ..errors import FormatError, at_bit, at_line
 from ..model.geometry import CompressedGeometry
 from . import tables as tb
-from .bits import BitReader, fits_signed, sign_extend
 
 REP_NAMES = ("restart-cw", "restart-ccw", "replace-middle", "replace-oldest")
 PIECE_TABLE = {"vertex": tb.POSITION, "normal": tb.NORMAL, "color": tb.COLOR}
@@ -46,6 +45,8 @@ class Piece:
 
 
 _BIN_FORMATS = [f"0{n}b" for n in range(65)]
+_BIN6 = [format(h, "06b") for h in range(64)]
+_REP_MBP = {(str(rep), str(mbp)): format(rep, "02b") + str(mbp) for rep in range(4) for mbp in range(2)}
 
 
 def _bin(value: int, n: int) -> str:
@@ -80,6 +81,34 @@ class _State:
 
 # ----------------------------------------------------------------- disassembler
 
+class _BitText:
+    """The stream as '0'/'1' text, read MSB first: a field is one slice and one int(), and a
+    subcommand's bits are one slice (`bits.BitReader`'s byte arithmetic per field was most of
+    the disassembler's time).  Reads past the end raise FormatError as it does."""
+
+    def __init__(self, data: bytes):
+        self.bits = format(int.from_bytes(data, "big"), f"0{8 * len(data)}b") if data else ""
+        self.end = len(self.bits)
+        self.pos = 0
+
+    @property
+    def remaining(self) -> int:
+        return self.end - self.pos
+
+    def text(self, nbits: int, what: str) -> str:
+        """The next `nbits` bits as text."""
+        pos = self.pos
+        if pos + nbits > self.end:
+            raise FormatError(f"stream truncated inside {what} (needs {nbits} bits, {self.end - pos} left)",
+                              code="HW-E-CG-TRUNCATED", where=at_bit(pos))
+        self.pos = pos + nbits
+        return self.bits[pos:pos + nbits]
+
+    def read(self, nbits: int, what: str = "field") -> int:
+        """The next `nbits` bits as an unsigned int."""
+        return int(self.text(nbits, what) or "0", 2)
+
+
 def disassemble(cg: CompressedGeometry | bytes, comments: bool = True) -> list[str]:
     """The command listing of a stream (raises FormatError like the decoder).
 
@@ -92,7 +121,7 @@ def disassemble(cg: CompressedGeometry | bytes, comments: bool = True) -> list[s
 class _Disassembler:
     def __init__(self, data: bytes, comments: bool = True):
         self.comments = comments
-        self.r = BitReader(data)
+        self.r = _BitText(data)
         self.st = _State()
         self.pos = [0, 0, 0]
         self.buffer = [[0, 0, 0] for _ in range(16)]   # pushed positions, for the comments
@@ -117,9 +146,8 @@ class _Disassembler:
         raise FormatError(message, code=code, where=at_bit(bit))
 
     def subcommand(self, kind: str, h6: int, header_at: int):
-        """Read the body of a position/normal/color subcommand; returns (text, length, rm)."""
-        table = PIECE_TABLE[kind]
-        defined, tl, n, sh, ab = self.st.entry(table, h6)
+        """Read the body of a position/normal/color subcommand; returns (text, rm)."""
+        defined, tl, n, sh, ab = self.st.rows[PIECE_TABLE[kind]][h6]
         if not defined:
             self._fail("subcommand uses a Huffman table entry that was never set", "HW-E-CG-UNDEFINED-TAG",
                        header_at)
@@ -136,7 +164,7 @@ class _Disassembler:
         length = tl + extra + comps * n
         r = self.r
         rm = None
-        spare_bits = ""
+        spare = ""
         if kind == "vertex":
             if length < 3:
                 self._fail("position subcommand shorter than 3 bits (no room for rep/mbp; Java 3D fails "
@@ -144,36 +172,41 @@ class _Disassembler:
             if length >= 6:
                 rm = r.read(3, "vertex rep/mbp")
             else:
-                spare = 6 - length
-                rm = ((h6 & ((1 << spare) - 1)) << (3 - spare)) | r.read(3 - spare, "vertex rep/mbp")
+                free = 6 - length
+                rm = ((h6 & ((1 << free) - 1)) << (3 - free)) | r.read(3 - free, "vertex rep/mbp")
         elif length < 6 and h6 & ((1 << (6 - length)) - 1):
-            spare_bits = _bin(h6 & ((1 << (6 - length)) - 1), 6 - length)
-        if length >= 6:
-            s = (h6 << (length - 6)) | r.read(length - 6, f"{kind} data")
-        else:
-            s = h6 >> (6 - length)
-
-        def field(off, width):
-            return (s >> (length - off - width)) & ((1 << width) - 1) if width else 0
-        tag = _bin(field(0, tl), tl)
-        parts = [kind, f"tag={_tag_text(tag)}"]
+            spare = _bin(h6 & ((1 << (6 - length)) - 1), 6 - length)
+        # the subcommand's bits as text: its fields are slices
+        bits = _BIN6[h6] + r.text(length - 6, f"{kind} data") if length >= 6 else _BIN6[h6][:length]
+        tag = bits[:tl] or "-"
         if kind == "vertex":
-            parts += [f"rep={rm >> 1}", f"mbp={rm & 1}"]
-        values = []
-        if kind == "normal" and ab:
-            so = field(tl, 6)
-            u, v = field(tl + 6, n) << sh, field(tl + 6 + n, n) << sh
-            parts += [f"sex={so >> 3}", f"oct={so & 7}", f"uv={u},{v}"]
+            text = f"vertex tag={tag} rep={rm >> 1} mbp={rm & 1} "
         else:
-            values = [sign_extend(field(tl + extra + k * n, n), n) << sh for k in range(comps)]
+            text = f"{kind} tag={tag} "
+        if extra:
+            so = int(bits[tl:tl + 6], 2)
+            at = tl + 6
+            u = int(bits[at:at + n] or "0", 2) << sh
+            v = int(bits[at + n:at + 2 * n] or "0", 2) << sh
+            text += f"sex={so >> 3} oct={so & 7} uv={u},{v}"
+        else:
+            values = []
+            if n:
+                sign = 1 << (n - 1)
+                for at in range(tl, length, n):
+                    x = int(bits[at:at + n], 2)
+                    values.append((x - 2 * sign if x & sign else x) << sh)
+            else:
+                values = [0] * comps
             key = ("abs" if ab else "d") if kind != "normal" else "duv"
-            parts.append(f"{key}=" + ",".join(str(v) for v in values))
-        if spare_bits:
-            parts.append(f"spare={spare_bits}")
-        if kind == "vertex":
-            for k in range(3):
-                self.pos[k] = (((values[k] if ab else self.pos[k] + values[k]) + 32768) & 0xFFFF) - 32768
-        return " ".join(parts), rm
+            text += f"{key}={','.join(map(str, values))}"
+            if kind == "vertex":
+                pos = self.pos
+                for k in range(3):
+                    pos[k] = (((values[k] if ab else pos[k] + values[k]) + 32768) & 0xFFFF) - 32768
+        if spare:
+            text += f" spare={spare}"
+        return text, rm
 
     def command(self, header: int, header_at: int):
         r = self.r
@@ -346,7 +379,13 @@ class _Assembler:
         parts = text.split(",")
         if len(parts) != count:
             self.fail(f"{what} needs {count} values, got {len(parts)}")
-        return [self.number(p, what, -(1 << 20), 1 << 20) for p in parts]
+        try:
+            out = [int(p, 0) for p in parts]
+        except ValueError:
+            out = []
+        if len(out) != count or min(out) < -(1 << 20) or max(out) > 1 << 20:
+            return [self.number(p, what, -(1 << 20), 1 << 20) for p in parts]   # fails on the bad one
+        return out
 
     # -- commands
     def command(self, text: str):
@@ -424,11 +463,11 @@ class _Assembler:
     def subcommand(self, kind: str, f: dict[str, str]) -> tuple[str, str]:
         """(header bits without opcode, body bits) of a position/normal/color subcommand."""
         tag = f.get("tag", "")
-        tag_bits = "" if tag == "-" else self.bits_value(tag, "tag")
+        tag_bits = "" if tag == "-" else tag if not tag.strip("01") else self.bits_value(tag, "tag")
         if len(tag_bits) > 6:
             self.fail("tags are at most 6 bits")
         index = int(tag_bits or "0", 2) << (6 - len(tag_bits))
-        defined, tl, n, sh, ab = self.st.entry(PIECE_TABLE[kind], index)
+        defined, tl, n, sh, ab = self.st.rows[PIECE_TABLE[kind]][index]
         if not defined or tl != len(tag_bits):
             self.fail(f"no {tb.TABLE_NAMES[PIECE_TABLE[kind]]} table entry has tag '{tag}'")
         if n < 0:
@@ -448,15 +487,22 @@ class _Assembler:
             key = "duv" if kind == "normal" else ("abs" if ab else "d")
             if key not in f:
                 self.fail(f"this {kind} tag's entry is {'absolute' if ab else 'relative'}: use {key}=")
+            packed = 0           # the components' n-bit fields, one after the other
+            half = (1 << (n - 1)) if n else 0
             for value in self.values(f[key], key, comps):
-                if (value >> sh) << sh != value or not fits_signed(value >> sh, n):
+                q = value >> sh
+                if q << sh != value or not (-half <= q < half if n else q == 0):
                     self.fail(f"value {value} does not fit {n} signed bits shifted by {sh}")
-                s += _bin(value >> sh, n)
-        spare = self.bits_value(f.get("spare", ""), "spare")
+                packed = (packed << n) | (q & ((1 << n) - 1))
+            s += _bin(packed, comps * n)
+        spare = f.get("spare", "")
+        if spare:
+            self.bits_value(spare, "spare")
         if kind == "vertex":
-            rep = self.number(f.get("rep", ""), "rep", 0, 3)
-            mbp = self.number(f.get("mbp", ""), "mbp", 0, 1)
-            rm = _bin(rep, 2) + _bin(mbp, 1)
+            rm = _REP_MBP.get((f.get("rep"), f.get("mbp")))
+            if rm is None:      # not a plain 0..3 and 0..1: the number checks say what is wrong
+                rm = _bin(self.number(f.get("rep", ""), "rep", 0, 3), 2) + \
+                    _bin(self.number(f.get("mbp", ""), "mbp", 0, 1), 1)
             if spare:
                 self.fail("no spare bits in a vertex: rep/mbp fill the header")
             if len(s) < 3:
