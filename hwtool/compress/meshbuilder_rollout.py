@@ -2,37 +2,30 @@
 section 10), for small meshes the cheap walks handle badly (CAD parts).
 
 `meshbuilder_greedy.greedy_walk` decides by fixed rules where a strip ends (a row of
-`row_limit` pushes, FRESH_RUN new vertices past the row it follows) and where the next
-one starts (a closed-in triangle whose corners are buffered, else next to the oldest
-buffered vertex with triangles left).  On CAD parts (hubs of valence 10-54, long thin
-fans, few BFS levels) those rules leave many sent vertices behind with triangles still
-to draw.  Here each such choice is tried: before every step that sends a vertex, going
-on is weighed against ending the strip there; at every restart, the default rule's
-start, the best triangle of each buffered vertex with triangles left (newest first) and
-the step the row rules refused.  Each is judged by a rollout: the greedy rules run on a
-copy of the walk's state for ROLLOUT_TRIANGLES triangles, charged SEND_CHARGE per sent
-vertex, RESTART_CHARGE per restart and SEND_CHARGE per sent vertex it leaves outside the
-buffer and the strip window with triangles left (a later re-send).  The cheapest is
-taken, the default on a tie.  Every step is one of the greedy walk's (`_best_step_ahead`:
-a step only where the strip reproduces the triangle's own orientation), so every
-triangle comes out exactly once in its own orientation.  The walk uses the start order
-only as `greedy_walk` does (`walk_cache`'s key holds).
+`row_limit` pushes, FRESH_RUN new vertices past the row it follows), which of the two
+strip steps it takes, and where the next strip starts (a closed-in triangle whose
+corners are buffered, else next to the oldest buffered vertex with triangles left).  On
+CAD parts (hubs of valence 10-54, long thin fans, few BFS levels) those rules leave many
+sent vertices behind with triangles still to draw.  Here the choices are tried: before
+every step that sends a vertex, the step, the other strip step and ending the strip
+there; at every restart, the default rule's start, the best triangle of each buffered
+vertex with triangles left (newest first) and the steps the row rules refused.  Each is
+judged by a rollout: the greedy rules run on a copy of the walk's state for
+ROLLOUT_TRIANGLES triangles, charged SEND_CHARGE per sent vertex, RESTART_CHARGE per
+restart and SEND_CHARGE per sent vertex it leaves outside the buffer and the strip window
+with triangles left (a later re-send).  The cheapest is taken, the default on a tie.
+Every step is one the greedy walk could take (`_best_step_code`: only where the strip
+reproduces the triangle's own orientation), so every triangle comes out exactly once in
+its own orientation; the start order is used only as `greedy_walk` uses it (the walk
+cache's key holds).
 
-Measured (after the repair pass; vertex commands per triangle, bits per triangle at
-16 / 11-bit positions; before: the cheapest of the row walk, its mirror and the greedy
-walk, repaired): 1002_tray_bottom 0.6215 -> 0.5885, 40.61 -> 38.84, 31.32 -> 30.03;
-ADIS16480 0.6179 -> 0.5726, 39.56 -> 37.44, 30.31 -> 28.88; pirate 0.6265 -> 0.6184,
-40.71 -> 39.56, 31.30 -> 30.24.  Variants (tray / ADIS16480 / pirate, vertex commands,
-16-bit bits): only the restarts tried, RESTART_CHARGE 18: 0.5940 / 0.5832 / 0.6232,
-38.94 / 37.67 / 39.52; with the refused step as a start: 0.5965 / 0.5788 / 0.6269,
-39.07 / 37.39 / 39.73; RESTART_CHARGE 30 / 45 there: 0.5920 / 0.5828 / 0.6299 and
-0.5887 / 0.5818 / 0.6303; every sending step tried (kept) with RESTART_CHARGE 18 / 30:
-0.5909 / 0.5753 / 0.6142, 39.41 / 37.96 / 39.58 and 0.5920 / 0.5753 / 0.6142, 39.56 /
-37.86 / 39.58; with the hub fans kept out of row ends (`meshbuilder.HUB_FAN`): 0.5876 /
-0.5773 / 0.6184; ROLLOUT_TRIANGLES 64 / 96 / 192 (restarts only, RESTART_CHARGE 18): no
-better than 32.
-It is slow (a rollout of 32 triangles per sending step and up to 18 per restart: about
-0.1 ms per triangle), so `meshbuilder.build_mesh` runs it only on meshes of at most
+Measured (after the repair pass; vertex commands per triangle, bits per triangle at 16 /
+11-bit positions; before: the cheapest of the row walk, its mirror and the greedy walk,
+repaired): 1002_tray_bottom 0.6215 -> 0.5872, 40.61 -> 38.81, 31.32 -> 30.03; ADIS16480
+0.6179 -> 0.5740, 39.56 -> 37.50, 30.31 -> 28.93; pirate 0.6265 -> 0.6140, 40.71 -> 39.24,
+31.30 -> 30.05.  Variants tried are in docs/encoder.md ("Known limits", session 7).  It
+is slow (about 0.1 ms per triangle: three rollouts per sent vertex, up to 19 per
+restart), so `meshbuilder.build_mesh` runs it only on meshes of at most
 ROLLOUT_MAX_TRIANGLES whose cheap walks send more than ROLLOUT_TRY per triangle.
 """
 
@@ -44,8 +37,8 @@ from .aot import entry, njit
 from .meshbuilder import _incidence
 from .meshbuilder_buffer import BUFFER_SIZE, NEVER
 from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLACK, _adjacency,
-                                 _best_step, _best_step_ahead, _open_neighbours, _step_weight,
-                                 _vertex_cost)
+                                 _best_step, _best_step_ahead, _best_step_code, _open_neighbours,
+                                 _step_weight, _vertex_cost)
 
 # Triangles each rollout draws, and the most starts tried at a restart.
 ROLLOUT_TRIANGLES = 32
@@ -55,6 +48,8 @@ ROLLOUT_STARTS = 17
 # restarts than the sends they save are worth in the stream).
 SEND_CHARGE = 42
 RESTART_CHARGE = 45
+# A rollout starts with this many of the newest entries of the walk's stack of outputs.
+STACK_TOP = 64
 
 # Slots of the walk's scalar state.
 _NPUSH, _NSTACK, _GPTR, _REMAINING, _O, _M, _N, _CCW, _HAVE, _CUR = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
@@ -259,59 +254,107 @@ def _restart(tris, adj, off, lst, visited, vleft, sent, pushed_at, ring, stack, 
 
 
 @njit(cache=True, nogil=True)
-def _stranded(sent, vleft, pushed_at, npush, st):
-    """Sent vertices with triangles left that are neither buffered nor in the strip window."""
+def _is_stranded(v, sent, vleft, pushed_at, st):
+    """Whether v is sent, has triangles left, and is neither buffered nor in the strip window."""
+    if not sent[v] or vleft[v] == 0:
+        return False
+    if pushed_at[v] != NEVER and st[_NPUSH] - 1 - pushed_at[v] < BUFFER_SIZE:
+        return False
+    return st[_HAVE] == 0 or (v != st[_O] and v != st[_M] and v != st[_N])
+
+
+@njit(cache=True, nogil=True)
+def _stranded_change(vs, nv, sent, vleft, pushed_at, st, r_sent, r_vleft, r_pushed, r_st, stamp,
+                     stamps):
+    """Vertices stranded after a rollout less those stranded before it, over the vertices
+    `vs[:nv]` it can have changed (its outputs, the window and the buffer it started with)."""
+    stamps[0] += 1
     c = 0
-    for v in range(sent.shape[0]):
-        if sent[v] and vleft[v] > 0 and (pushed_at[v] == NEVER or npush - 1 - pushed_at[v] >= BUFFER_SIZE):
-            if st[_HAVE] == 0 or (v != st[_O] and v != st[_M] and v != st[_N]):
-                c += 1
+    for i in range(nv):
+        v = vs[i]
+        if stamp[v] == stamps[0]:
+            continue
+        stamp[v] = stamps[0]
+        c += int(_is_stranded(v, r_sent, r_vleft, r_pushed, r_st)) - \
+            int(_is_stranded(v, sent, vleft, pushed_at, st))
     return c
+
+
+@njit(cache=True, nogil=True)
+def _sync(vs, lo, hi, off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
+          r_pushed):
+    """The rollouts' copy of the state made equal to the walk's again for vertices vs[lo:hi]
+    and their triangles (everything a rollout or a step can have changed, with the window
+    and the buffer it started from)."""
+    for i in range(lo, hi):
+        v = vs[i]
+        r_vleft[v] = vleft[v]
+        r_sent[v] = sent[v]
+        r_pushed[v] = pushed_at[v]
+        for j in range(off[v], off[v + 1]):
+            r_visited[lst[j]] = visited[lst[j]]
 
 
 @njit(cache=True, nogil=True)
 def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
              visited, vleft, sent, pushed_at, ring, stack, st,
-             r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v, r_out_c, r_held):
-    """The cost of starting at triangle `start` (-1: taking the step `held` instead) and
-    going on by the greedy rules for `horizon` triangles, on a copy of the state."""
-    r_visited[:] = visited
-    r_vleft[:] = vleft
-    r_sent[:] = sent
-    r_pushed[:] = pushed_at
+             r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v, r_out_c, r_held,
+             stamp, stamps):
+    """The cost of starting at triangle `start` (-1: taking the step held[0:3] instead, -2:
+    the other step, held[3:6]) and going on by the greedy rules for `horizon` triangles, on
+    the rollouts' copy of the state (equal to the walk's again on return)."""
     r_ring[:] = ring
-    r_stack[:st[_NSTACK]] = stack[:st[_NSTACK]]
+    # the top of the stack only (it matters only when nothing buffered has triangles left)
+    k = min(st[_NSTACK], STACK_TOP)
+    r_stack[:k] = stack[st[_NSTACK] - k:st[_NSTACK]]
     r_st[:] = st
+    r_st[_NSTACK] = k
     r_st[_NOUT] = 0
     stop = max(st[_REMAINING] - horizon, 0)
     if start >= 0:
         _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
                  r_out_v, r_out_c, start)
+    elif start == -2:
+        r_st[_HAVE] = 1
+        _apply_step(tris, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_visited, r_st, r_out_v,
+                    r_out_c, held[3], held[4], held[5])
     else:
         r_st[_HAVE] = 1
         _apply_step(tris, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_visited, r_st, r_out_v,
                     r_out_c, held[0], held[1], held[2])
     while r_st[_REMAINING] > stop:
-        r_st[_NOUT] = 0
         if _steps(tris, adj, off, lst, row_limit, r_visited, r_vleft, r_sent, r_pushed,
                   r_ring, r_stack, r_st, r_out_v, r_out_c, stop, r_held, False) == 0:
             break
-        r_st[_NOUT] = 0
         s = _default_seed(tris, adj, off, lst, order, r_visited, r_vleft, r_sent, r_pushed, r_ring,
                           r_stack, r_st)
         _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
                  r_out_v, r_out_c, s)
-    return SEND_CHARGE * (r_st[_SENDS] - st[_SENDS]) + \
+    nv = r_st[_NOUT]
+    for k in range(BUFFER_SIZE):
+        if ring[k] >= 0:
+            r_out_v[nv] = ring[k]
+            nv += 1
+    for k in (_O, _M, _N):
+        r_out_v[nv] = st[k]
+        nv += 1
+    cost = SEND_CHARGE * (r_st[_SENDS] - st[_SENDS]) + \
         RESTART_CHARGE * (r_st[_RESTARTS] - st[_RESTARTS]) + \
-        SEND_CHARGE * _stranded(r_sent, r_vleft, r_pushed, r_st[_NPUSH], r_st)
+        SEND_CHARGE * _stranded_change(r_out_v, nv, sent, vleft, pushed_at, st, r_sent, r_vleft,
+                                       r_pushed, r_st, stamp, stamps)
+    _sync(r_out_v, 0, nv, off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
+          r_pushed)
+    return cost
 
 
 @entry
 @njit(cache=True, nogil=True)
 def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
-    """Pass 1 as `greedy_walk` (vertex, replacement code), each sending step weighed
-    against ending the strip, each restart the cheapest of up to `max_starts` starts and
-    the step the rules refused, by rollouts of `horizon` triangles."""
+    """Pass 1 as `greedy_walk` (vertex, replacement code): each sending step weighed against
+    the other strip step and ending the strip, each restart the cheapest of up to
+    `max_starts` starts and the steps the rules refused, by rollouts of `horizon` triangles.
+    The rollouts' copy of the state (r_*) is kept equal to the walk's by `_sync` over the
+    vertices each step and rollout touched, not copied whole."""
     T = tris.shape[0]
     off, lst = _incidence(tris, n, np.arange(T))
     adj = _adjacency(tris, off, lst)
@@ -327,7 +370,7 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
     st[_REMAINING] = T
     out_v = np.empty(3 * T, np.int32)
     out_c = np.empty(3 * T, np.int32)
-    held = np.zeros(3, np.int64)
+    held = np.zeros(6, np.int64)
     # the rollouts' copies
     r_visited = visited.copy()
     r_vleft = vleft.copy()
@@ -336,39 +379,66 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
     r_ring = ring.copy()
     r_stack = np.empty(3 * T, np.int32)
     r_st = st.copy()
-    r_out_v = np.empty(3 * T, np.int32)
+    r_out_v = np.empty(3 * T + BUFFER_SIZE + 3, np.int32)
     r_out_c = np.empty(3 * T, np.int32)
-    r_held = np.zeros(3, np.int64)
-    starts = np.empty(max_starts + 1, np.int64)
+    r_held = np.zeros(6, np.int64)
+    stamp = np.zeros(n, np.int64)
+    stamps = np.zeros(1, np.int64)
+    starts = np.empty(max_starts + 2, np.int64)
+    synced = 0
+    window = np.zeros(3, np.int32)
     while st[_REMAINING] > 0:
         why = _steps(tris, adj, off, lst, row_limit, visited, vleft, sent, pushed_at,
                      ring, stack, st, out_v, out_c, 0, held, True)
         if st[_REMAINING] == 0:
             break
+        # the rollouts' copy catches up with the steps taken since the last rollouts
+        _sync(out_v, synced, st[_NOUT], off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft,
+              r_sent, r_pushed)
+        _sync(window, 0, 3, off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
+              r_pushed)
+        synced = st[_NOUT]
+        window[0] = st[_O]
+        window[1] = st[_M]
+        window[2] = st[_N]
         if why == 3:
             # a step that sends a vertex: taken unless ending the row here is cheaper
-            r_st[:] = st
-            r_stack[:st[_NSTACK]] = stack[:st[_NSTACK]]
+            r_st[:] = st        # the rule reads the stack, pops only r_st's count
             s = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
-                              r_stack, r_st)
+                              stack, r_st)
             c_on = _rollout(tris, adj, off, lst, order, row_limit, horizon, -1,
                             held, visited, vleft, sent, pushed_at, ring, stack, st,
                             r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
-                            r_out_c, r_held)
+                            r_out_c, r_held, stamp, stamps)
             c_end = _rollout(tris, adj, off, lst, order, row_limit, horizon, s,
                              held, visited, vleft, sent, pushed_at, ring, stack, st,
                              r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
-                             r_out_c, r_held)
-            if c_on <= c_end:
+                             r_out_c, r_held, stamp, stamps)
+            c_alt = 1 << 62
+            _, t2, x2, c2 = _best_step_code(tris, adj, off, lst, visited, sent, pushed_at,
+                                            st[_NPUSH], st[_O], st[_M], st[_N], st[_CCW] != 0,
+                                            st[_CUR], 5 - held[2])
+            if t2 >= 0:
+                held[3] = t2
+                held[4] = x2
+                held[5] = c2
+                c_alt = _rollout(tris, adj, off, lst, order, row_limit, horizon, -2,
+                                 held, visited, vleft, sent, pushed_at, ring, stack, st,
+                                 r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
+                                 r_out_v, r_out_c, r_held, stamp, stamps)
+            if c_on <= c_end and c_on <= c_alt:
                 _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c,
                             held[0], held[1], held[2])
+                continue
+            if c_alt < c_end:
+                _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c,
+                            held[3], held[4], held[5])
                 continue
             st[_HAVE] = 0
         # candidate starts: the default rule's first (it wins ties), then each buffered vertex's
         r_st[:] = st
-        r_stack[:st[_NSTACK]] = stack[:st[_NSTACK]]
         starts[0] = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
-                                  r_stack, r_st)
+                                  stack, r_st)
         ns = 1
         npush = st[_NPUSH]
         for age in range(BUFFER_SIZE):
@@ -391,6 +461,15 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
         if why >= 2:
             starts[ns] = -1
             ns += 1
+            _, t2, x2, c2 = _best_step_code(tris, adj, off, lst, visited, sent, pushed_at, npush,
+                                            st[_O], st[_M], st[_N], st[_CCW] != 0, st[_CUR],
+                                            5 - held[2])
+            if t2 >= 0:
+                held[3] = t2
+                held[4] = x2
+                held[5] = c2
+                starts[ns] = -2
+                ns += 1
         best = 0
         if ns > 1:
             best_cost = 1 << 62
@@ -398,10 +477,15 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
                 cost = _rollout(tris, adj, off, lst, order, row_limit, horizon, starts[i],
                                 held, visited, vleft, sent, pushed_at, ring, stack, st,
                                 r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
-                                r_out_c, r_held)
+                                r_out_c, r_held, stamp, stamps)
                 if cost < best_cost:
                     best_cost = cost
                     best = i
+        if starts[best] == -2:
+            st[_HAVE] = 1
+            _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, held[3],
+                        held[4], held[5])
+            continue
         if starts[best] < 0:
             st[_HAVE] = 1
             _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, held[0],

@@ -53,6 +53,21 @@ def test_rollout_walk_keeps_every_triangle(case, horizon, starts):
     assert references_valid(vertex, *assign_buffer(vertex, n))
 
 
+@pytest.mark.parametrize("seed", range(12))
+def test_rollout_walk_on_triangle_soups(seed):
+    """Random triangles over few vertices (non-manifold edges, duplicates, flipped copies,
+    isolated pieces): still every triangle once, in its own orientation."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(3, 60))
+    t = rng.integers(0, n, size=(int(rng.integers(1, 250)), 3))
+    t = np.ascontiguousarray(t[(t[:, 0] != t[:, 1]) & (t[:, 1] != t[:, 2]) & (t[:, 0] != t[:, 2])],
+                             dtype=np.int32)
+    order = _greedy_order(t, rng.random((n, 3)), n)
+    vertex, code = rollout_walk(t, np.int32(n), order, np.int64(13), np.int64(32), np.int64(17))
+    assert oriented(triangles_of(vertex, code)) == oriented(t)
+    assert references_valid(vertex, *assign_buffer(vertex, np.int32(n)))
+
+
 def test_rollouts_send_fewer_than_the_greedy_rules():
     """On the tray the rollouts' choices send fewer vertices than greedy_walk's fixed rules
     (0.62 against 0.59 vertex commands per triangle when measured)."""
