@@ -495,11 +495,24 @@ CRATE_CHATTER = re.compile(r"^failed call to posix_madvise")
 
 
 def _check_usdz(path: Path) -> None:
-    """A .usdz must be a zip archive; pxr's own message for garbage is obscure."""
+    """A .usdz must be a zip archive whose members match their CRC-32s.
+
+    pxr's own message for garbage is obscure, and pxr never checks the CRCs: a flipped bit
+    in a member's data reaches its crate reader, which then returned other face indices on
+    each open of the same file (the robustness sweep, seed 98: BoxAnimated.usdz with bit 5397
+    flipped), so the output was not deterministic."""
     import zipfile
+    import zlib
 
     if not zipfile.is_zipfile(path):
         raise FormatError("USDZ: not a zip archive", code="HW-E-USD")
+    try:
+        with zipfile.ZipFile(path) as archive:
+            bad = archive.testzip()
+    except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, NotImplementedError) as exc:
+        raise FormatError(f"USDZ: damaged zip archive ({exc})", code="HW-E-USD") from None
+    if bad is not None:
+        raise FormatError(f"USDZ: member '{bad}' is damaged (its CRC-32 does not match)", code="HW-E-USD")
 
 
 def _check_layers(stage, path: Path, options) -> None:

@@ -408,6 +408,26 @@ def test_malformed_usd_is_one_formaterror(tmp_path, capfd, name, content):
     assert capfd.readouterr().err == ""  # pxr's own chatter is silenced
 
 
+def test_a_usdz_member_that_fails_its_crc_is_rejected_before_pxr_reads_it(tmp_path):
+    """pxr never checks a member's CRC-32, and a corrupt crate can read differently on each
+    open (fixtures/fuzz/usd/usdz_flip_bit_5397_faces_differ_per_open.usdz)."""
+    import zipfile
+
+    source = USD / "usd-wg/test_assets/USDZ/BoxAnimated/BoxAnimated.usdz"
+    data = bytearray(source.read_bytes())
+    with zipfile.ZipFile(source) as archive:
+        first = archive.infolist()[0]
+    data[first.header_offset + 30 + len(first.filename) + len(first.extra) + 40] ^= 0x10
+    path = tmp_path / "flipped.usdz"
+    path.write_bytes(bytes(data))
+    with pytest.raises(FormatError) as info:
+        load(path)
+    assert info.value.code == "HW-E-USD"
+    assert f"member '{first.filename}' is damaged (its CRC-32 does not match)" in info.value.one_line()
+    path.write_bytes(source.read_bytes())
+    assert triangle_count(load(path)[0]) == 254          # the intact package reads (the catalog count)
+
+
 def test_syntax_error_has_line_and_column(tmp_path):
     path = tmp_path / "s.usda"
     path.write_bytes(b"#usda 1.0\ndef Xform \"a\" {\n  float x = \n")
