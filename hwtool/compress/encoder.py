@@ -188,7 +188,7 @@ class _Run:
     attrs: "_AttributeStream"
     with_normals: bool
     frames: list = field(default_factory=list)
-    scratch: dict = field(default_factory=dict)     # `buffers`, per batch half
+    scratch: dict = field(default_factory=dict)     # per batch half: `buffers`, stacked inputs, layout
 
     @functools.cached_property
     def stats(self) -> dict:
@@ -360,12 +360,19 @@ def _map(fn, items: list) -> list:
     return [first] + [future.result() for future in later]
 
 
-def _stacked(arrays: list) -> np.ndarray:
+def _stacked(arrays: list, run: _Run, slot: tuple) -> np.ndarray:
     """The (N, 3) arrays as one C-contiguous (F, N, 3) array; one frame is not copied (a
-    million-vertex mesh's copies cost ~15 ms)."""
+    million-vertex mesh's copies cost ~15 ms).  Several frames are stacked into the run's
+    buffer for `slot`, kept for its next chunk: a fresh array per chunk cost a page fault
+    per 4 KB (stacking 24_animation_pointer's baked frames took 0.028-0.037 s of CPU in a
+    fresh process, 0.016-0.020 s into kept buffers)."""
     if len(arrays) == 1:
         return np.ascontiguousarray(arrays[0])[np.newaxis]
-    return np.stack(arrays)
+    first = arrays[0]
+    held = run.scratch.get(slot)
+    if held is None or held.shape[0] < len(arrays) or held.shape[1:] != first.shape:
+        held = run.scratch[slot] = np.empty((len(arrays), *first.shape))
+    return np.stack(arrays, out=held[:len(arrays)])
 
 
 def _core_free() -> bool:
@@ -398,8 +405,8 @@ def _worker():
 def _chunk_fields(run: _Run, chunk: list, position_bits: int, normal_bits: int, window, winner, part: int = 0):
     """`fields.frame_fields` of a chunk of a run's frames into the run's buffers for `part`; a NaN
     or infinity is an EncodeError."""
-    p = _stacked([frame[1] for frame in chunk])
-    n = _stacked([frame[2] for frame in chunk]) if run.with_normals else _NO_NORMALS
+    p = _stacked([frame[1] for frame in chunk], run, ("positions", part))
+    n = _stacked([frame[2] for frame in chunk], run, ("normals", part)) if run.with_normals else _NO_NORMALS
     grids, centers, scales = _NO_GRIDS
     if chunk[0][4] is not None:
         grids = np.stack([frame[4][0] for frame in chunk])
