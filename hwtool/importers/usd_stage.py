@@ -502,15 +502,15 @@ def _check_usdz(path: Path) -> None:
     each open of the same file (the robustness sweep, seed 98: BoxAnimated.usdz with bit 5397
     flipped), so the output was not deterministic."""
     import zipfile
-    import zlib
 
     if not zipfile.is_zipfile(path):
         raise FormatError("USDZ: not a zip archive", code="HW-E-USD")
     try:
         with zipfile.ZipFile(path) as archive:
             bad = archive.testzip()
-    except (zipfile.BadZipFile, zlib.error, EOFError, ValueError, NotImplementedError) as exc:
-        raise FormatError(f"USDZ: damaged zip archive ({exc})", code="HW-E-USD") from None
+    except Exception as exc:  # noqa: BLE001 - zipfile's failures on a damaged archive are an open set
+        # (BadZipFile, zlib.error, EOFError, OSError from a seek before the start, struct.error, ...)
+        raise FormatError(f"USDZ: damaged zip archive ({type(exc).__name__}: {exc})", code="HW-E-USD") from None
     if bad is not None:
         raise FormatError(f"USDZ: member '{bad}' is damaged (its CRC-32 does not match)", code="HW-E-USD")
 
