@@ -74,8 +74,8 @@ compression for real-time rendering", meshification):
 10. Rollouts (`meshbuilder_rollout`): where the repaired walk still sends more than
    ROLLOUT_TRY vertices per triangle on a mesh of at most ROLLOUT_MAX_TRIANGLES, the greedy
    walk is run once more with each strip end and start chosen by short rollouts, repaired,
-   and kept when its bit estimate is lower (1002_tray_bottom 0.6215 -> 0.5872, ADIS16480
-   0.6179 -> 0.5740, pirate 0.6265 -> 0.6140).
+   and kept when its bit estimate is lower (1002_tray_bottom 0.6215 -> 0.5814, ADIS16480
+   0.6179 -> 0.5697, pirate 0.6265 -> 0.6068).
 
 Every per-vertex search advances a pointer or is bounded (MAX_FAN_SEARCH,
 MAX_RUNG_SCAN), a row runs at most seven times, and edge adjacency is linear for

@@ -13,7 +13,8 @@ vertex with triangles left (newest first) and the steps the row rules refused.  
 judged by a rollout: the greedy rules run on a copy of the walk's state for
 ROLLOUT_TRIANGLES triangles, charged SEND_CHARGE per sent vertex, RESTART_CHARGE per
 restart and SEND_CHARGE per sent vertex it leaves outside the buffer and the strip window
-with triangles left (a later re-send).  The cheapest is taken, the default on a tie.
+with triangles left (a later re-send), that cost summed at checkpoints every CHECK_STEP
+triangles.  The cheapest is taken, the default on a tie.
 Every step is one the greedy walk could take (`_best_step_code`: only where the strip
 reproduces the triangle's own orientation), so every triangle comes out exactly once in
 its own orientation; the start order is used only as `greedy_walk` uses it (the walk
@@ -21,9 +22,9 @@ cache's key holds).
 
 Measured (after the repair pass; vertex commands per triangle, bits per triangle at 16 /
 11-bit positions; before: the cheapest of the row walk, its mirror and the greedy walk,
-repaired): 1002_tray_bottom 0.6215 -> 0.5872, 40.61 -> 38.81, 31.32 -> 30.03; ADIS16480
-0.6179 -> 0.5740, 39.56 -> 37.50, 30.31 -> 28.93; pirate 0.6265 -> 0.6140, 40.71 -> 39.24,
-31.30 -> 30.05.  Variants tried are in docs/encoder.md ("Known limits", session 7).  It
+repaired): 1002_tray_bottom 0.6215 -> 0.5814, 40.61 -> 38.34, 31.32 -> 29.65; ADIS16480
+0.6179 -> 0.5697, 39.56 -> 37.00, 30.31 -> 28.51; pirate 0.6265 -> 0.6068, 40.71 -> 38.80,
+31.30 -> 29.74.  Variants tried are in docs/encoder.md ("Known limits", session 7).  It
 is slow (about 0.1 ms per triangle: three rollouts per sent vertex, up to 19 per
 restart), so `meshbuilder.build_mesh` runs it only on meshes of at most
 ROLLOUT_MAX_TRIANGLES whose cheap walks send more than ROLLOUT_TRY per triangle.
@@ -40,9 +41,14 @@ from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLAC
                                  _best_step, _best_step_ahead, _best_step_code, _open_neighbours,
                                  _step_weight, _vertex_cost)
 
-# Triangles each rollout draws, and the most starts tried at a restart.
+# Triangles each rollout draws, and the most starts tried at a restart.  A rollout's cost
+# is summed at checkpoints: after FIRST_CHECK triangles, then every CHECK_STEP more (8, 12,
+# ..., 32): the cost at one horizon depends on where that horizon falls (a strip's end or
+# its middle), the sum less so.
 ROLLOUT_TRIANGLES = 32
 ROLLOUT_STARTS = 17
+FIRST_CHECK = 8
+CHECK_STEP = 4
 # A rollout's charges, in bits: a send is 51 less the reference it replaces (9); a restart
 # is two more references, but charged as measured best (18 and 30 end more strips: more
 # restarts than the sends they save are worth in the stream).
@@ -310,7 +316,6 @@ def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
     r_st[:] = st
     r_st[_NSTACK] = k
     r_st[_NOUT] = 0
-    stop = max(st[_REMAINING] - horizon, 0)
     if start >= 0:
         _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
                  r_out_v, r_out_c, start)
@@ -322,26 +327,34 @@ def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
         r_st[_HAVE] = 1
         _apply_step(tris, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_visited, r_st, r_out_v,
                     r_out_c, held[0], held[1], held[2])
-    while r_st[_REMAINING] > stop:
-        if _steps(tris, adj, off, lst, row_limit, r_visited, r_vleft, r_sent, r_pushed,
-                  r_ring, r_stack, r_st, r_out_v, r_out_c, stop, r_held, False) == 0:
-            break
-        s = _default_seed(tris, adj, off, lst, order, r_visited, r_vleft, r_sent, r_pushed, r_ring,
-                          r_stack, r_st)
-        _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
-                 r_out_v, r_out_c, s)
-    nv = r_st[_NOUT]
-    for k in range(BUFFER_SIZE):
-        if ring[k] >= 0:
-            r_out_v[nv] = ring[k]
+    cost = 0
+    nv = 0
+    drawn = min(FIRST_CHECK, horizon)
+    while True:
+        stop = max(st[_REMAINING] - drawn, 0)
+        while r_st[_REMAINING] > stop:
+            if _steps(tris, adj, off, lst, row_limit, r_visited, r_vleft, r_sent, r_pushed,
+                      r_ring, r_stack, r_st, r_out_v, r_out_c, stop, r_held, False) == 0:
+                break
+            s = _default_seed(tris, adj, off, lst, order, r_visited, r_vleft, r_sent, r_pushed, r_ring,
+                              r_stack, r_st)
+            _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
+                     r_out_v, r_out_c, s)
+        nv = r_st[_NOUT]
+        for k in range(BUFFER_SIZE):
+            if ring[k] >= 0:
+                r_out_v[nv] = ring[k]
+                nv += 1
+        for k in (_O, _M, _N):
+            r_out_v[nv] = st[k]
             nv += 1
-    for k in (_O, _M, _N):
-        r_out_v[nv] = st[k]
-        nv += 1
-    cost = SEND_CHARGE * (r_st[_SENDS] - st[_SENDS]) + \
-        RESTART_CHARGE * (r_st[_RESTARTS] - st[_RESTARTS]) + \
-        SEND_CHARGE * _stranded_change(r_out_v, nv, sent, vleft, pushed_at, st, r_sent, r_vleft,
-                                       r_pushed, r_st, stamp, stamps)
+        cost += SEND_CHARGE * (r_st[_SENDS] - st[_SENDS]) + \
+            RESTART_CHARGE * (r_st[_RESTARTS] - st[_RESTARTS]) + \
+            SEND_CHARGE * _stranded_change(r_out_v, nv, sent, vleft, pushed_at, st, r_sent, r_vleft,
+                                           r_pushed, r_st, stamp, stamps)
+        if drawn >= horizon:
+            break
+        drawn = min(drawn + CHECK_STEP, horizon)
     _sync(r_out_v, 0, nv, off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
           r_pushed)
     return cost

@@ -70,7 +70,7 @@ def test_rollout_walk_on_triangle_soups(seed):
 
 def test_rollouts_send_fewer_than_the_greedy_rules():
     """On the tray the rollouts' choices send fewer vertices than greedy_walk's fixed rules
-    (0.62 against 0.59 vertex commands per triangle when measured)."""
+    (0.62 against 0.58 vertex commands per triangle when measured)."""
     v, f = tray()
     n = np.int32(len(v))
     order = _greedy_order(f, v, len(v))
