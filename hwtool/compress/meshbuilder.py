@@ -87,7 +87,8 @@ Measured (docs/encoder.md, 16-bit positions): 0.543 vertex commands per
 triangle on icosphere-7, 0.563-0.564 on the scanned meshes (bunny, horse, fandisk).  On
 CAD meshes (long thin fans, few BFS levels) rows are short, so there, and only
 on meshes of bounded size and valence, the older greedy walk
-(`meshbuilder_greedy`) is tried too and the cheaper sequence kept.  Triangles
+(`meshbuilder_greedy`) is tried too and the cheaper sequence kept, and on small ones
+its rollout version (item 10: 0.570-0.581 on the CAD parts).  Triangles
 with a repeated index are dropped by the caller (`drop_degenerate`).
 """
 
@@ -133,10 +134,11 @@ HUB_FAN = 10
 # each move it tries).
 REPAIR_MAX_TRIANGLES = 50_000
 # The rollout walk (`meshbuilder_rollout`: the greedy walk's strip ends and starts chosen by
-# rollouts, about 0.1 ms per triangle) runs on meshes of at most ROLLOUT_MAX_TRIANGLES
-# triangles whose repaired walk still sends more than ROLLOUT_TRY vertices per triangle
-# (the CAD parts 0.62, pirate 0.63; not rocker-arm, 0.599, where it sends 0.62 against the
-# row walk's 0.60), and kept when the bit estimate is lower.
+# rollouts, about 0.1 ms per triangle, so at most about 2 s) runs on meshes of at most
+# ROLLOUT_MAX_TRIANGLES triangles whose repaired walk still sends more than ROLLOUT_TRY
+# vertices per triangle (the CAD parts 0.62, pirate 0.63; not rocker-arm, 0.5985, where it
+# would send 0.5992, 36.64 bits per triangle against 36.82, in 2.4 s instead of 0.07 s;
+# fandisk 0.586 against 0.562), and kept when the bit estimate is lower.
 ROLLOUT_TRY = 0.61
 ROLLOUT_MAX_TRIANGLES = 20_000
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
