@@ -72,8 +72,8 @@ compression for real-time rendering", meshification):
    their corners are all buffered, when that sends fewer vertices (1002_tray_bottom
    0.6241 -> 0.6215, pirate 0.6283 -> 0.6265).
 10. Rollouts (`meshbuilder_rollout`): where the repaired walk still sends more than
-   ROLLOUT_TRY vertices per triangle on a mesh of at most ROLLOUT_MAX_TRIANGLES (and
-   valence GREEDY_MAX_VALENCE), the greedy walk is run once more with each strip end and start chosen by short rollouts, repaired,
+   ROLLOUT_TRY vertices per triangle on a mesh of at most ROLLOUT_MAX_TRIANGLES, the greedy
+   walk is run once more with each strip end and start chosen by short rollouts, repaired,
    and kept when its bit estimate is lower (1002_tray_bottom 0.6215 -> 0.5814, ADIS16480
    0.6179 -> 0.5697, pirate 0.6265 -> 0.6068).
 
@@ -138,10 +138,11 @@ REPAIR_MAX_TRIANGLES = 50_000
 # ROLLOUT_MAX_TRIANGLES triangles whose repaired walk still sends more than ROLLOUT_TRY
 # vertices per triangle (the CAD parts 0.62, pirate 0.63; not rocker-arm, 0.5985, where it
 # would send 0.5992, 36.64 bits per triangle against 36.82, in 2.4 s instead of 0.07 s;
-# fandisk 0.586 against 0.562), and kept when the bit estimate is lower.  Its restart
-# choices look at every triangle of each buffered vertex, so it too is kept to vertices of at
-# most GREEDY_MAX_VALENCE triangles (a 20,000-triangle cylinder with fan caps of valence
-# 5,000 took 12.9 s; it would send 0.535 vertices per triangle there, against 0.676).
+# fandisk 0.586 against 0.562), and kept when the bit estimate is lower.  It is linear in the
+# valence (a 20,000-triangle cylinder with fan caps of valence 5,000: 1.8 s, 0.535 vertices
+# per triangle against the row walk's 0.676) except at edges of more than two triangles
+# (8,000 triangles on one edge: 118 s), so a mesh with such an edge gets it only when its
+# vertices have at most GREEDY_MAX_VALENCE triangles.
 ROLLOUT_TRY = 0.61
 ROLLOUT_MAX_TRIANGLES = 20_000
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
@@ -224,8 +225,9 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         from .meshbuilder_repair import repair
         vertex, code, is_ref, ref_index, push = repair(vertex, code, n_vertices, is_ref, ref_index, push)
         sends = int((~is_ref).sum())
-        if sends > ROLLOUT_TRY * T and T <= ROLLOUT_MAX_TRIANGLES and \
-                np.bincount(tris.reshape(-1), minlength=n_vertices).max() <= GREEDY_MAX_VALENCE:
+        if sends > ROLLOUT_TRY * T and T <= ROLLOUT_MAX_TRIANGLES and (
+                np.bincount(tris.reshape(-1), minlength=n_vertices).max() <= GREEDY_MAX_VALENCE
+                or not _has_crowded_edge(tris, n_vertices)):
             from .meshbuilder_rollout import ROLLOUT_STARTS, ROLLOUT_TRIANGLES, rollout_walk
             order = _greedy_order(tris, positions, n_vertices)
             rv, rc = rollout_walk(tris, n, order, np.int64(13), np.int64(ROLLOUT_TRIANGLES),
@@ -256,6 +258,15 @@ def mirror_walk(tris: np.ndarray, n_vertices: int, row_limit: int = 14):
     restart = code <= 1
     code[restart] = 1 - code[restart]
     return vertex, code
+
+
+def _has_crowded_edge(tris, n_vertices):
+    """Whether some edge has more than two triangles (the rollout walk's only super-linear case)."""
+    t = tris.astype(np.int64)
+    a = np.concatenate([t[:, 0], t[:, 1], t[:, 2]])
+    b = np.concatenate([t[:, 1], t[:, 2], t[:, 0]])
+    keys = np.minimum(a, b) * n_vertices + np.maximum(a, b)
+    return bool(np.unique(keys, return_counts=True)[1].max() > 2)
 
 
 def _greedy_order(tris, positions, n_vertices):

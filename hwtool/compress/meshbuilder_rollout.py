@@ -37,9 +37,10 @@ import numpy as np
 from .aot import entry, njit
 from .meshbuilder import _incidence
 from .meshbuilder_buffer import BUFFER_SIZE, NEVER
-from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLACK, _adjacency,
-                                 _best_step, _best_step_ahead, _best_step_code, _open_neighbours,
-                                 _step_weight, _vertex_cost)
+from .meshbuilder_graph import _edge_adjacency
+from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLACK, _best_step,
+                                 _best_step_ahead, _best_step_code, _open_neighbours, _step_weight,
+                                 _vertex_cost)
 
 # Triangles each rollout draws, and the most starts tried at a restart.  A rollout's cost
 # is summed at checkpoints: after FIRST_CHECK triangles, then every CHECK_STEP more (8, 12,
@@ -56,19 +57,26 @@ SEND_CHARGE = 42
 RESTART_CHARGE = 45
 # A rollout starts with this many of the newest entries of the walk's stack of outputs.
 STACK_TOP = 64
+# A start is looked for among the first SCAN_OPEN open triangles of a vertex (all of them on
+# the CAD parts, valence <= 54), so that a fan cap of valence 5,000 costs no more.
+SCAN_OPEN = 64
 
 # Slots of the walk's scalar state.
 _NPUSH, _NSTACK, _GPTR, _REMAINING, _O, _M, _N, _CCW, _HAVE, _CUR = 0, 1, 2, 3, 4, 5, 6, 7, 8, 9
 _ROW_PUSHES, _ROW_REFS, _FRESH, _ROW_START, _NOUT, _SENDS, _RESTARTS = 10, 11, 12, 13, 14, 15, 16
-_NSLOTS = 17
+_NLOG = 17
+_NSLOTS = 18
 
 
 @njit(cache=True, nogil=True)
-def _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, t, x, code):
-    """Take strip step (t, x, code): `greedy_walk`'s bookkeeping of a step."""
+def _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, tlog, t, x,
+                code):
+    """Take strip step (t, x, code): `greedy_walk`'s bookkeeping of a step (t logged in tlog)."""
     npush = st[_NPUSH]
     is_ref = _vertex_cost(x, sent, pushed_at, npush) == _COST_REF
     visited[t] = True
+    tlog[st[_NLOG]] = t
+    st[_NLOG] += 1
     st[_CUR] = t
     st[_REMAINING] -= 1
     for k in range(3):
@@ -102,7 +110,7 @@ def _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, o
 
 @njit(cache=True, nogil=True)
 def _steps(tris, adj, off, lst, row_limit, visited, vleft, sent, pushed_at, ring,
-           stack, st, out_v, out_c, stop, held, ask):
+           stack, st, out_v, out_c, tlog, stop, held, ask):
     """Strip steps until the walk needs a restart (returns 1; 2 when only the row rules
     stopped it, the step it refused in `held`: triangle, vertex, code), until a step would
     send a vertex when `ask` (returns 3, the step in `held`), or until at most `stop`
@@ -129,19 +137,35 @@ def _steps(tris, adj, off, lst, row_limit, visited, vleft, sent, pushed_at, ring
             held[1] = x
             held[2] = code
             return 3
-        _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, t, x, code)
+        _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, tlog, t, x,
+                    code)
     return 0
 
 
 @njit(cache=True, nogil=True)
-def _start_at(tris, adj, off, lst, visited, sent, pushed_at, npush, v):
-    """v's open triangle whose corners cost least (buffered, then new, then re-sent), or -1."""
+def _skip_drawn(v, vptr, off, lst, visited):
+    """Move v's pointer past the drawn triangles at the front of its list (the walk's own
+    state only: the rollouts' states have drawn at least those)."""
+    j = vptr[v]
+    while j < off[v + 1] and visited[lst[j]]:
+        j += 1
+    vptr[v] = j
+
+
+@njit(cache=True, nogil=True)
+def _start_at(tris, adj, off, lst, vptr, visited, sent, pushed_at, npush, v):
+    """Of v's first SCAN_OPEN open triangles, the one whose corners cost least (buffered,
+    then new, then re-sent), or -1."""
     best = 1 << 30
     seed = -1
-    for j in range(off[v], off[v + 1]):
+    seen = 0
+    for j in range(vptr[v], off[v + 1]):
         s = lst[j]
         if visited[s]:
             continue
+        seen += 1
+        if seen > SCAN_OPEN:
+            break
         c = 0
         for k in range(3):
             c += _step_weight(_vertex_cost(tris[s, k], sent, pushed_at, npush))
@@ -153,8 +177,10 @@ def _start_at(tris, adj, off, lst, visited, sent, pushed_at, npush, v):
 
 
 @njit(cache=True, nogil=True)
-def _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring, stack, st):
-    """`greedy_walk`'s restart rule: the triangle its next strip starts from."""
+def _default_seed(tris, adj, off, lst, vptr, order, visited, vleft, sent, pushed_at, ring, stack,
+                  st):
+    """`greedy_walk`'s restart rule: the triangle its next strip starts from (looking at the
+    first SCAN_OPEN open triangles of a vertex)."""
     npush = st[_NPUSH]
     seed_t = -1
     for age in range(BUFFER_SIZE - 1, -1, -1):
@@ -164,9 +190,15 @@ def _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, r
         v = ring[p % BUFFER_SIZE]
         if v < 0 or pushed_at[v] != p or vleft[v] == 0:
             continue
-        for j in range(off[v], off[v + 1]):
+        seen = 0
+        for j in range(vptr[v], off[v + 1]):
             s = lst[j]
-            if visited[s] or _open_neighbours(tris, s, adj, off, lst, visited) > HOLE_OPEN:
+            if visited[s]:
+                continue
+            seen += 1
+            if seen > SCAN_OPEN:
+                break
+            if _open_neighbours(tris, s, adj, off, lst, visited) > HOLE_OPEN:
                 continue
             waste = 0
             for k in range(3):
@@ -196,7 +228,7 @@ def _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, r
         if vleft[stack[st[_NSTACK]]] > 0:
             seed_v = stack[st[_NSTACK]]
     if seed_v >= 0:
-        return _start_at(tris, adj, off, lst, visited, sent, pushed_at, npush, seed_v)
+        return _start_at(tris, adj, off, lst, vptr, visited, sent, pushed_at, npush, seed_v)
     g = st[_GPTR]
     while visited[order[g]]:
         g += 1
@@ -206,7 +238,7 @@ def _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, r
 
 @njit(cache=True, nogil=True)
 def _restart(tris, adj, off, lst, visited, vleft, sent, pushed_at, ring, stack, st, out_v, out_c,
-             seed_t):
+             tlog, seed_t):
     """A new strip at `seed_t`, in the rotation and direction that continue best."""
     npush = st[_NPUSH]
     best = 1 << 30
@@ -229,6 +261,8 @@ def _restart(tris, adj, off, lst, visited, vleft, sent, pushed_at, ring, stack, 
             if sc < best:
                 best, bo, bm, bn, bccw = sc, a, b, c, cw
     visited[seed_t] = True
+    tlog[st[_NLOG]] = seed_t
+    st[_NLOG] += 1
     st[_REMAINING] -= 1
     for k in range(3):
         vleft[tris[seed_t, k]] -= 1
@@ -287,25 +321,25 @@ def _stranded_change(vs, nv, sent, vleft, pushed_at, st, r_sent, r_vleft, r_push
 
 
 @njit(cache=True, nogil=True)
-def _sync(vs, lo, hi, off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
+def _sync(vs, lo, hi, ts, t_lo, t_hi, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
           r_pushed):
     """The rollouts' copy of the state made equal to the walk's again for vertices vs[lo:hi]
-    and their triangles (everything a rollout or a step can have changed, with the window
-    and the buffer it started from)."""
+    and triangles ts[t_lo:t_hi] (everything a rollout or a step can have changed: its
+    outputs with the window and the buffer it started from, and the triangles it drew)."""
     for i in range(lo, hi):
         v = vs[i]
         r_vleft[v] = vleft[v]
         r_sent[v] = sent[v]
         r_pushed[v] = pushed_at[v]
-        for j in range(off[v], off[v + 1]):
-            r_visited[lst[j]] = visited[lst[j]]
+    for i in range(t_lo, t_hi):
+        r_visited[ts[i]] = visited[ts[i]]
 
 
 @njit(cache=True, nogil=True)
-def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
+def _rollout(tris, adj, off, lst, vptr, order, row_limit, horizon, start, held,
              visited, vleft, sent, pushed_at, ring, stack, st,
              r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v, r_out_c, r_held,
-             stamp, stamps):
+             stamp, stamps, r_tlog):
     """The cost of starting at triangle `start` (-1: taking the step held[0:3] instead, -2:
     the other step, held[3:6]) and going on by the greedy rules for `horizon` triangles, on
     the rollouts' copy of the state (equal to the walk's again on return)."""
@@ -316,17 +350,18 @@ def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
     r_st[:] = st
     r_st[_NSTACK] = k
     r_st[_NOUT] = 0
+    r_st[_NLOG] = 0
     if start >= 0:
         _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
-                 r_out_v, r_out_c, start)
+                 r_out_v, r_out_c, r_tlog, start)
     elif start == -2:
         r_st[_HAVE] = 1
         _apply_step(tris, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_visited, r_st, r_out_v,
-                    r_out_c, held[3], held[4], held[5])
+                    r_out_c, r_tlog, held[3], held[4], held[5])
     else:
         r_st[_HAVE] = 1
         _apply_step(tris, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_visited, r_st, r_out_v,
-                    r_out_c, held[0], held[1], held[2])
+                    r_out_c, r_tlog, held[0], held[1], held[2])
     cost = 0
     nv = 0
     drawn = min(FIRST_CHECK, horizon)
@@ -334,12 +369,12 @@ def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
         stop = max(st[_REMAINING] - drawn, 0)
         while r_st[_REMAINING] > stop:
             if _steps(tris, adj, off, lst, row_limit, r_visited, r_vleft, r_sent, r_pushed,
-                      r_ring, r_stack, r_st, r_out_v, r_out_c, stop, r_held, False) == 0:
+                      r_ring, r_stack, r_st, r_out_v, r_out_c, r_tlog, stop, r_held, False) == 0:
                 break
-            s = _default_seed(tris, adj, off, lst, order, r_visited, r_vleft, r_sent, r_pushed, r_ring,
+            s = _default_seed(tris, adj, off, lst, vptr, order, r_visited, r_vleft, r_sent, r_pushed, r_ring,
                               r_stack, r_st)
             _restart(tris, adj, off, lst, r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
-                     r_out_v, r_out_c, s)
+                     r_out_v, r_out_c, r_tlog, s)
         nv = r_st[_NOUT]
         for k in range(BUFFER_SIZE):
             if ring[k] >= 0:
@@ -355,8 +390,8 @@ def _rollout(tris, adj, off, lst, order, row_limit, horizon, start, held,
         if drawn >= horizon:
             break
         drawn = min(drawn + CHECK_STEP, horizon)
-    _sync(r_out_v, 0, nv, off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
-          r_pushed)
+    _sync(r_out_v, 0, nv, r_tlog, 0, r_st[_NLOG], visited, vleft, sent, pushed_at, r_visited,
+          r_vleft, r_sent, r_pushed)
     return cost
 
 
@@ -370,7 +405,7 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
     vertices each step and rollout touched, not copied whole."""
     T = tris.shape[0]
     off, lst = _incidence(tris, n, np.arange(T))
-    adj = _adjacency(tris, off, lst)
+    adj = _edge_adjacency(tris, n, off, lst)
     visited = np.zeros(T, np.bool_)
     vleft = np.zeros(n, np.int64)
     for v in range(n):
@@ -399,34 +434,43 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
     stamps = np.zeros(1, np.int64)
     starts = np.empty(max_starts + 2, np.int64)
     synced = 0
+    t_synced = 0
     window = np.zeros(3, np.int32)
+    tlog = np.empty(T, np.int64)
+    r_tlog = np.empty(T, np.int64)
+    vptr = off[:-1].copy()
     while st[_REMAINING] > 0:
         why = _steps(tris, adj, off, lst, row_limit, visited, vleft, sent, pushed_at,
-                     ring, stack, st, out_v, out_c, 0, held, True)
+                     ring, stack, st, out_v, out_c, tlog, 0, held, True)
         if st[_REMAINING] == 0:
             break
         # the rollouts' copy catches up with the steps taken since the last rollouts
-        _sync(out_v, synced, st[_NOUT], off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft,
-              r_sent, r_pushed)
-        _sync(window, 0, 3, off, lst, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
+        _sync(out_v, synced, st[_NOUT], tlog, t_synced, st[_NLOG], visited, vleft, sent, pushed_at,
+              r_visited, r_vleft, r_sent, r_pushed)
+        _sync(window, 0, 3, tlog, 0, 0, visited, vleft, sent, pushed_at, r_visited, r_vleft, r_sent,
               r_pushed)
+        for i in range(synced, st[_NOUT]):
+            _skip_drawn(out_v[i], vptr, off, lst, visited)
+        for i in range(3):
+            _skip_drawn(window[i], vptr, off, lst, visited)
         synced = st[_NOUT]
+        t_synced = st[_NLOG]
         window[0] = st[_O]
         window[1] = st[_M]
         window[2] = st[_N]
         if why == 3:
             # a step that sends a vertex: taken unless ending the row here is cheaper
             r_st[:] = st        # the rule reads the stack, pops only r_st's count
-            s = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
+            s = _default_seed(tris, adj, off, lst, vptr, order, visited, vleft, sent, pushed_at, ring,
                               stack, r_st)
-            c_on = _rollout(tris, adj, off, lst, order, row_limit, horizon, -1,
+            c_on = _rollout(tris, adj, off, lst, vptr, order, row_limit, horizon, -1,
                             held, visited, vleft, sent, pushed_at, ring, stack, st,
                             r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
-                            r_out_c, r_held, stamp, stamps)
-            c_end = _rollout(tris, adj, off, lst, order, row_limit, horizon, s,
+                            r_out_c, r_held, stamp, stamps, r_tlog)
+            c_end = _rollout(tris, adj, off, lst, vptr, order, row_limit, horizon, s,
                              held, visited, vleft, sent, pushed_at, ring, stack, st,
                              r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
-                             r_out_c, r_held, stamp, stamps)
+                             r_out_c, r_held, stamp, stamps, r_tlog)
             c_alt = 1 << 62
             _, t2, x2, c2 = _best_step_code(tris, adj, off, lst, visited, sent, pushed_at,
                                             st[_NPUSH], st[_O], st[_M], st[_N], st[_CCW] != 0,
@@ -435,22 +479,22 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
                 held[3] = t2
                 held[4] = x2
                 held[5] = c2
-                c_alt = _rollout(tris, adj, off, lst, order, row_limit, horizon, -2,
+                c_alt = _rollout(tris, adj, off, lst, vptr, order, row_limit, horizon, -2,
                                  held, visited, vleft, sent, pushed_at, ring, stack, st,
                                  r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st,
-                                 r_out_v, r_out_c, r_held, stamp, stamps)
+                                 r_out_v, r_out_c, r_held, stamp, stamps, r_tlog)
             if c_on <= c_end and c_on <= c_alt:
-                _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c,
+                _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, tlog,
                             held[0], held[1], held[2])
                 continue
             if c_alt < c_end:
-                _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c,
+                _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, tlog,
                             held[3], held[4], held[5])
                 continue
             st[_HAVE] = 0
         # candidate starts: the default rule's first (it wins ties), then each buffered vertex's
         r_st[:] = st
-        starts[0] = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
+        starts[0] = _default_seed(tris, adj, off, lst, vptr, order, visited, vleft, sent, pushed_at, ring,
                                   stack, r_st)
         ns = 1
         npush = st[_NPUSH]
@@ -463,7 +507,7 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
             v = ring[p % BUFFER_SIZE]
             if v < 0 or pushed_at[v] != p or vleft[v] == 0:
                 continue
-            s = _start_at(tris, adj, off, lst, visited, sent, pushed_at, npush, v)
+            s = _start_at(tris, adj, off, lst, vptr, visited, sent, pushed_at, npush, v)
             dup = False
             for i in range(ns):
                 if starts[i] == s:
@@ -487,27 +531,27 @@ def rollout_walk(tris, n, order, row_limit, horizon, max_starts):
         if ns > 1:
             best_cost = 1 << 62
             for i in range(ns):
-                cost = _rollout(tris, adj, off, lst, order, row_limit, horizon, starts[i],
+                cost = _rollout(tris, adj, off, lst, vptr, order, row_limit, horizon, starts[i],
                                 held, visited, vleft, sent, pushed_at, ring, stack, st,
                                 r_visited, r_vleft, r_sent, r_pushed, r_ring, r_stack, r_st, r_out_v,
-                                r_out_c, r_held, stamp, stamps)
+                                r_out_c, r_held, stamp, stamps, r_tlog)
                 if cost < best_cost:
                     best_cost = cost
                     best = i
         if starts[best] == -2:
             st[_HAVE] = 1
-            _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, held[3],
+            _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, tlog, held[3],
                         held[4], held[5])
             continue
         if starts[best] < 0:
             st[_HAVE] = 1
-            _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, held[0],
+            _apply_step(tris, vleft, sent, pushed_at, ring, stack, visited, st, out_v, out_c, tlog, held[0],
                         held[1], held[2])
             continue
         if best == 0:
             # the default rule's own side effects (stack pops, start pointer) as greedy_walk has them
-            starts[0] = _default_seed(tris, adj, off, lst, order, visited, vleft, sent, pushed_at, ring,
+            starts[0] = _default_seed(tris, adj, off, lst, vptr, order, visited, vleft, sent, pushed_at, ring,
                                       stack, st)
         _restart(tris, adj, off, lst, visited, vleft, sent, pushed_at, ring, stack, st, out_v, out_c,
-                 starts[best])
+                 tlog, starts[best])
     return out_v[:st[_NOUT]].copy(), out_c[:st[_NOUT]].copy()

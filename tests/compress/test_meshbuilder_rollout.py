@@ -93,6 +93,35 @@ def test_build_mesh_rolls_out_cad_parts(monkeypatch):
     assert (~is_ref).sum() < (~without).sum()
 
 
+def test_build_mesh_rolls_out_fan_caps_of_any_valence(monkeypatch):
+    """A cylinder whose fan caps have 200 triangles (above GREEDY_MAX_VALENCE) gets the
+    rollout walk: fewer sends than without it, the same triangles."""
+    cyl = trimesh.creation.cylinder(1, 3, sections=200)
+    cyl.merge_vertices()
+    v, f = np.asarray(cyl.vertices), np.ascontiguousarray(cyl.faces, dtype=np.int32)
+    assert np.bincount(f.reshape(-1)).max() > meshbuilder.GREEDY_MAX_VALENCE
+    vertex, code, is_ref, ref_index, push = build_mesh(f, len(v), v)
+    assert oriented(triangles_of(vertex, code)) == oriented(f)
+    assert references_valid(vertex, is_ref, ref_index, push)
+    monkeypatch.setattr(meshbuilder, "ROLLOUT_MAX_TRIANGLES", 0)
+    assert (~is_ref).sum() < (~build_mesh(f, len(v), v)[2]).sum()
+
+
+def test_crowded_edges_of_high_valence_skip_the_rollouts(monkeypatch):
+    """Triangles on one edge beyond GREEDY_MAX_VALENCE (a 'book', where the walk's scans of
+    non-manifold edges are quadratic) do not enter the rollout walk; the triangles still
+    come out once each."""
+    from hwtool.compress import meshbuilder_rollout
+    k = 2 * meshbuilder.GREEDY_MAX_VALENCE
+    f = np.stack([np.zeros(k, int), np.ones(k, int), np.arange(2, k + 2)], 1)
+    f[1::2] = f[1::2][:, [1, 0, 2]]
+    f = np.ascontiguousarray(f, dtype=np.int32)
+    assert meshbuilder._has_crowded_edge(f, k + 2) and not meshbuilder._has_crowded_edge(tray()[1], 2216)
+    monkeypatch.setattr(meshbuilder_rollout, "rollout_walk", None)     # would fail if called
+    vertex, code = build_mesh(f, k + 2, np.random.default_rng(0).random((k + 2, 3)))[:2]
+    assert oriented(triangles_of(vertex, code)) == oriented(f)
+
+
 @pytest.mark.java3d
 def test_rolled_out_stream_decodes_in_java3d(java3d, tmp_path):
     """Java 3D decodes the tray's stream (the rollout walk's) to the same oriented triangles
