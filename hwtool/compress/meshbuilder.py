@@ -71,8 +71,8 @@ compression for real-time rendering", meshification):
    the triangles of a re-sent vertex are moved, as a strip of references, to where
    their corners are all buffered, when that sends fewer vertices (1002_tray_bottom
    0.6241 -> 0.6215, pirate 0.6283 -> 0.6265).
-10. Rollouts (`meshbuilder_rollout`): where the repaired walk still sends more than
-   ROLLOUT_TRY vertices per triangle on a mesh of at most ROLLOUT_MAX_TRIANGLES, the greedy
+10. Rollouts (`meshbuilder_rollout`): where the repaired walk still re-sends more than
+   ROLLOUT_RESENDS vertices per triangle on a mesh of at most ROLLOUT_MAX_TRIANGLES, the greedy
    walk is run once more with each strip end and start chosen by short rollouts, repaired,
    and kept when its bit estimate is lower (1002_tray_bottom 0.6215 -> 0.5814, ADIS16480
    0.6179 -> 0.5697, pirate 0.6265 -> 0.6068).
@@ -135,15 +135,20 @@ HUB_FAN = 10
 REPAIR_MAX_TRIANGLES = 50_000
 # The rollout walk (`meshbuilder_rollout`: the greedy walk's strip ends and starts chosen by
 # rollouts, about 0.1 ms per triangle, so at most about 2 s) runs on meshes of at most
-# ROLLOUT_MAX_TRIANGLES triangles whose repaired walk still sends more than ROLLOUT_TRY
-# vertices per triangle (the CAD parts 0.62, pirate 0.63; not rocker-arm, 0.5985, where it
-# would send 0.5992, 36.64 bits per triangle against 36.82, in 2.4 s instead of 0.07 s;
-# fandisk 0.586 against 0.562), and kept when the bit estimate is lower.  It is linear in the
+# ROLLOUT_MAX_TRIANGLES triangles whose repaired walk still re-sends more than
+# ROLLOUT_RESENDS vertices per triangle (sends beyond one per vertex the triangles use: the
+# CAD parts 0.13 and 0.12, pirate 0.096; not rocker-arm, 20,088 triangles, where it would
+# send 0.5992 vertices per triangle against 0.5985, 36.64 bits per triangle against 36.82,
+# in 2.4 s instead of 0.07 s; fandisk 0.586 against 0.562), and kept when the bit estimate
+# is lower.  Re-sends are what it saves: a first gate on sends alone (0.61 per triangle) ran
+# it on meshes whose vertices are split by seams, which send many vertices but re-send few,
+# for nothing (Duck.glb 0.645 sent, 0.075 re-sent per triangle: 65 -> 738 ms, the same
+# stream; all of 24_animation_pointer's walks 0.03 -> 0.65 s, CesiumMilkTruck's 0.03 -> 0.32 s).  It is linear in the
 # valence (a 20,000-triangle cylinder with fan caps of valence 5,000: 1.8 s, 0.535 vertices
 # per triangle against the row walk's 0.676) except at edges of more than two triangles
 # (8,000 triangles on one edge: 118 s), so a mesh with such an edge gets it only when its
 # vertices have at most GREEDY_MAX_VALENCE triangles.
-ROLLOUT_TRY = 0.61
+ROLLOUT_RESENDS = 0.09
 ROLLOUT_MAX_TRIANGLES = 20_000
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
 MAX_FAN_SEARCH = 32
@@ -225,9 +230,10 @@ def build_mesh(triangles: np.ndarray, n_vertices: int, positions: np.ndarray | N
         from .meshbuilder_repair import repair
         vertex, code, is_ref, ref_index, push = repair(vertex, code, n_vertices, is_ref, ref_index, push)
         sends = int((~is_ref).sum())
-        if sends > ROLLOUT_TRY * T and T <= ROLLOUT_MAX_TRIANGLES and (
-                np.bincount(tris.reshape(-1), minlength=n_vertices).max() <= GREEDY_MAX_VALENCE
-                or not _has_crowded_edge(tris, n_vertices)):
+        valence = np.bincount(tris.reshape(-1), minlength=n_vertices)
+        resends = sends - int(np.count_nonzero(valence))     # sends beyond one per vertex used
+        if resends > ROLLOUT_RESENDS * T and T <= ROLLOUT_MAX_TRIANGLES and (
+                valence.max() <= GREEDY_MAX_VALENCE or not _has_crowded_edge(tris, n_vertices)):
             from .meshbuilder_rollout import ROLLOUT_STARTS, ROLLOUT_TRIANGLES, rollout_walk
             order = _greedy_order(tris, positions, n_vertices)
             rv, rc = rollout_walk(tris, n, order, np.int64(13), np.int64(ROLLOUT_TRIANGLES),

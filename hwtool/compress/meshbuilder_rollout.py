@@ -27,7 +27,7 @@ repaired): 1002_tray_bottom 0.6215 -> 0.5814, 40.61 -> 38.34, 31.32 -> 29.65; AD
 31.30 -> 29.74.  Variants tried are in docs/encoder.md ("Known limits", session 7).  It
 is slow (about 0.1 ms per triangle: three rollouts per sent vertex, up to 19 per
 restart), so `meshbuilder.build_mesh` runs it only on meshes of at most
-ROLLOUT_MAX_TRIANGLES whose cheap walks send more than ROLLOUT_TRY per triangle.
+ROLLOUT_MAX_TRIANGLES whose cheap walks re-send more than ROLLOUT_RESENDS per triangle.
 """
 
 from __future__ import annotations
