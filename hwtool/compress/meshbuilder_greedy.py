@@ -178,6 +178,56 @@ def _best_step_ahead(tris, adj, off, lst, visited, sent, pushed_at, npush, o, m,
     return (s3, t3, x3, 3) if total3 <= total2 else (s2, t2, x2, 2)
 
 
+@njit(cache=True, nogil=True)
+def best_rotation(tris, adj, off, lst, visited, sent, pushed_at, npush, seed_t):
+    """The window (o, m, n) and orientation flag of a new strip at triangle `seed_t`: of its
+    three rotations in both directions, the one whose best next step scores best."""
+    best = 1 << 30
+    bo = bm = bn = -1
+    bccw = True
+    for k in range(3):
+        for flip in range(2):
+            if flip == 0:
+                a, b, c = tris[seed_t, k], tris[seed_t, (k + 1) % 3], tris[seed_t, (k + 2) % 3]
+                cw = True
+            else:
+                a, b, c = tris[seed_t, (k + 1) % 3], tris[seed_t, k], tris[seed_t, (k + 2) % 3]
+                cw = False
+            visited[seed_t] = True
+            sc, step, _, _ = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, a, b, c, cw,
+                                        seed_t)
+            visited[seed_t] = False
+            if step < 0:
+                sc = 1 << 20
+            if sc < best:
+                best, bo, bm, bn, bccw = sc, a, b, c, cw
+    return bo, bm, bn, bccw
+
+
+@njit(cache=True, nogil=True)
+def buffered_start_vertex(ring, pushed_at, vleft, npush, row_start, stack, nstack):
+    """The vertex a new strip starts next to when no closed-in triangle is buffered: the
+    oldest buffered vertex of the current row with triangles left, else the oldest buffered
+    one, else the latest output vertex with triangles left (popping the output stack);
+    returns (vertex or -1, the stack's new size)."""
+    for p in range(max(row_start, npush - BUFFER_SIZE), npush):
+        v = ring[p % BUFFER_SIZE]
+        if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
+            return v, nstack
+    for age in range(BUFFER_SIZE - 1, -1, -1):
+        p = npush - 1 - age
+        if p < 0:
+            continue
+        v = ring[p % BUFFER_SIZE]
+        if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
+            return v, nstack
+    while nstack > 0:
+        nstack -= 1
+        if vleft[stack[nstack]] > 0:
+            return stack[nstack], nstack
+    return -1, nstack
+
+
 @entry
 @njit(cache=True, nogil=True)
 def greedy_walk(tris, n, order, row_limit, fan_valence):
@@ -281,25 +331,8 @@ def greedy_walk(tris, n, order, row_limit, fan_valence):
                     seed_v = v
                     break
         # else next to the oldest buffered vertex that still has triangles to draw
-        for p in range(max(row_start, npush - BUFFER_SIZE), npush):
-            v = ring[p % BUFFER_SIZE]
-            if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
-                seed_v = v
-                break
-        for age in range(BUFFER_SIZE - 1, -1, -1):
-            if seed_v >= 0:
-                break
-            p = npush - 1 - age
-            if p < 0:
-                continue
-            v = ring[p % BUFFER_SIZE]
-            if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
-                seed_v = v
-                break
-        while seed_v < 0 and nstack > 0:
-            nstack -= 1
-            if vleft[stack[nstack]] > 0:
-                seed_v = stack[nstack]
+        if seed_t < 0:
+            seed_v, nstack = buffered_start_vertex(ring, pushed_at, vleft, npush, row_start, stack, nstack)
         if seed_t >= 0:
             pass
         elif seed_v >= 0:
@@ -318,30 +351,11 @@ def greedy_walk(tris, n, order, row_limit, fan_valence):
             while visited[order[gptr]]:
                 gptr += 1
             seed_t = order[gptr]
-        # the rotation and direction that continue best
-        best = 1 << 30
-        bo = bm = bn = -1
-        bccw = True
-        for k in range(3):
-            for flip in range(2):
-                if flip == 0:
-                    a, b, c = tris[seed_t, k], tris[seed_t, (k + 1) % 3], tris[seed_t, (k + 2) % 3]
-                    cw = True
-                else:
-                    a, b, c = tris[seed_t, (k + 1) % 3], tris[seed_t, k], tris[seed_t, (k + 2) % 3]
-                    cw = False
-                visited[seed_t] = True
-                sc, st, sx, scode = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, a, b, c, cw, seed_t)
-                visited[seed_t] = False
-                if st < 0:
-                    sc = 1 << 20
-                if sc < best:
-                    best, bo, bm, bn, bccw = sc, a, b, c, cw
+        o, m, nn, ccw = best_rotation(tris, adj, off, lst, visited, sent, pushed_at, npush, seed_t)
         visited[seed_t] = True
         remaining -= 1
         for k in range(3):
             vleft[tris[seed_t, k]] -= 1
-        o, m, nn, ccw = bo, bm, bn, bccw
         cur = seed_t
         have = True
         row_pushes = 0

@@ -38,9 +38,9 @@ from .aot import entry, njit
 from .meshbuilder import _incidence
 from .meshbuilder_buffer import BUFFER_SIZE, NEVER
 from .meshbuilder_graph import _edge_adjacency
-from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLACK, _best_step,
+from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLACK,
                                  _best_step_ahead, _best_step_code, _open_neighbours, _step_weight,
-                                 _vertex_cost)
+                                 _vertex_cost, best_rotation, buffered_start_vertex)
 
 # Triangles each rollout draws, and the most starts tried at a restart.  A rollout's cost
 # is summed at checkpoints: after FIRST_CHECK triangles, then every CHECK_STEP more (8, 12,
@@ -208,25 +208,8 @@ def _default_seed(tris, adj, off, lst, vptr, order, visited, vleft, sent, pushed
                 break
     if seed_t >= 0:
         return seed_t
-    seed_v = -1
-    for p in range(max(st[_ROW_START], npush - BUFFER_SIZE), npush):
-        v = ring[p % BUFFER_SIZE]
-        if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
-            seed_v = v
-            break
-    for age in range(BUFFER_SIZE - 1, -1, -1):
-        if seed_v >= 0:
-            break
-        p = npush - 1 - age
-        if p < 0:
-            continue
-        v = ring[p % BUFFER_SIZE]
-        if v >= 0 and pushed_at[v] == p and vleft[v] > 0:
-            seed_v = v
-    while seed_v < 0 and st[_NSTACK] > 0:
-        st[_NSTACK] -= 1
-        if vleft[stack[st[_NSTACK]]] > 0:
-            seed_v = stack[st[_NSTACK]]
+    seed_v, nstack = buffered_start_vertex(ring, pushed_at, vleft, npush, st[_ROW_START], stack, st[_NSTACK])
+    st[_NSTACK] = nstack
     if seed_v >= 0:
         return _start_at(tris, adj, off, lst, vptr, visited, sent, pushed_at, npush, seed_v)
     g = st[_GPTR]
@@ -241,25 +224,7 @@ def _restart(tris, adj, off, lst, visited, vleft, sent, pushed_at, ring, stack, 
              tlog, seed_t):
     """A new strip at `seed_t`, in the rotation and direction that continue best."""
     npush = st[_NPUSH]
-    best = 1 << 30
-    bo = bm = bn = -1
-    bccw = True
-    for k in range(3):
-        for flip in range(2):
-            if flip == 0:
-                a, b, c = tris[seed_t, k], tris[seed_t, (k + 1) % 3], tris[seed_t, (k + 2) % 3]
-                cw = True
-            else:
-                a, b, c = tris[seed_t, (k + 1) % 3], tris[seed_t, k], tris[seed_t, (k + 2) % 3]
-                cw = False
-            visited[seed_t] = True
-            sc, s_t, _, _ = _best_step(tris, adj, off, lst, visited, sent, pushed_at, npush, a, b, c,
-                                       cw, seed_t)
-            visited[seed_t] = False
-            if s_t < 0:
-                sc = 1 << 20
-            if sc < best:
-                best, bo, bm, bn, bccw = sc, a, b, c, cw
+    bo, bm, bn, bccw = best_rotation(tris, adj, off, lst, visited, sent, pushed_at, npush, seed_t)
     visited[seed_t] = True
     tlog[st[_NLOG]] = seed_t
     st[_NLOG] += 1
