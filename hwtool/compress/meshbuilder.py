@@ -143,11 +143,11 @@ REPAIR_MAX_TRIANGLES = 50_000
 # is lower.  Re-sends are what it saves: a first gate on sends alone (0.61 per triangle) ran
 # it on meshes whose vertices are split by seams, which send many vertices but re-send few,
 # for nothing (Duck.glb 0.645 sent, 0.075 re-sent per triangle: 65 -> 738 ms, the same
-# stream; all of 24_animation_pointer's walks 0.03 -> 0.65 s, CesiumMilkTruck's 0.03 -> 0.32 s).  It is linear in the
-# valence (a 20,000-triangle cylinder with fan caps of valence 5,000: 1.8 s, 0.535 vertices
-# per triangle against the row walk's 0.676) except at edges of more than two triangles
-# (8,000 triangles on one edge: 118 s), so a mesh with such an edge gets it only when its
-# vertices have at most GREEDY_MAX_VALENCE triangles.
+# stream; all of 24_animation_pointer's walks 0.03 -> 0.65 s, CesiumMilkTruck's 0.03 ->
+# 0.32 s).  It is linear in the valence (a 20,000-triangle cylinder with fan caps of
+# valence 5,000: 1.8 s, 0.535 vertices per triangle against the row walk's 0.676) except at
+# edges of more than two triangles (8,000 triangles on one edge: 118 s), so a mesh with
+# such an edge gets it only when its vertices have at most GREEDY_MAX_VALENCE triangles.
 ROLLOUT_RESENDS = 0.09
 ROLLOUT_MAX_TRIANGLES = 20_000
 # The fan search and the rung's ascent look at this many triangles of a vertex at most.
