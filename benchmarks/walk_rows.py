@@ -1,6 +1,6 @@
 """Where the row walk's extra vertex commands come from, row by row (diagnostic; not a test).
 
-Runs `meshbuilder._row_walk` (spec 12.3-12.4) instrumented: a copy of meshbuilder.py,
+Runs `meshbuilder_rows._row_walk` (spec 12.3-12.4) instrumented: a copy of meshbuilder_rows.py,
 patched at three anchors to record each row's first output vertex, its P and Q lengths
 and its Q vertices, is compiled from a temporary file.  Prints, per mesh: rows by Q
 length and by the BFS-level span of Q (radial rows cross the levels, flat rows follow
@@ -23,7 +23,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_codec import load_meshes  # noqa: E402
 
-from hwtool.compress import meshbuilder, meshbuilder_buffer, meshbuilder_graph  # noqa: E402
+from hwtool.compress import meshbuilder_buffer, meshbuilder_graph, meshbuilder_rows  # noqa: E402
 
 _PATCHES = [
     ("def _row_walk(tris, n, row_cap):", "def _row_walk(tris, n, row_cap, rowstart, info, qlist):"),
@@ -40,17 +40,17 @@ _PATCHES = [
 
 
 def instrumented_walk():
-    src = Path(meshbuilder.__file__).read_text()
+    src = Path(meshbuilder_rows.__file__).read_text()
     src = src.replace("from .aot import entry, njit", "from numba import njit\n\n\ndef entry(f):\n    return f")
     src = src.replace("from .meshbuilder_graph", "from hwtool.compress.meshbuilder_graph")
     src = src.replace("from .meshbuilder_buffer", "from hwtool.compress.meshbuilder_buffer")
     for old, new in _PATCHES:
         if old not in src:
-            raise SystemExit(f"meshbuilder.py changed: anchor not found: {old.strip()!r}")
+            raise SystemExit(f"meshbuilder_rows.py changed: anchor not found: {old.strip()!r}")
         src = src.replace(old, new)
-    path = Path(tempfile.mkdtemp()) / "meshbuilder_rows.py"
+    path = Path(tempfile.mkdtemp()) / "meshbuilder_rows_instrumented.py"
     path.write_text(src)
-    spec = importlib.util.spec_from_file_location("meshbuilder_rows", path)
+    spec = importlib.util.spec_from_file_location("meshbuilder_rows_instrumented", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module._row_walk

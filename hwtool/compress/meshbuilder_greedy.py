@@ -21,8 +21,9 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
-from .meshbuilder import _incidence, _orientation_ok, _third
 from .meshbuilder_buffer import BUFFER_SIZE, NEVER
+from .meshbuilder_graph import _incidence
+from .meshbuilder_rows import _orientation_ok, _third
 
 # Tuning (measured on the benchmark meshes, BENCHMARKS.md): a row that runs along an
 # earlier one ends after FRESH_RUN consecutive new vertices (it has passed the end of

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
-from .meshbuilder import REF_BITS, SEND_BITS
+from .meshbuilder_rows import REF_BITS, SEND_BITS
 from .meshbuilder_buffer import BUFFER_SIZE, assign_buffer
 
 # The latest buffered intervals of a vertex looked at (a vertex has one per push).

@@ -35,7 +35,7 @@ from __future__ import annotations
 import numpy as np
 
 from .aot import entry, njit
-from .meshbuilder import _incidence
+from .meshbuilder_graph import _incidence
 from .meshbuilder_buffer import BUFFER_SIZE, NEVER
 from .meshbuilder_graph import _edge_adjacency
 from .meshbuilder_greedy import (_COST_REF, FRESH_RUN, HOLE_OPEN, IN_WINDOW_SLACK,
