@@ -242,42 +242,59 @@ PROBE_TIMEOUT = 120.0  # seconds for the child to open the stage and read its va
 MEMO_MAX_BYTES = 16 << 20  # larger files are probed every time (hashing them costs more)
 _CRATE_REFERENCE = re.compile(rb"@[^@\n]*\.usd[cz]?(\[[^@\n]*\])?@", re.IGNORECASE)
 _PROBE = """
-import io, sys
-if sys.argv[2]:
-    sys.path.insert(0, sys.argv[2])
+import io, resource, sys
+# a corrupt count can make pxr allocate without bound (10 GB and growing, seed-106 sweep:
+# fixtures/fuzz/usd/crate_flip_bit_17205_unbounded_allocation.usdc): the address space is capped
+soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+cap = int(sys.argv[6]) if hard == resource.RLIM_INFINITY else min(int(sys.argv[6]), hard)
+resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+
+
+def probe():
+    if sys.argv[2]:
+        sys.path.insert(0, sys.argv[2])
+    try:
+        from pxr import Usd
+    except ImportError:
+        sys.exit(3)
+    # the parent walks the layers' specs first (usd_size), and a corrupt crate can crash that walk
+    # too (fixtures/fuzz/usd/usdz_word_2639_segfault_in_root_prims.usdz): so does the child
+    sys.path.insert(0, sys.argv[3])
+    from hwtool.errors import HwError
+    from hwtool.importers.usd_size import check_composed_size
+    from hwtool.options import Limits
+    try:
+        layers = check_composed_size(sys.argv[1], Limits(max_nodes=int(sys.argv[4]), max_depth=int(sys.argv[5])))
+    except HwError:
+        sys.exit(0)  # the parent's own walk refuses the file the same way, before opening the stage
+    # boost.python prints (to sys.stderr) a string value it cannot convert and returns None
+    sys.stderr = io.StringIO()
+    stage = Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadAll)
+    # the importer then walks every prim and reads its values: so does the child, so that a
+    # corrupt file usd-core aborts on while reading values aborts here
+    for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
+        for attr in prim.GetAttributes():
+            attr.GetTimeSamples()
+            attr.Get()
+        for rel in prim.GetRelationships():
+            rel.GetTargets()
+    for layer in stage.GetUsedLayers():  # as _self_contained does
+        layer.GetCompositionAssetDependencies()
+    if "UnicodeDecodeError" in sys.stderr.getvalue():
+        sys.exit(4)
+
+
 try:
-    from pxr import Usd
-except ImportError:
-    sys.exit(3)
-# the parent walks the layers' specs first (usd_size), and a corrupt crate can crash that walk
-# too (fixtures/fuzz/usd/usdz_word_2639_segfault_in_root_prims.usdz): so does the child
-sys.path.insert(0, sys.argv[3])
-from hwtool.errors import HwError
-from hwtool.importers.usd_size import check_composed_size
-from hwtool.options import Limits
-try:
-    layers = check_composed_size(sys.argv[1], Limits(max_nodes=int(sys.argv[4]), max_depth=int(sys.argv[5])))
-except HwError:
-    sys.exit(0)  # the parent's own walk refuses the file the same way, before opening the stage
-# boost.python prints (to sys.stderr) a string value it cannot convert and returns None
-sys.stderr = io.StringIO()
-stage = Usd.Stage.Open(sys.argv[1], Usd.Stage.LoadAll)
-# the importer then walks every prim and reads its values: so does the child, so that a
-# corrupt file usd-core aborts on while reading values aborts here
-for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
-    for attr in prim.GetAttributes():
-        attr.GetTimeSamples()
-        attr.Get()
-    for rel in prim.GetRelationships():
-        rel.GetTargets()
-for layer in stage.GetUsedLayers():  # as _self_contained does
-    layer.GetCompositionAssetDependencies()
-if "UnicodeDecodeError" in sys.stderr.getvalue():
-    sys.exit(4)
+    probe()
+except MemoryError:  # boost.python's translation of pxr's std::bad_alloc
+    sys.exit(5)
 """
 _HWTOOL_HOME = str(Path(__file__).resolve().parents[2])  # the child imports usd_size from here
 _NO_PXR_WITHOUT_SITE = 3  # the child's exit code when `-S` left pxr unimportable
 _VALUE_NOT_UTF8 = 4  # the child's exit code when a string value could not be decoded
+_OUT_OF_MEMORY = 5  # the child's exit code when pxr ran out of its capped address space
+PROBE_MEMORY = 3 << 30  # the child's address space: this, or PROBE_MEMORY_PER_BYTE x the file's size
+PROBE_MEMORY_PER_BYTE = 64
 _safe_digests: dict[str, bytes] = {}  # resolved path -> digest of bytes that opened cleanly
 
 
@@ -369,8 +386,9 @@ class CrateGuard:
 
     def _spawn(self, flags: list[str]) -> None:
         try:
+            self.memory = max(PROBE_MEMORY, PROBE_MEMORY_PER_BYTE * self.path.stat().st_size)
             command = [sys.executable, *flags, "-c", _PROBE, str(self.path), _pxr_home(), _HWTOOL_HOME,
-                       str(self.limits.max_nodes), str(self.limits.max_depth)]
+                       str(self.limits.max_nodes), str(self.limits.max_depth), str(self.memory)]
             self.child = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL)
         except OSError:  # no way to start a child: open in-process as before
@@ -400,6 +418,10 @@ class CrateGuard:
             self.digest = None
             raise FormatError(f"USD: opening the stage did not finish in {PROBE_TIMEOUT:g} s",
                               code="HW-E-USD-HANG") from None
+        if code == _OUT_OF_MEMORY:  # the parent's own open would allocate the same, without a cap
+            self.digest = None
+            raise FormatError(f"USD: reading the file needs more than {self.memory / (1 << 30):.1f} GiB of memory "
+                              f"(a corrupt crate?)", code="HW-E-USD")
         if code == _VALUE_NOT_UTF8:  # the parent's reads would print and get None
             self.digest = None
             raise FormatError("USD: a string value in the file is not valid UTF-8 (a corrupt crate?)",
