@@ -74,8 +74,8 @@ from .usd_prototypes import (collapse_instance_groups, gather_meshes, holds_ligh
                              share_prototypes, wrap_prototype)
 from .usd_skel import has_skel_binding
 from .usd_skinned import SkinnedMeshes
-from .usd_stage import (CRATE_CHATTER, attr_value, ensure_hw_error, open_stage, pxr_diagnostics,
-                        quiet_stderr, stage_metadata)
+from .usd_stage import (CRATE_CHATTER, CrateGuard, attr_value, ensure_hw_error, open_stage,
+                        pxr_diagnostics, quiet_stderr, stage_metadata)
 from .usd_templates import TemplateSubtrees
 from .usd_visibility import Inherited, first_sample, switch_cycle
 
@@ -492,15 +492,19 @@ def read(path: Path, options, diag: Diagnostics, guard=None):
     """Read a USD stage into a HoloWeb Scene (one-line FormatError on malformed input).
 
     `guard`: the path's `usd_stage.CrateGuard` if the caller started it before importing this
-    module (the registry's entry `usd_stage.read` does); else `open_stage` runs one.
+    module (the registry's entry `usd_stage.read` does); else one runs here.
     """
     path = Path(path)
-    stage = open_stage(path, options, diag, guard)
+    if guard is None:
+        with CrateGuard(path, options.limits) as own:
+            return read(path, options, diag, own)
     try:
-        # the walk reads values lazily: the crate reader's chatter on fd 2 becomes a warning
-        with pxr_diagnostics(diag), quiet_stderr(diag, only=CRATE_CHATTER):
-            reader = _UsdReader(stage, path, options, diag)
-            source = reader.build()
+        with guard.reading():  # as the guard's child read it
+            stage = open_stage(path, options, diag, guard)
+            # the walk reads values lazily: the crate reader's chatter on fd 2 becomes a warning
+            with pxr_diagnostics(diag), quiet_stderr(diag, only=CRATE_CHATTER):
+                reader = _UsdReader(stage, path, options, diag)
+                source = reader.build()
     except HwError:
         raise
     except UnicodeDecodeError:  # pxr hands back a corrupt name or string as undecodable bytes

@@ -13,7 +13,8 @@ broken input"); no network access is possible because only file paths resolve.
 
 Files that may reach usd-core's crate reader, which segfaults on some corrupt
 input, are opened in a child Python first (`CrateGuard`), started before the
-importer imports pxr so the two run side by side.
+importer imports pxr so the two run side by side.  Both read such files on one pxr work
+thread (`CrateGuard.reading`), so that the child's verdict holds for the parent's read.
 """
 
 from __future__ import annotations
@@ -254,9 +255,10 @@ def probe():
     if sys.argv[2]:
         sys.path.insert(0, sys.argv[2])
     try:
-        from pxr import Usd
+        from pxr import Usd, Work
     except ImportError:
         sys.exit(3)
+    Work.SetConcurrencyLimit(1)  # as the parent reads (CrateGuard.reading)
     # the parent walks the layers' specs first (usd_size), and a corrupt crate can crash that walk
     # too (fixtures/fuzz/usd/usdz_word_2639_segfault_in_root_prims.usdz): so does the child
     sys.path.insert(0, sys.argv[3])
@@ -375,7 +377,8 @@ class CrateGuard:
             _check_usdz(path)
         self.child = None
         self.key = self.digest = None
-        if not needs_probe(path):
+        self.crate = needs_probe(path)
+        if not self.crate:
             return
         self.key, self.digest = _identity(path)
         if self.digest is not None and _safe_digests.get(self.key) == self.digest:
@@ -402,6 +405,28 @@ class CrateGuard:
             self.child.kill()
             self.child.wait()
         return False
+
+    @contextlib.contextmanager
+    def reading(self):
+        """For a file that may reach the crate reader: pxr's parallel work (the reader's value
+        unpacking, composition) on one thread while the block runs, the previous limit restored
+        after.  On some corrupt crates the reader's course depends on how its threads interleave:
+        with bit 17205 of translated-cube.usdc flipped
+        (fixtures/fuzz/usd/crate_flip_bit_17205_unbounded_allocation.usdc) the child aborted 6-7
+        times in 8 and once passed, after which the parent's uncapped open allocated 17 GB; on one
+        thread it allocates until its cap every time (30 of 30).  The child reads on one thread
+        too, so what it saw is what the parent's read will do."""
+        if not self.crate:
+            yield
+            return
+        from pxr import Work
+
+        previous = Work.GetConcurrencyLimit()
+        Work.SetConcurrencyLimit(1)
+        try:
+            yield
+        finally:
+            Work.SetConcurrencyLimit(previous)
 
     def wait(self) -> None:
         """The child's verdict: HW-E-USD-CRASH if a signal killed it, HW-E-USD-HANG past the bound."""

@@ -461,3 +461,42 @@ def test_crate_files_left_unprobed_are_refused_by_the_bootstrap_check(tmp_path):
                          text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-500:]
     assert set(run.stdout.split("\n")[:-1]) == {"refused"}, run.stdout[:500]
+
+
+def test_a_crate_is_read_on_one_pxr_thread_as_the_child_read_it(monkeypatch):
+    """On some corrupt crates the reader's course depends on how its threads interleave
+    (fixtures/fuzz/usd/crate_flip_bit_17205_unbounded_allocation.usdc): the parent reads a file
+    the child probed on one thread, as the child did, and restores the limit after; a plain text
+    layer keeps pxr's threads."""
+    from pxr import Work
+
+    from hwtool.diagnostics import Diagnostics
+    from hwtool.importers import usd, usd_stage
+    from hwtool.options import ConvertOptions
+
+    seen = []
+    real_open = usd_stage.open_stage
+    monkeypatch.setattr(usd, "open_stage", lambda *a: seen.append(Work.GetConcurrencyLimit()) or real_open(*a))
+    before = Work.GetConcurrencyLimit()
+    Work.SetConcurrencyLimit(2)        # as on a 2-core machine, whatever this one has
+    try:
+        for name in ("translated-cube.usdc", "translated-cube.usda"):
+            usd.read(USD / "tinyusdz/models" / name, ConvertOptions(), Diagnostics(echo=False))
+        assert seen == [1, 2] and Work.GetConcurrencyLimit() == 2
+    finally:
+        Work.SetConcurrencyLimit(before)
+    assert "Work.SetConcurrencyLimit(1)" in usd_stage._PROBE
+
+
+def test_the_crate_pxr_reads_unpredictably_on_threads_is_refused_every_time(tmp_path):
+    """crate_flip_bit_17205: on pxr's threads the capped child usually aborted but sometimes
+    passed, and the parent's uncapped open then allocated 17 GB; on one thread the child's
+    allocation reaches its cap every time."""
+    from hwtool.errors import FormatError
+    from hwtool.importers import usd_stage
+
+    path = FUZZ_USD / "crate_flip_bit_17205_unbounded_allocation.usdc"
+    for _ in range(2):
+        with pytest.raises(FormatError) as err:
+            usd_stage.read(path, None, None)
+        assert err.value.code in ("HW-E-USD-CRASH", "HW-E-USD")

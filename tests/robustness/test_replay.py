@@ -19,12 +19,7 @@ FILES = sorted(p for p in FUZZ.rglob("*") if p.is_file() and p.suffix != ".md") 
 # corpus files whose bug is left to its owner (see test_sweep.KNOWN); hangs and
 # crashes run only with HWTOOL_FUZZ_KNOWN=1 (a hang costs a whole time bound)
 KNOWN_FILES: dict[str, str] = {}
-KNOWN_FATAL_FILES: dict[str, str] = {
-    "crate_flip_bit_17205_unbounded_allocation.usdc":
-        "usd-core's crate reader is nondeterministic on it: the probe child (address space capped) "
-        "usually aborts, but when it passes, the parent's own open can allocate without bound (17 GB "
-        "in a CI run) -- open (usd_stage)",
-}
+KNOWN_FATAL_FILES: dict[str, str] = {}
 
 
 @pytest.mark.skipif(not FILES, reason="no fuzz corpus")
