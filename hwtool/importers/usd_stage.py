@@ -23,6 +23,7 @@ import contextlib
 import functools
 import hashlib
 import importlib.util
+import os
 import re
 import signal
 import subprocess
@@ -249,6 +250,14 @@ import io, resource, sys
 soft, hard = resource.getrlimit(resource.RLIMIT_AS)
 cap = int(sys.argv[6]) if hard == resource.RLIM_INFINITY else min(int(sys.argv[6]), hard)
 resource.setrlimit(resource.RLIMIT_AS, (cap, hard))
+# a parent killed meanwhile (SIGKILL, a CI timeout) takes the child with it (Linux)
+try:
+    import ctypes, os, signal
+    ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    if os.getppid() != int(sys.argv[7]):  # the parent died before prctl
+        sys.exit(0)
+except (OSError, AttributeError):
+    pass
 
 
 def probe():
@@ -391,7 +400,7 @@ class CrateGuard:
         try:
             self.memory = max(PROBE_MEMORY, PROBE_MEMORY_PER_BYTE * self.path.stat().st_size)
             command = [sys.executable, *flags, "-c", _PROBE, str(self.path), _pxr_home(), _HWTOOL_HOME,
-                       str(self.limits.max_nodes), str(self.limits.max_depth), str(self.memory)]
+                       str(self.limits.max_nodes), str(self.limits.max_depth), str(self.memory), str(os.getpid())]
             self.child = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                           stderr=subprocess.DEVNULL)
         except OSError:  # no way to start a child: open in-process as before
@@ -511,8 +520,6 @@ def quiet_stderr(diag: Diagnostics, only: re.Pattern | None = None):
     `only`: catch just the lines it matches and write every other line back to fd 2 unchanged,
     in order, when the block ends -- for the importer's walk, during which hwtool's own
     warnings are echoed to the same descriptor (the crate reader reads values lazily there)."""
-    import os
-    import sys
     import tempfile
 
     sys.stderr.flush()

@@ -500,3 +500,38 @@ def test_the_crate_pxr_reads_unpredictably_on_threads_is_refused_every_time(tmp_
         with pytest.raises(FormatError) as err:
             usd_stage.read(path, None, None)
         assert err.value.code in ("HW-E-USD-CRASH", "HW-E-USD")
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="Linux only (PR_SET_PDEATHSIG)")
+def test_a_probe_child_dies_with_its_killed_parent(tmp_path):
+    """A parent killed while its child probes (SIGKILL, a CI timeout) must not leave the child
+    reading on: crate_flip_bit_17205 keeps it allocating for about 6 s."""
+    import os
+    import signal
+    import time
+
+    parent = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time\n"
+        "from hwtool.importers import usd_stage\n"
+        "guard = usd_stage.CrateGuard(sys.argv[1])\n"
+        "print(guard.child.pid, flush=True)\n"
+        "time.sleep(60)\n"), str(FUZZ_USD / "crate_flip_bit_17205_unbounded_allocation.usdc")],
+        stdout=subprocess.PIPE, text=True)
+    child = int(parent.stdout.readline())
+    time.sleep(0.5)
+    parent.send_signal(signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 5
+    state = "?"
+    while time.monotonic() < deadline:
+        try:
+            with open(f"/proc/{child}/status") as status:
+                state = next(line for line in status if line.startswith("State:")).split()[1]
+        except FileNotFoundError:
+            state = "gone"
+        if state in ("gone", "Z", "X"):
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(child, signal.SIGKILL)
+    assert state in ("gone", "Z", "X"), state
