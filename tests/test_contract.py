@@ -209,3 +209,26 @@ def test_cap_flags_are_honoured(tmp_path):
         assert result.exit_code == 1 and code in result.output, args
     assert not (tmp_path / "again.hwb").exists()
     assert runner.invoke(main, ["inspect", str(hwb)]).exit_code == 0
+
+
+def test_the_process_exit_status_is_the_commands(tmp_path):
+    """`python -m hwtool` (and the console script) ends with `os._exit` after the command
+    (`cli.entry`): the status and everything written to stdout and stderr must survive it."""
+    import subprocess
+    import sys
+
+    source = tmp_path / "tri.obj"
+    source.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    (tmp_path / "bad.obj").write_text("v 0 0 0\nf 1 2 9\n")
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "hwtool", *map(str, args)], capture_output=True, text=True)
+
+    done = run("convert", source, "-o", tmp_path / "tri.hwb", "--json")
+    assert done.returncode == 0 and json.loads(done.stdout)["issues"]["counts"]["error"] == 0
+    listing = run("bin2text", tmp_path / "tri.hwb", "-o", "-")
+    assert listing.returncode == 0 and listing.stdout.rstrip().endswith("}")   # the whole text, flushed
+    bad = run("convert", tmp_path / "bad.obj", "-o", tmp_path / "bad.hwb")
+    assert bad.returncode == ExitCode.INPUT and bad.stderr.count("\n") == 1 and "error:" in bad.stderr
+    assert run("convert", source).returncode == ExitCode.USAGE
+    assert not (tmp_path / "bad.hwb").exists()

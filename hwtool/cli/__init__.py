@@ -66,3 +66,40 @@ def main(ctx: click.Context, verbose: bool, quiet: bool, debug: bool) -> None:
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
     setup_logging(verbose=verbose, quiet=quiet, debug=debug)
+
+
+def entry() -> None:
+    """The console script and `python -m hwtool`: `main`, then the process ends at once.
+
+    Tearing the interpreter down (freeing every module, object and array one by one) took
+    35-50 ms after a baked conversion of 24_animation_pointer, a twentieth of the command, and
+    nothing in it matters to a finished command.  So the atexit handlers run (logging, thread
+    pools), stdout and stderr are flushed, and the process exits with `os._exit`.  A reader
+    of stdout gone by then (`hwtool inspect big.hwb | head`) is the I/O exit code, quietly, as
+    inside a command (`common.run`)."""
+    import atexit
+    import os
+    import sys
+
+    from ..errors import ExitCode
+
+    try:
+        main()
+        code = 0
+    except SystemExit as exc:
+        code = exc.code
+    if code is None:
+        code = 0
+    elif not isinstance(code, int):   # as Python prints a non-integer exit status
+        print(code, file=sys.stderr)
+        code = 1
+    atexit._run_exitfuncs()
+    try:
+        sys.stdout.flush()
+    except (BrokenPipeError, ValueError):   # the reader went away (or stdout was closed)
+        code = code or int(ExitCode.IO)
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+    os._exit(code)
