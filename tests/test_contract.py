@@ -229,6 +229,6 @@ def test_the_process_exit_status_is_the_commands(tmp_path):
     listing = run("bin2text", tmp_path / "tri.hwb", "-o", "-")
     assert listing.returncode == 0 and listing.stdout.rstrip().endswith("}")   # the whole text, flushed
     bad = run("convert", tmp_path / "bad.obj", "-o", tmp_path / "bad.hwb")
-    assert bad.returncode == ExitCode.INPUT and bad.stderr.count("\n") == 1 and "error:" in bad.stderr
+    assert bad.returncode == ExitCode.INPUT_REJECTED and bad.stderr.count("\n") == 1 and "error:" in bad.stderr
     assert run("convert", source).returncode == ExitCode.USAGE
     assert not (tmp_path / "bad.hwb").exists()
