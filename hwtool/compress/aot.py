@@ -30,6 +30,7 @@ import hashlib
 import importlib
 import json
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -198,20 +199,35 @@ def _digest(sources: list[str]) -> str:
 
 
 def _variants(key: str) -> dict[tuple, object]:
+    """The twins of entry `key` by argument types ({} when none).  The extension is loaded once,
+    under a lock: two threads calling their first kernels at once (the encoder's and the
+    importers' frame halves, `threads.both`) once found it half-loaded, and the second one
+    imported numba and compiled (0.4 s and 130 MB more for a baked conversion)."""
     global _loaded
     if _loaded is None:
-        _loaded = {}
-        if os.environ.get("HWTOOL_NO_AOT") == "1":
-            return {}
-        try:
-            native = importlib.import_module(f"{__package__}.{EXTENSION}")
-            manifest = json.loads(native.manifest())
-            if manifest["digest"] == _digest(manifest["sources"]):
-                _loaded = {k: {tuple(args): getattr(native, name) for name, args in v}
-                           for k, v in manifest["entries"].items()}
-        except (OSError, ValueError, KeyError, ImportError, AttributeError):
-            _loaded = {}
+        with _LOAD_LOCK:
+            if _loaded is None:
+                _loaded = _load_extension()
     return _loaded.get(key, {})
+
+
+_LOAD_LOCK = threading.Lock()
+
+
+def _load_extension() -> dict:
+    """Entry key -> {argument types: twin} from the extension, if it exists and was built
+    from the kernels' current sources."""
+    if os.environ.get("HWTOOL_NO_AOT") == "1":
+        return {}
+    try:
+        native = importlib.import_module(f"{__package__}.{EXTENSION}")
+        manifest = json.loads(native.manifest())
+        if manifest["digest"] == _digest(manifest["sources"]):
+            return {k: {tuple(args): getattr(native, name) for name, args in v}
+                    for k, v in manifest["entries"].items()}
+    except (OSError, ValueError, KeyError, ImportError, AttributeError):
+        pass
+    return {}
 
 
 def _exercise() -> None:
@@ -239,12 +255,15 @@ def _exercise() -> None:
             mesh = encode_mesh(pos, position_bits=bits, **case)
             decode_bytes(mesh.geometry.data, int(mesh.geometry.buffer_type))
         encode_mesh(grid, quads, normals=np.tile([0.0, 0.0, 1.0], (len(grid), 1)), position_bits=bits)
-    from ..importers.gltf_mesh import Deform, pose
+    from ..importers.gltf_mesh import Deform, pose_frames
     from ..importers.scenebuild_source import SourcePrimitive
     morph = Deform([nrm, nrm], [nrm, nrm])
     skin = Deform(joints=np.zeros((40, 4), np.int64), weights=np.ones((40, 4)))
-    for deform, weights, matrices in ((morph, [0.5, 0.5], None), (skin, None, np.tile(np.eye(4), (2, 1, 1)))):
-        pose(SourcePrimitive(positions=pos, normals=nrm), deform, weights, matrices)
+    for count in (1, 20):
+        for deform, weights, matrices in ((morph, np.full((count, 2), 0.5), None),
+                                          (skin, None, np.tile(np.eye(4), (count, 2, 1, 1)))):
+            for normals in (nrm, None):
+                pose_frames(SourcePrimitive(positions=pos, normals=normals), deform, weights, matrices, count)
     from ..importers.scenebuild_tracks import linearize
     t = np.linspace(0, 1, 50)
     for kind in ({}, {"rotation": True}, {"relative": True}):

@@ -21,15 +21,13 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import os
-import threading
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..model.geometry import BufferType, CompressedGeometry, DataPresent
-from . import huffman, layout
+from . import huffman, layout, threads
 from .aot import entry, njit
 from .fields import frame_fields, sent_deltas
 from .meshbuilder import drop_degenerate
@@ -100,7 +98,7 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
     stream (deltas, tables).  A baked animation's hundreds of frames spend their time
     in the per-frame work only: quantization, normals, position and normal tables, the
     bit layout, for a batch of frames per kernel call and on two threads
-    (`_encode_batch`; docs/encoder.md "Batches").  Each frame's stream keeps one table per
+    (`_encode_half`; docs/encoder.md "Batches").  Each frame's stream keeps one table per
     kind (a lone `encode_mesh` may re-table mid-stream, `_block_starts`), so the first frame is
     `encode_mesh`'s byte for byte when that one does not; each later frame's position and normal token searches
     start from the frame before's tables (a local search, `huffman.choose_segment_tables`),
@@ -151,20 +149,18 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
     seeds: dict = {}      # the last frame's position and normal tables: where the next one's search starts
     window, winner = search_windows(int(normal_bits))
     for run in runs:
+        halves = _halves(run.frames)
+        half_seeds = [dict(seeds) for _ in halves]     # each half starts from what came before the run
         if run.batched:
-            for b in range(0, len(run.frames), FRAME_BATCH):
-                batch = run.frames[b:b + FRAME_BATCH]
-                for frame, mesh in zip(batch, _encode_batch(run, batch, position_bits, normal_bits, window, winner,
-                                                              seeds)):
-                    out[frame[0]] = mesh
-            continue
-        for c in range(0, len(run.frames), FRAME_CHUNK):
-            chunk = run.frames[c:c + FRAME_CHUNK]
-            t_start = time.perf_counter()
-            fields = _chunk_fields(run, chunk, position_bits, normal_bits, window, winner)
-            fields_ms = 1e3 * (time.perf_counter() - t_start) / len(chunk)
-            for k, (f, p, n, build_ms, _) in enumerate(chunk):
-                out[f] = _finish(run, k, fields, position_bits, normal_bits, build_ms + fields_ms, seeds)
+            done = threads.both(lambda i: _encode_half(run, halves[i], position_bits, normal_bits, window, winner,
+                                               half_seeds[i], i), list(range(len(halves))))
+        else:
+            done = [_encode_one_at_a_time(run, half, position_bits, normal_bits, window, winner, half_seed)
+                    for half, half_seed in zip(halves, half_seeds)]
+        for half, meshes in zip(halves, done):
+            for frame, mesh in zip(half, meshes):
+                out[frame[0]] = mesh
+        seeds.update(half_seeds[-1])
     for f in np.flatnonzero(held).tolist():
         before = out[f - 1]
         out[f] = dataclasses.replace(before, geometry=dataclasses.replace(before.geometry),
@@ -174,8 +170,10 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
 
 FRAME_CHUNK = 16
 """Frames per `fields.frame_fields` call outside the batch kernels (streams of several blocks)."""
-FRAME_BATCH = 64
-"""Frames per batch (`_encode_batch`): its fields take ~20 MB for 3,000 vertices."""
+FRAME_BATCH = 32
+"""Frames per kernel call of a half (`_encode_half`): their fields take ~10 MB for 3,000 vertices."""
+HALF_MIN = 8
+"""A batched run of fewer frames than twice this is not split in halves (`_halves`)."""
 
 
 @dataclass
@@ -240,7 +238,7 @@ class _Run:
 
     @property
     def batched(self) -> bool:
-        """Whether the frames' tables and layout go through the batch kernels (`_encode_batch`):
+        """Whether the frames' tables and layout go through the batch kernels (`_encode_half`):
         streams of one block (one table each, no SET_TABLE mid-stream), vertices sent."""
         return len(self.top.starts) == 1 and len(self.attrs.tables) <= 1 and self.top.n_sent > 0
 
@@ -264,36 +262,58 @@ _NO_NORMALS = np.zeros((0, 0, 3))
 _NO_GRIDS = (np.zeros((0, 0, 3), np.int32), np.zeros((0, 3)), np.zeros(0))
 
 
-def _encode_batch(run: _Run, batch: list, position_bits: int, normal_bits: int, window, winner,
-                  seeds: dict) -> list[EncodedMesh]:
-    """The frames of a batch of a `batched` run in a few kernel calls: their fields
-    (`fields.frame_fields`), tables (`huffman._search_frames`, each frame's search seeded by the
-    frame before's, through `seeds`) and layout (`layout._emit_frames`).  The fields and
-    the layout of the batch's two halves run at the same time on two threads (the kernels
-    release the GIL); the tables, one frame after the other, in frame order.  Which frames
-    form a half depends on the batch only, and a half's results on its frames only, so the
-    bytes are the same on any number of cores (and the same as one frame at a time)."""
-    t_start = time.perf_counter()
-    middle = (len(batch) + 1) // 2
-    parts = [batch[:middle], batch[middle:]] if len(batch) > 1 else [batch]
-    fields = _map(lambda i: _chunk_fields(run, parts[i], position_bits, normal_bits, window, winner, i),
-                  list(range(len(parts))))
-    t_fields = time.perf_counter()
-    tables = [_search_part(run, part_fields, position_bits, normal_bits, seeds) for part_fields in fields]
-    t_tables = time.perf_counter()
-    streams = _map(lambda i: _emit_part(run, fields[i], tables[i], position_bits, normal_bits, i),
-                   list(range(len(parts))))
-    t_end = time.perf_counter()
-    share = 1e3 / len(batch)
+def _halves(frames: list) -> list:
+    """A batched run's frames as two contiguous halves (the first one frame longer when odd),
+    or one piece when short: which frames form a half depends on their number only."""
+    if len(frames) < 2 * HALF_MIN:
+        return [frames]
+    middle = (len(frames) + 1) // 2
+    return [frames[:middle], frames[middle:]]
+
+
+def _encode_one_at_a_time(run: _Run, frames: list, position_bits: int, normal_bits: int, window, winner,
+                          seeds: dict) -> list[EncodedMesh]:
+    """The frames of a half of a run that is not `batched` (streams of several blocks): their
+    fields FRAME_CHUNK at a time, then each frame's tables and layout (`_finish`), seeded by the
+    frame before's through `seeds`, as `_encode_half` seeds them."""
     out = []
-    for part, part_fields, (pos, nrm), (buf, nbytes, bound) in zip(parts, fields, tables, streams):
+    for c in range(0, len(frames), FRAME_CHUNK):
+        chunk = frames[c:c + FRAME_CHUNK]
+        t_start = time.perf_counter()
+        fields = _chunk_fields(run, chunk, position_bits, normal_bits, window, winner)
+        fields_ms = 1e3 * (time.perf_counter() - t_start) / len(chunk)
+        for k, (f, p, n, build_ms, _) in enumerate(chunk):
+            out.append(_finish(run, k, fields, position_bits, normal_bits, build_ms + fields_ms, seeds))
+    return out
+
+
+def _encode_half(run: _Run, frames: list, position_bits: int, normal_bits: int, window, winner,
+                 seeds: dict, part: int) -> list[EncodedMesh]:
+    """The frames of a half of a `batched` run, FRAME_BATCH at a time, each batch in three kernel
+    calls: their fields (`fields.frame_fields`), tables (`huffman._search_frames`, each frame's
+    search seeded by the frame before's, through `seeds`) and layout (`layout._emit_frames`).
+    The two halves run at the same time on two threads (`encode_frames`; the kernels release the
+    GIL, so one half's Python runs while the other's kernels do), in buffers of their own
+    (`part`).  Each half starts from the seeds before the run, and a half's results depend on
+    its frames only, so the bytes are the same on any number of cores."""
+    out = []
+    for b in range(0, len(frames), FRAME_BATCH):
+        batch = frames[b:b + FRAME_BATCH]
+        t_start = time.perf_counter()
+        fields = _chunk_fields(run, batch, position_bits, normal_bits, window, winner, part)
+        t_fields = time.perf_counter()
+        pos, nrm = _search_part(run, fields, position_bits, normal_bits, seeds)
+        t_tables = time.perf_counter()
+        buf, nbytes, bound = _emit_part(run, fields, (pos, nrm), position_bits, normal_bits, part)
+        t_end = time.perf_counter()
+        share = 1e3 / len(batch)
         pos_rows = _rows(pos, 16 - position_bits)
-        n_rows = _rows(nrm, 6 - normal_bits) if nrm is not None else [[] for _ in part]
-        for i, frame in enumerate(part):
+        n_rows = _rows(nrm, 6 - normal_bits) if nrm is not None else [[] for _ in batch]
+        for i, frame in enumerate(batch):
             timings = {"mesh": frame[3] + share * (t_fields - t_start), "tables": share * (t_tables - t_fields),
                        "write": share * (t_end - t_tables)}
-            out.append(_frame_result(run, buf[i * bound:i * bound + nbytes[i]].tobytes(), part_fields[0][i],
-                                     part_fields[1][i], position_bits, normal_bits, pos_rows[i], n_rows[i],
+            out.append(_frame_result(run, buf[i * bound:i * bound + nbytes[i]].tobytes(), fields[0][i],
+                                     fields[1][i], position_bits, normal_bits, pos_rows[i], n_rows[i],
                                      (1, int(nrm is not None)), timings))
     return out
 
@@ -349,17 +369,6 @@ def _emit_part(run: _Run, fields, tables, position_bits: int, normal_bits: int, 
     return buf, nbytes.tolist(), bound
 
 
-def _map(fn, items: list) -> list:
-    """[fn(item) for item in items], the first here and the others on the worker thread at
-    the same time; the results in order, whichever finishes first.  On the worker thread
-    itself, or when no core is likely free, one after the other."""
-    if len(items) == 1 or threading.current_thread().name.startswith(_WORKER_NAME) or not _core_free():
-        return [fn(item) for item in items]
-    later = [_worker().submit(fn, item) for item in items[1:]]
-    first = fn(items[0])
-    return [first] + [future.result() for future in later]
-
-
 def _stacked(arrays: list, run: _Run, slot: tuple) -> np.ndarray:
     """The (N, 3) arrays as one C-contiguous (F, N, 3) array; one frame is not copied (a
     million-vertex mesh's copies cost ~15 ms).  Several frames are stacked into the run's
@@ -373,33 +382,6 @@ def _stacked(arrays: list, run: _Run, slot: tuple) -> np.ndarray:
     if held is None or held.shape[0] < len(arrays) or held.shape[1:] != first.shape:
         held = run.scratch[slot] = np.empty((len(arrays), *first.shape))
     return np.stack(arrays, out=held[:len(arrays)])
-
-
-def _core_free() -> bool:
-    """Whether a second thread would likely get a core of its own: the load average over the
-    last minute is under the core count less a half (as `make -l` limits its jobs).  On a
-    2-core machine whose other core is busy, two threads took ~10 % more CPU than one and no
-    less wall time; with a core free, the batches' fields and layout took half the time.  The
-    bytes are the same either way."""
-    try:
-        return os.getloadavg()[0] < (os.cpu_count() or 1) - 0.5
-    except (AttributeError, OSError):
-        return True
-
-
-_WORKER_NAME = "hwtool-frames"
-_workers: dict = {}
-
-
-def _worker():
-    """The second thread of `_encode_batch`, one per process (a forked child gets its own:
-    the parent's thread does not exist there)."""
-    pid = os.getpid()
-    if pid not in _workers:
-        from concurrent.futures import ThreadPoolExecutor
-        _workers.clear()
-        _workers[pid] = ThreadPoolExecutor(max_workers=1, thread_name_prefix=_WORKER_NAME)
-    return _workers[pid]
 
 
 def _chunk_fields(run: _Run, chunk: list, position_bits: int, normal_bits: int, window, winner, part: int = 0):

@@ -31,7 +31,7 @@ from ..diagnostics import Diagnostics
 from ..errors import FormatError, LimitError, UsageError
 from ..options import ConvertOptions
 from .gltf_accessors import read_accessor, ref
-from .gltf_mesh import pose
+from .gltf_mesh import pose_frames
 from .scenebuild_source import BakedFrames, SourceMesh, SourceNode
 from .scenebuild_tracks import Track, evaluate
 
@@ -207,12 +207,11 @@ class Animator:
         if joints is not None:
             world = self._world_at(times if moving else None, joints)
             jm = np.stack([world[j] @ ibm[k] for k, j in enumerate(joints)], axis=1)  # (T, J, 4, 4)
-        frames = []
-        for f in range(len(times)):
-            w = default_w if weights is None else weights[f]
-            m = None if jm is None else jm[f]
-            prims = [pose(p, d, w, m) for p, d in zip(mesh.primitives, deforms)]
-            frames.append(SourceMesh(name=mesh.name, primitives=prims, extras=mesh.extras))
+        if weights is None and default_w is not None:
+            weights = np.broadcast_to(default_w, (len(times), len(default_w)))
+        posed = [pose_frames(p, d, weights, jm, len(times)) for p, d in zip(mesh.primitives, deforms)]
+        frames = [SourceMesh(name=mesh.name, primitives=[prims[f] for prims in posed], extras=mesh.extras)
+                  for f in range(len(times))]
         if skin is not None:
             holder = SourceNode(name=f"{label}#skinned", path=f"/nodes/{index}")
             if len(frames) > 1:

@@ -23,6 +23,7 @@ import dataclasses
 import numpy as np
 
 from ..diagnostics import Diagnostics
+from ..compress import threads
 from ..compress.aot import entry, njit
 from ..errors import FormatError, UnsupportedError
 from .gltf_accessors import normalized_to_float, read_accessor, ref
@@ -227,87 +228,98 @@ def _draco(asset, ext: dict, where: str) -> tuple[dict, np.ndarray]:
     return data, indices
 
 
-def pose(prim: SourcePrimitive, deform: Deform, weights: np.ndarray | None,
-         joint_matrices: np.ndarray | None) -> SourcePrimitive:
-    """The primitive with morph `weights` applied, then skinned by (J, 4, 4) `joint_matrices`
-    (glTF 2.0 sections 3.7.2.2, 3.7.3.3); normals renormalized.
+def pose_frames(prim: SourcePrimitive, deform: Deform, weights: np.ndarray | None,
+                joint_matrices: np.ndarray | None, count: int) -> list[SourcePrimitive]:
+    """The primitive at each of `count` frames: morph `weights` (count, W) applied, then skinned
+    by (count, J, 4, 4) `joint_matrices` (glTF 2.0 sections 3.7.2.2, 3.7.3.3); normals
+    renormalized.  None: not morphed, not skinned.
 
-    Called once per baked frame: what does not change between frames (stacked targets,
-    normalized weights, the joint index check) is kept on `deform`, and the posing is
-    one kernel pass over the vertices (`_posed`; numpy's gathers and broadcasts took
-    ~100 us a frame for 1,200 vertices)."""
+    What does not change between frames (stacked targets, normalized weights, the joint index
+    check) is kept on `deform`, and all frames are posed by one kernel (`_posed_frames`; one
+    call per frame cost ~20 us of Python each, 903 frames in 24_animation_pointer), its two
+    halves on two threads; each frame's arrays are rows of one (count, N, 3) array."""
     positions = np.ascontiguousarray(prim.positions, dtype=np.float64)
     normals = None if prim.normals is None else np.ascontiguousarray(prim.normals, dtype=np.float64)
-    w, dp, dn = _NONE_1D, _NONE_2D, _NONE_2D
+    w, dp, dn = np.zeros((count, 0)), _NONE_2D, _NONE_2D
     if deform.morphs and weights is not None:
         dp, dn = deform.morph_arrays()
-        w = np.zeros(len(dp))
-        w[:min(len(w), len(weights))] = np.asarray(weights, dtype=np.float64)[:len(w)]
-    joints, wts, rows = _NONE_JOINTS, _NONE_2D, _NONE_2D
+        given = np.asarray(weights, dtype=np.float64).reshape(count, -1)
+        w = np.zeros((count, len(dp)))
+        used = min(len(dp), given.shape[1])
+        w[:, :used] = given[:, :used]
+    joints, wts, rows = _NONE_JOINTS, _NONE_2D, np.zeros((count, 0, 12))
     if joint_matrices is not None and deform.joints is not None:
-        joints, wts = deform.skin_arrays(len(joint_matrices))
-        rows = np.ascontiguousarray(np.asarray(joint_matrices, dtype=np.float64)[:, :3, :]).reshape(-1, 12)
-    if normals is None and not len(w) and not len(rows):
-        return dataclasses.replace(prim, positions=positions)
-    out_p, out_n = _posed(positions, _NONE_2D if normals is None else normals, w, dp, dn, joints, wts, rows)
-    return dataclasses.replace(prim, positions=out_p, normals=None if normals is None else out_n)
+        matrices = np.asarray(joint_matrices, dtype=np.float64)
+        joints, wts = deform.skin_arrays(matrices.shape[1])
+        rows = np.ascontiguousarray(matrices[:, :, :3, :]).reshape(count, -1, 12)
+    if normals is None and not w.shape[1] and not rows.shape[1]:
+        return [dataclasses.replace(prim, positions=positions) for _ in range(count)]
+    out_p = np.empty((count, len(positions), 3))
+    out_n = np.empty((count, len(positions) if normals is not None else 0, 3))
+    given_n = _NONE_2D if normals is None else normals
+    halves = [(0, (count + 1) // 2), ((count + 1) // 2, count)] if count >= 2 * HALF_MIN else [(0, count)]
+    threads.both(lambda h: _posed_frames(positions, given_n, w[h[0]:h[1]], dp, dn, joints, wts, rows[h[0]:h[1]],
+                                         out_p[h[0]:h[1]], out_n[h[0]:h[1]]), halves)
+    return [dataclasses.replace(prim, positions=out_p[f], normals=None if normals is None else out_n[f])
+            for f in range(count)]
 
 
-_NONE_1D = np.zeros(0)
+HALF_MIN = 8   # fewer frames than twice this are posed on one thread
 _NONE_2D = np.zeros((0, 0))
 _NONE_JOINTS = np.zeros((0, 0), np.int64)
 
 
 @entry
 @njit(cache=True, nogil=True)
-def _posed(positions, normals, w, dp, dn, joints, weights, rows):
-    """Positions (N, 3) plus the morph deltas dp (T, 3N) weighted by w (T,), then skinned
-    by the weighted sum of the rows (J, 12) (the joints' 3x4 matrices) named by joints
-    (N, K); normals (N, 3, or 0 rows: none) the same with dn (T, 3N, or 0 rows: not
-    morphed) and the linear part only, then renormalized (zero stays zero)."""
+def _posed_frames(positions, normals, w, dp, dn, joints, weights, rows, out_p, out_n):
+    """Per frame f: positions (N, 3) plus the morph deltas dp (T, 3N) weighted by w[f] (T,),
+    then skinned by the weighted sum of the rows[f] (J, 12) (the joints' 3x4 matrices) named
+    by joints (N, K), into out_p[f]; normals (N, 3, or 0 rows: none) the same with dn (T, 3N,
+    or 0 rows: not morphed) and the linear part only, then renormalized (zero stays zero),
+    into out_n[f]."""
     count = positions.shape[0]
     with_normals = normals.shape[0] == count and count > 0
-    morph_normals = dn.shape[0] == w.shape[0] and w.shape[0] > 0
-    skinned = rows.shape[0] > 0
-    out_p = np.empty((count, 3))
-    out_n = np.empty((count, 3) if with_normals else (0, 3))
+    morph_normals = dn.shape[0] == w.shape[1] and w.shape[1] > 0
+    skinned = rows.shape[1] > 0
     m = np.empty(12)
-    for i in range(count):
-        px, py, pz = positions[i, 0], positions[i, 1], positions[i, 2]
-        nx = ny = nz = 0.0
-        if with_normals:
-            nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
-        for t in range(w.shape[0]):
-            px += w[t] * dp[t, 3 * i]
-            py += w[t] * dp[t, 3 * i + 1]
-            pz += w[t] * dp[t, 3 * i + 2]
-            if with_normals and morph_normals:
-                nx += w[t] * dn[t, 3 * i]
-                ny += w[t] * dn[t, 3 * i + 1]
-                nz += w[t] * dn[t, 3 * i + 2]
-        if skinned:
-            for c in range(12):
-                m[c] = 0.0
-            for k in range(joints.shape[1]):
-                wk = weights[i, k]
-                j = joints[i, k]
+    for f in range(out_p.shape[0]):
+        wf = w[f]
+        rf = rows[f]
+        for i in range(count):
+            px, py, pz = positions[i, 0], positions[i, 1], positions[i, 2]
+            nx = ny = nz = 0.0
+            if with_normals:
+                nx, ny, nz = normals[i, 0], normals[i, 1], normals[i, 2]
+            for t in range(wf.shape[0]):
+                px += wf[t] * dp[t, 3 * i]
+                py += wf[t] * dp[t, 3 * i + 1]
+                pz += wf[t] * dp[t, 3 * i + 2]
+                if with_normals and morph_normals:
+                    nx += wf[t] * dn[t, 3 * i]
+                    ny += wf[t] * dn[t, 3 * i + 1]
+                    nz += wf[t] * dn[t, 3 * i + 2]
+            if skinned:
                 for c in range(12):
-                    m[c] += wk * rows[j, c]
-            px, py, pz = (m[0] * px + m[1] * py + m[2] * pz + m[3], m[4] * px + m[5] * py + m[6] * pz + m[7],
-                          m[8] * px + m[9] * py + m[10] * pz + m[11])
-            nx, ny, nz = (m[0] * nx + m[1] * ny + m[2] * nz, m[4] * nx + m[5] * ny + m[6] * nz,
-                          m[8] * nx + m[9] * ny + m[10] * nz)
-        out_p[i, 0] = px
-        out_p[i, 1] = py
-        out_p[i, 2] = pz
-        if with_normals:
-            length = np.sqrt(nx * nx + ny * ny + nz * nz)
-            if length > 0:
-                nx, ny, nz = nx / length, ny / length, nz / length
-            out_n[i, 0] = nx
-            out_n[i, 1] = ny
-            out_n[i, 2] = nz
-    return out_p, out_n
+                    m[c] = 0.0
+                for k in range(joints.shape[1]):
+                    wk = weights[i, k]
+                    j = joints[i, k]
+                    for c in range(12):
+                        m[c] += wk * rf[j, c]
+                px, py, pz = (m[0] * px + m[1] * py + m[2] * pz + m[3], m[4] * px + m[5] * py + m[6] * pz + m[7],
+                              m[8] * px + m[9] * py + m[10] * pz + m[11])
+                nx, ny, nz = (m[0] * nx + m[1] * ny + m[2] * nz, m[4] * nx + m[5] * ny + m[6] * nz,
+                              m[8] * nx + m[9] * ny + m[10] * nz)
+            out_p[f, i, 0] = px
+            out_p[f, i, 1] = py
+            out_p[f, i, 2] = pz
+            if with_normals:
+                length = np.sqrt(nx * nx + ny * ny + nz * nz)
+                if length > 0:
+                    nx, ny, nz = nx / length, ny / length, nz / length
+                out_n[f, i, 0] = nx
+                out_n[f, i, 1] = ny
+                out_n[f, i, 2] = nz
 
 
 def require_supported(raw: dict, supported: set[str]) -> None:

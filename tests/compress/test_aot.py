@@ -39,6 +39,36 @@ def test_required_in_ci():
     assert set(aot._ENTRIES) <= set(aot._loaded)
 
 
+def test_threads_starting_their_first_kernels_together_both_get_the_twins(monkeypatch):
+    """The extension loads once, under a lock: a second thread must not see it half-loaded
+    (it then fell back to numba, 0.4 s and 130 MB more in a baked conversion)."""
+    import threading
+    import time
+
+    loads = []
+
+    def slow_load():
+        loads.append(1)
+        time.sleep(0.2)            # as importing the extension and hashing the sources take a while
+        return {"k": {("int64",): "twin"}}
+
+    monkeypatch.setattr(aot, "_loaded", None)
+    monkeypatch.setattr(aot, "_load_extension", slow_load)
+    start = threading.Barrier(4)
+    seen = []
+
+    def first_call():
+        start.wait()
+        seen.append(aot._variants("k"))
+
+    workers = [threading.Thread(target=first_call) for _ in range(4)]
+    for w in workers:
+        w.start()
+    for w in workers:
+        w.join()
+    assert loads == [1] and seen == [{("int64",): "twin"}] * 4
+
+
 def test_native_and_jit_give_identical_streams(monkeypatch):
     if not _fresh_native():
         pytest.skip("no fresh ahead-of-time build (pip install -e . makes one)")

@@ -1,5 +1,5 @@
-"""The batch kernels of `encode_frames` (`_encode_batch`: fields, table searches and layout of
-many frames per call, halves on two threads) write the very bytes the frame-at-a-time path
+"""The batch kernels of `encode_frames` (`_encode_half`: fields, table searches and layout of
+many frames per call, a run's two halves on two threads) write the very bytes the frame-at-a-time path
 writes, and the same bytes whether the halves run on threads or one after the other
 (CONTRACT: determinism, whatever the number of cores)."""
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hwtool.compress import encoder
+from hwtool.compress import encoder, threads
 from hwtool.compress.encoder import encode_frames
 
 
@@ -61,27 +61,27 @@ def test_batches_write_the_bytes_of_one_frame_at_a_time(monkeypatch, case, with_
 
 def test_threads_do_not_change_the_bytes(monkeypatch):
     frames, tris, normals, _ = _frames(2 * encoder.FRAME_BATCH + 3, n=200)
-    threads = []
-    real = encoder._worker
+    used = []
+    real = threads.worker
 
     def worker():
-        threads.append(1)
+        used.append(1)
         return real()
 
     with monkeypatch.context() as m:
-        m.setattr(encoder, "_core_free", lambda: True)      # whatever the machine's load
-        m.setattr(encoder, "_worker", worker)
+        m.setattr(threads, "core_free", lambda: True)      # whatever the machine's load
+        m.setattr(threads, "worker", worker)
         threaded = encode_frames(frames, tris, normals=normals, walk_positions=frames[0])
-    assert threads                          # the second halves went to the worker thread
+    assert used                             # the second half went to the worker thread
     calls = []
 
     def serial(fn, items):
         calls.append(len(items))
         return [fn(item) for item in items]
 
-    monkeypatch.setattr(encoder, "_map", serial)
+    monkeypatch.setattr(threads, "both", serial)
     alone = encode_frames(frames, tris, normals=normals, walk_positions=frames[0])
-    assert calls and max(calls) == 2        # the batches were cut in halves
+    assert calls and max(calls) == 2        # the run was cut in halves
     assert _streams(threaded) == _streams(alone)
 
 
@@ -107,7 +107,7 @@ def test_a_forked_child_gets_its_own_worker_thread(monkeypatch):
     """After the parent used its worker thread, a forked child's batches still finish (the
     parent's thread does not exist in the child) and write the same bytes."""
     import multiprocessing
-    monkeypatch.setattr(encoder, "_core_free", lambda: True)
+    monkeypatch.setattr(threads, "core_free", lambda: True)
     frames, tris, normals, _ = _frames(20)
     parent = _streams(encode_frames(frames, tris, normals=normals, walk_positions=frames[0]))
     ctx = multiprocessing.get_context("fork")

@@ -214,28 +214,37 @@ def _reference_pose(prim, deform, weights, matrices):
     return p, n / np.linalg.norm(n, axis=1, keepdims=True)
 
 
-def test_pose_is_the_gltf_formula_and_checks_its_arrays():
+def test_posed_frames_are_the_gltf_formula_and_check_their_arrays(monkeypatch):
+    """Every frame of `pose_frames` (one kernel for all frames, its halves on two threads) is
+    the glTF formula at that frame's weights and joint matrices."""
+    from hwtool.compress import threads
     from hwtool.errors import FormatError
-    from hwtool.importers.gltf_mesh import Deform, pose
+    from hwtool.importers.gltf_mesh import Deform, pose_frames
     from hwtool.importers.scenebuild_source import SourcePrimitive
+    monkeypatch.setattr(threads, "core_free", lambda: True)      # the two halves on two threads
     rng = np.random.default_rng(3)
-    n = 50
+    n, count = 50, 21
     prim = SourcePrimitive(positions=rng.random((n, 3)), normals=rng.random((n, 3)) + 0.1)
     deform = Deform([rng.random((n, 3)), rng.random((n, 3))], [rng.random((n, 3)), rng.random((n, 3))],
                     joints=rng.integers(0, 5, (n, 4)), weights=rng.random((n, 4)) + 0.01)
-    matrices = np.tile(np.eye(4), (5, 1, 1))
-    matrices[:, :3, :] += rng.random((5, 3, 4))
-    for weights, mats in (([0.3, -0.7], None), (None, matrices), ([0.2, 0.5], matrices)):
+    matrices = np.tile(np.eye(4), (count, 5, 1, 1))
+    matrices[:, :, :3, :] += rng.random((count, 5, 3, 4))
+    weights = rng.random((count, 2)) * 2 - 1
+    for w, mats in ((weights, None), (None, matrices), (weights, matrices)):
         for _ in range(2):   # the second time from the frame-invariant arrays kept on the deform
-            posed = pose(prim, deform, weights, mats)
-            p, nrm = _reference_pose(prim, deform, weights, mats)
-            assert np.allclose(posed.positions, p, rtol=0, atol=1e-12)
-            assert np.allclose(posed.normals, nrm, rtol=0, atol=1e-12)
+            posed = pose_frames(prim, deform, w, mats, count)
+            assert len(posed) == count
+            for f, frame in enumerate(posed):
+                p, nrm = _reference_pose(prim, deform, None if w is None else w[f], None if mats is None else mats[f])
+                assert np.allclose(frame.positions, p, rtol=0, atol=1e-12)
+                assert np.allclose(frame.normals, nrm, rtol=0, atol=1e-12)
+    lone = pose_frames(prim, deform, weights[:1], matrices[:1], 1)[0]
+    assert np.allclose(lone.positions, _reference_pose(prim, deform, weights[0], matrices[0])[0], rtol=0, atol=1e-12)
     with pytest.raises(FormatError, match="joint"):
-        pose(prim, deform, None, matrices[:3])
+        pose_frames(prim, deform, None, matrices[:, :3], count)
     bad = Deform([rng.random((n, 2))], [None])
     with pytest.raises(FormatError, match="VEC3"):
-        pose(prim, bad, [1.0], None)
+        pose_frames(prim, bad, np.ones((1, 1)), None, 1)
     bad = Deform(joints=deform.joints, weights=deform.weights[:, :2])
     with pytest.raises(FormatError, match="shape"):
-        pose(prim, bad, None, matrices)
+        pose_frames(prim, bad, None, matrices, count)
