@@ -76,13 +76,18 @@ def entry() -> None:
     nothing in it matters to a finished command.  So the atexit handlers run (logging, thread
     pools), stdout and stderr are flushed, and the process exits with `os._exit`.  A reader
     of stdout gone by then (`hwtool inspect big.hwb | head`) is the I/O exit code, quietly, as
-    inside a command (`common.run`)."""
+    inside a command (`common.run`).
+
+    OpenBLAS is held to one thread (unless the environment says otherwise) before numpy is
+    imported: hwtool multiplies only small matrices, and OpenBLAS's idle worker spun on the
+    second core for ~70 ms of a baked conversion, the core hwtool's own second thread needs."""
     import atexit
     import os
     import sys
 
     from ..errors import ExitCode
 
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     try:
         main()
         code = 0
