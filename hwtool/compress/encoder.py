@@ -149,7 +149,7 @@ def encode_frames(positions, triangles=None, *, normals=None, colors=None, texco
     seeds: dict = {}      # the last frame's position and normal tables: where the next one's search starts
     window, winner = search_windows(int(normal_bits))
     for run in runs:
-        halves = _halves(run.frames)
+        halves = [run.frames[start:end] for start, end in threads.halves(len(run.frames))]
         half_seeds = [dict(seeds) for _ in halves]     # each half starts from what came before the run
         if run.batched:
             done = threads.both(lambda i: _encode_half(run, halves[i], position_bits, normal_bits, window, winner,
@@ -172,8 +172,6 @@ FRAME_CHUNK = 16
 """Frames per `fields.frame_fields` call outside the batch kernels (streams of several blocks)."""
 FRAME_BATCH = 32
 """Frames per kernel call of a half (`_encode_half`): their fields take ~10 MB for 3,000 vertices."""
-HALF_MIN = 8
-"""A batched run of fewer frames than twice this is not split in halves (`_halves`)."""
 
 
 @dataclass
@@ -260,15 +258,6 @@ def _frame_normals(normals, nverts: int) -> np.ndarray:
 
 _NO_NORMALS = np.zeros((0, 0, 3))
 _NO_GRIDS = (np.zeros((0, 0, 3), np.int32), np.zeros((0, 3)), np.zeros(0))
-
-
-def _halves(frames: list) -> list:
-    """A batched run's frames as two contiguous halves (the first one frame longer when odd),
-    or one piece when short: which frames form a half depends on their number only."""
-    if len(frames) < 2 * HALF_MIN:
-        return [frames]
-    middle = (len(frames) + 1) // 2
-    return [frames[:middle], frames[middle:]]
 
 
 def _encode_one_at_a_time(run: _Run, frames: list, position_bits: int, normal_bits: int, window, winner,

@@ -12,7 +12,18 @@ import os
 import threading
 
 WORKER_NAME = "hwtool-frames"
+HALF_MIN = 8
+"""Fewer items than twice this are not split (`halves`): a thread's start costs more."""
 _workers: dict = {}
+
+
+def halves(count: int) -> list[tuple[int, int]]:
+    """[start, end) of two contiguous halves of `count` items (the first one longer when odd),
+    or of one piece when short: which items form a half depends on their number only."""
+    if count < 2 * HALF_MIN:
+        return [(0, count)]
+    middle = (count + 1) // 2
+    return [(0, middle), (middle, count)]
 
 
 def both(fn, items: list) -> list:

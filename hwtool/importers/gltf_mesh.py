@@ -257,14 +257,12 @@ def pose_frames(prim: SourcePrimitive, deform: Deform, weights: np.ndarray | Non
     out_p = np.empty((count, len(positions), 3))
     out_n = np.empty((count, len(positions) if normals is not None else 0, 3))
     given_n = _NONE_2D if normals is None else normals
-    halves = [(0, (count + 1) // 2), ((count + 1) // 2, count)] if count >= 2 * HALF_MIN else [(0, count)]
     threads.both(lambda h: _posed_frames(positions, given_n, w[h[0]:h[1]], dp, dn, joints, wts, rows[h[0]:h[1]],
-                                         out_p[h[0]:h[1]], out_n[h[0]:h[1]]), halves)
+                                         out_p[h[0]:h[1]], out_n[h[0]:h[1]]), threads.halves(count))
     return [dataclasses.replace(prim, positions=out_p[f], normals=None if normals is None else out_n[f])
             for f in range(count)]
 
 
-HALF_MIN = 8   # fewer frames than twice this are posed on one thread
 _NONE_2D = np.zeros((0, 0))
 _NONE_JOINTS = np.zeros((0, 0), np.int64)
 
