@@ -228,6 +228,10 @@ def test_the_process_exit_status_is_the_commands(tmp_path):
     assert done.returncode == 0 and json.loads(done.stdout)["issues"]["counts"]["error"] == 0
     listing = run("bin2text", tmp_path / "tri.hwb", "-o", "-")
     assert listing.returncode == 0 and listing.stdout.rstrip().endswith("}")   # the whole text, flushed
+    binary = subprocess.run([sys.executable, "-m", "hwtool", "convert", str(tmp_path / "tri.hwb"), "-o", "-",
+                             "-f", "glb"], capture_output=True)
+    assert binary.returncode == 0 and binary.stdout[:4] == b"glTF"
+    assert int.from_bytes(binary.stdout[8:12], "little") == len(binary.stdout)   # every byte, flushed
     bad = run("convert", tmp_path / "bad.obj", "-o", tmp_path / "bad.hwb")
     assert bad.returncode == ExitCode.INPUT_REJECTED and bad.stderr.count("\n") == 1 and "error:" in bad.stderr
     assert run("convert", source).returncode == ExitCode.USAGE
