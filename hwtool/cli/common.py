@@ -12,6 +12,7 @@ import logging
 import os
 import sys
 import traceback
+from typing import NoReturn
 
 import click
 
@@ -43,7 +44,7 @@ def debug_enabled() -> bool:
     return False
 
 
-def fail(exc: HwError) -> "NoReturn":  # noqa: F821
+def fail(exc: HwError) -> NoReturn:
     click.echo(exc.one_line(), err=True)
     sys.exit(int(exc.exit_code))
 
