@@ -147,7 +147,7 @@ def main() -> None:
     def row(name, t, extra=""):
         return f"| {name} | {t[0]:.3f} | {t[1]:.3f} | {extra} |"
 
-    print(f"## Formats: .hwb/.hwt read and write, inspect cold start\n")
+    print("## Formats: .hwb/.hwt read and write, inspect cold start\n")
     print(f"Date {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}; `python benchmarks/bench_formats.py`; "
           f"machine shared with other jobs (load average {open('/proc/loadavg').read().split()[0]} at the "
           f"end), so CPU time is the steadier number.  Scene: {n} nodes "

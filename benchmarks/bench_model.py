@@ -13,7 +13,6 @@ distorts them less than wall time.
 
 from __future__ import annotations
 
-import math
 import platform
 import time
 

@@ -137,7 +137,6 @@ JUNK = [None, "x", -1, 2 ** 40, 1e400, float("nan"), [1, 2], (1.0,), object(), b
 
 
 def _junk_cases():
-    from hwtool.model import HRoot
     for cls in list(ALL_KINDS) + [UnknownNode]:
         names = [n for n, _ in fields_of(cls)] + (["kind_id", "payload"] if cls is UnknownNode else [])
         for name in names:
