@@ -204,13 +204,19 @@ def _nearest_normals(normals, window, winner, bits):
 @njit(cache=True, nogil=True)
 def nearest_normals_into(normals, window, winner, bits, out):
     """Rows (sextant, octant, u, v) of `encode_normal_rows` into `out` (N, 4); the windows
-    from `search_windows(bits)`."""
+    from `search_windows(bits)`.
+
+    Two loops over the normals: the fold and continuous inverse (which window), then the
+    16-candidate search.  One loop doing both took 70 ns a normal, the two 47 (same codes):
+    each body is short enough for the CPU to overlap the next normal's work with this one's
+    long chain of divisions, square roots and compares."""
     count = normals.shape[0]
     steps = 1 << bits
     step = GRID // steps
     scale = steps / MAX_ANGLE
     a1, a3, a5, a7, a9 = _ATAN
-    dots = np.empty(16)
+    last_i, last_j = window.shape[0] - 1, window.shape[1] - 1
+    folded = np.empty((count, 3))
     for k in range(count):
         x, y, z = normals[k, 0], normals[k, 1], normals[k, 2]
         o = (4 if x < 0 else 0) | (2 if y < 0 else 0) | (1 if z < 0 else 0)
@@ -244,8 +250,17 @@ def nearest_normals_into(normals, window, winner, bits, out):
         j0 = int(np.floor(psi * scale))
         # the centre is within a cell of the grid for any finite normal (the clamp only
         # keeps a non-finite one inside the table)
-        ci = min(max(i0 + WINDOW_MARGIN, 0), window.shape[0] - 1)
-        cj = min(max(j0 + WINDOW_MARGIN, 0), window.shape[1] - 1)
+        out[k, 0] = s
+        out[k, 1] = o
+        out[k, 2] = min(max(i0 + WINDOW_MARGIN, 0), last_i)
+        out[k, 3] = min(max(j0 + WINDOW_MARGIN, 0), last_j)
+        folded[k, 0] = x
+        folded[k, 1] = y
+        folded[k, 2] = z
+    dots = np.empty(16)
+    for k in range(count):
+        ci, cj = out[k, 2], out[k, 3]
+        x, y, z = folded[k, 0], folded[k, 1], folded[k, 2]
         # the first candidate of largest cosine: all 16 cosines, their maximum, then the
         # first that equals it (no compare-and-branch per candidate)
         w0 = window[ci, cj, 0]         # rows as views: no index checks inside the loop
@@ -260,6 +275,7 @@ def nearest_normals_into(normals, window, winner, bits, out):
         for c in range(15, -1, -1):
             if dots[c] == best:
                 bk = c
+        s, o = out[k, 0], out[k, 1]
         bi = winner[ci, cj, bk] // (GRID + 1)
         bj = winner[ci, cj, bk] % (GRID + 1)
         u = bi * step
