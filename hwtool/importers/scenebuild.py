@@ -244,7 +244,7 @@ class _Builder:
         7.10): the node's own, or a ``<node>#switch`` group in it when something else is there."""
         holder = inner
         if inner.children or node.mesh is not None or node.baked is not None or node.light or node.camera:
-            holder = hw.group(f"{node.name}#switch", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+            holder = hw.group(f"{node.name}#switch", hw.IDENTITY)
             inner.children.append(holder)
         cycle, looping = node.switch
         hw.attach_operator(holder, hw.tloop(_op_name(node.name, "tloop"), cycle, looping), xform=False,
@@ -362,7 +362,7 @@ class _Builder:
             scaler = hw.operator("scaler", kept_a, kept_s, self.clip_length, self.options.loop,
                                  name=_op_name(node.name, "scaler"))
             if moving_t or moving_r:
-                inner = hw.group(f"{node.name}#scale", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+                inner = hw.group(f"{node.name}#scale", hw.IDENTITY)
                 group.children.append(inner)
                 hw.attach_operator(inner, scaler, xform=True)
             else:
@@ -379,7 +379,7 @@ class _Builder:
             values = evaluate(tr, times)[:, :3 if tr.path == "color" else 1]
             kept_a, kept_v = linearize(times / self.clip_length, values, 1.0 / 512)
             kind = "colorer" if tr.path == "color" else "opacator"
-            g = hw.group(f"{label}#{tr.path}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+            g = hw.group(f"{label}#{tr.path}", hw.IDENTITY)
             hw.attach_operator(g, hw.operator(kind, kept_a, kept_v, self.clip_length, self.options.loop,
                                               name=_op_name(label, kind)), xform=False)
             groups.append(g)
@@ -559,7 +559,7 @@ class _Builder:
         several frames: such a run of equal frames draws one Prototype, an Instance in each
         (spec 9.1), appended to `prototypes`; `sphere` is their (centre, radius)."""
         length = self.clip_length if self.clip_length > 0 else 1.0
-        group = hw.group(f"{node_name}#frames", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+        group = hw.group(f"{node_name}#frames", hw.IDENTITY)
         per_frame = self._frame_nodes(baked.frames, residual, where)
         i = 0
         while i < len(per_frame):
@@ -572,7 +572,7 @@ class _Builder:
                 prototypes.append(proto)
                 contents = [[hw.instance(proto.name, proto)] for _ in range(i, end)]
             for k, nodes in enumerate(contents, start=i):
-                group.children.append(hw.group(f"{node_name}#frame{k}", hw.gen_ori((0, 0, 0), np.eye(3), 1.0),
+                group.children.append(hw.group(f"{node_name}#frame{k}", hw.IDENTITY,
                                                None, nodes))
             i = end
         if len(baked.frames) > 1:
@@ -601,7 +601,7 @@ class _Builder:
             far = [radius / (c * math.tan(math.radians(30.0))) if c > 0 else 1e30 for c in coverage]
             far = list(np.maximum.accumulate(far))  # coarser levels reach at least as far
             distances = [far[-1], *far[-2::-1]]  # one per level (spec 7.13, model lod_child)
-        group = hw.group(f"{node.name}#lod", hw.gen_ori((0, 0, 0), np.eye(3), 1.0))
+        group = hw.group(f"{node.name}#lod", hw.IDENTITY)
         hw.attach_operator(group, hw.lod(_op_name(node.name, "lod"), distances), xform=False, attribute=False)
         frame.out.append(group)
         # children coarsest first: the stack pops the last pushed first

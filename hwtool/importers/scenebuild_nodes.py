@@ -25,6 +25,10 @@ OPERATOR_KINDS = {"ppath": PPath, "rpath": RPath, "prpath": PRPath, "scaler": Sc
                   "colorer": Colorer, "opacator": Opacator}
 
 
+IDENTITY = GenOri()
+"""The transform of a group that only holds (frames, operators, levels): one frozen value for all."""
+
+
 def gen_ori(translation, rotation3: np.ndarray, scale: float) -> GenOri:
     """A GenOri from a translation, a proper 3x3 rotation and a uniform scale (spec 4.2)."""
     q = _quat.canonical_sign(_quat.from_matrix3(np.asarray(rotation3, dtype=np.float64).tolist()))
