@@ -534,6 +534,8 @@ def _row_walk(tris, n, row_cap):
                 w = tris[best_t, k]
                 if rowid[w] == cur_row - 1 and pidx[w] > pscan:
                     pscan = pidx[w]
+            # (the rung's output above, written out again: as one helper for both, returning
+            # its four counters, the walk took 30 % longer on icosphere-7, 77 -> 104 ms)
             out_v[nout] = best_x
             out_c[nout] = best_code
             nout += 1
