@@ -62,8 +62,11 @@ def _encode(scene: Scene) -> bytes:
             raise ValidationError(f"{node_label(node)}: record does not fit .hwb ({exc})",
                                   code="HW-E-HWB-VALUE", where=at_node(str(i))) from exc
         append(payload)
-    body = b"".join(parts)
-    return body + layout.TRAILER.pack(zlib.crc32(body))
+    crc = 0
+    for part in parts:          # the CRC part by part, so the file is joined once (10 MB baked)
+        crc = zlib.crc32(part, crc)
+    append(layout.TRAILER.pack(crc))
+    return b"".join(parts)
 
 
 def _codec_of(cls: type, i: int):
