@@ -26,11 +26,11 @@ optional extension module ``hwtool.compress._aot`` (see setup.py).
 from __future__ import annotations
 
 import functools
-import hashlib
 import importlib
 import json
 import os
 import threading
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -190,12 +190,16 @@ def _describe_type(t) -> str:
 
 
 def _digest(sources: list[str]) -> str:
-    h = hashlib.sha256()
+    """The kernel sources' fingerprint: their names, sizes and a CRC-32 of their bytes.  It only
+    has to notice an edit, not resist a forgery, and zlib is loaded anyway: hashlib's OpenSSL
+    took 3.3 ms of every process's start."""
+    crc, size = 0, 0
     root = Path(__file__).resolve().parent.parent
     for rel in sources:
-        h.update(rel.encode())
-        h.update((root / rel).read_bytes())
-    return h.hexdigest()
+        data = (root / rel).read_bytes()
+        crc = zlib.crc32(data, zlib.crc32(rel.encode(), crc))
+        size += len(data)
+    return f"crc32:{crc:08x}:{size}"
 
 
 def _variants(key: str) -> dict[tuple, object]:
