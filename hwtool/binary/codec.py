@@ -18,6 +18,7 @@ re-running that coercion.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import struct
 from enum import Enum
@@ -48,12 +49,29 @@ class DecodeContext:
     ref_lists: list = dataclasses.field(default_factory=list)  # (node, field, [index])
 
 
-@dataclasses.dataclass(frozen=True)
 class KindCodec:
-    cls: type
-    encode: Callable[[Any, dict], bytes]
-    decode: Callable[[bytes, int, int, DecodeContext], Any]
-    source: str  # the generated code, for debugging
+    """The generated encode and decode functions of one node class.  Each is compiled when first
+    used: a conversion only writes, `inspect` only reads, and compiling both sides of all 32
+    kinds took 11 ms (decode 7)."""
+
+    def __init__(self, cls: type, encode_source: str, decode_source: str, env: dict):
+        self.cls = cls
+        self.source = encode_source + "\n" + decode_source  # the generated code, for debugging
+        self._sources = {"encode": encode_source, "decode": decode_source}
+        self._env = env
+
+    def _function(self, name: str):
+        code = compile(self._sources[name], f"<hwb codec {self.cls.__name__}>", "exec")
+        exec(code, self._env)  # noqa: S102 - our own generated source, no input in it
+        return self._env[name]
+
+    @functools.cached_property
+    def encode(self) -> Callable[[Any, dict], bytes]:
+        return self._function("encode")
+
+    @functools.cached_property
+    def decode(self) -> Callable[[bytes, int, int, DecodeContext], Any]:
+        return self._function("decode")
 
 
 _CODECS: dict[type, KindCodec] = {}
@@ -478,10 +496,7 @@ def _compile(cls: type) -> KindCodec:
     for line in post:
         dec.add(line)
     dec.add("return node")
-    source = "\n".join(enc.lines + [""] + dec.lines) + "\n"
-    code = compile(source, f"<hwb codec {cls.__name__}>", "exec")
-    exec(code, env)  # noqa: S102 - our own generated source, no input in it
-    return KindCodec(cls, env["encode"], env["decode"], source)
+    return KindCodec(cls, "\n".join(enc.lines) + "\n", "\n".join(dec.lines) + "\n", env)
 
 
 def _bad_bool(pos: int, what: str, value: int) -> FormatError:
