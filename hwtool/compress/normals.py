@@ -174,21 +174,37 @@ def search_windows(bits: int) -> tuple[np.ndarray, np.ndarray]:
     in its order: unit vectors (cells, cells, 3, 16) and their grid points i * 65 + j
     (cells, cells, 16), cells = 2^bits + 1 + 2 * WINDOW_MARGIN.  The search then reads
     its 16 candidates from one contiguous row, without clamping each one."""
-    steps = 1 << bits
-    step = GRID // steps
-    unit = unit_normal_table()
-    cells = steps + 1 + 2 * WINDOW_MARGIN
-    window = np.zeros((cells, cells, 3, 16))
-    winner = np.zeros((cells, cells, 16), np.int64)
-    centre = np.arange(cells) - WINDOW_MARGIN
-    for k, (di, dj) in enumerate((di, dj) for di in range(-1, 3) for dj in range(-1, 3)):
-        i = np.clip(centre[:, None] + di, 0, steps) + 0 * centre[None, :]
-        j = np.clip(centre[None, :] + dj, 0, steps) + 0 * centre[:, None]
-        i = np.where(i + j > steps, steps - j, i)
-        window[:, :, :, k] = unit[i * step, j * step]
-        winner[:, :, k] = i * (GRID + 1) + j
+    window, winner = _fill_windows(unit_normal_table(), int(bits))
     window.setflags(write=False)
     winner.setflags(write=False)
+    return window, winner
+
+
+@entry
+@njit(cache=True, nogil=True)
+def _fill_windows(unit, bits):
+    """`search_windows`' arrays, in one pass (numpy's 16 strided copies took 4.4 ms of every
+    process that encodes normals): candidate k = 4 (di + 1) + (dj + 1) of centre (ci, cj) is
+    grid point (ci + di, cj + dj) less the margin, clamped to the grid and folded back into
+    the patch (u + v <= 2^bits)."""
+    steps = 1 << bits
+    step = GRID // steps
+    cells = steps + 1 + 2 * WINDOW_MARGIN
+    window = np.empty((cells, cells, 3, 16))
+    winner = np.empty((cells, cells, 16), np.int64)
+    for ci in range(cells):
+        for cj in range(cells):
+            k = 0
+            for di in range(-1, 3):
+                for dj in range(-1, 3):
+                    i = min(max(ci - WINDOW_MARGIN + di, 0), steps)
+                    j = min(max(cj - WINDOW_MARGIN + dj, 0), steps)
+                    if i + j > steps:
+                        i = steps - j
+                    for c in range(3):
+                        window[ci, cj, c, k] = unit[i * step, j * step, c]
+                    winner[ci, cj, k] = i * (GRID + 1) + j
+                    k += 1
     return window, winner
 
 
