@@ -466,10 +466,18 @@ class _Assembler:
         tag_bits = "" if tag == "-" else tag if not tag.strip("01") else self.bits_value(tag, "tag")
         if len(tag_bits) > 6:
             self.fail("tags are at most 6 bits")
+        # The decoder finds the entry by the header's 6 bits, the tag and the data after it: a
+        # longer tag set later may hold the tag's first slots and the entry only the rest (a
+        # zero-length tag's entry under a 1-bit one), so the entry is the first slot of the tag's
+        # range that still holds it, and the header built below must select it (`_selected`).
+        rows = self.st.rows[PIECE_TABLE[kind]]
         index = int(tag_bits or "0", 2) << (6 - len(tag_bits))
-        defined, tl, n, sh, ab = self.st.rows[PIECE_TABLE[kind]][index]
-        if not defined or tl != len(tag_bits):
+        if not (rows[index][0] and rows[index][1] == len(tag_bits)):
+            index = next((i for i in range(index, index + (1 << (6 - len(tag_bits))))
+                          if rows[i][0] and rows[i][1] == len(tag_bits)), None)
+        if index is None:
             self.fail(f"no {tb.TABLE_NAMES[PIECE_TABLE[kind]]} table entry has tag '{tag}'")
+        defined, tl, n, sh, ab = rows[index]
         if n < 0:
             self.fail("the tag's table entry shifts by more than its data length")
         s = tag_bits
@@ -508,13 +516,20 @@ class _Assembler:
             if len(s) < 3:
                 self.fail("position subcommand shorter than 3 bits (no room for rep/mbp)")
             if len(s) >= 6:
-                return s[:6], rm + s[6:]
+                return self._selected(rows, index, s[:6], rm + s[6:], tag)
             combined = s + rm          # rep/mbp start in the header bits S leaves free
-            return combined[:6], combined[6:]
+            return self._selected(rows, index, combined[:6], combined[6:], tag)
         if len(s) >= 6:
             if spare:
                 self.fail("spare bits exist only for subcommands shorter than 6 bits")
-            return s[:6], s[6:]
+            return self._selected(rows, index, s[:6], s[6:], tag)
         if spare and len(spare) != 6 - len(s):
             self.fail(f"spare needs {6 - len(s)} bits")
-        return s + (spare or "0" * (6 - len(s))), ""
+        return self._selected(rows, index, s + (spare or "0" * (6 - len(s))), "", tag)
+
+    def _selected(self, rows, index: int, header: str, body: str, tag: str) -> tuple[str, str]:
+        """(header, body), when the header's 6 bits select the table entry the fields were laid
+        out for (slot `index`'s); else the listing names a tag the data would leave."""
+        if rows[int(header, 2)] != rows[index]:
+            self.fail(f"the data after tag '{tag}' selects another table entry (header bits {header})")
+        return header, body

@@ -70,6 +70,24 @@ def test_bit_flips(name, flips, buffer_type):
     _check(bytes(data), buffer_type)
 
 
+def test_a_tag_whose_first_slots_a_longer_tag_took_reassembles():
+    """A zero-length color tag set before a 1-bit one, which took the first 32 slots of its 64
+    (test_bit_flips found it): a vertex whose data start with 1 still selects the empty tag's
+    entry, so its listing says tag=- and reassembles; data that would select the other entry
+    under that tag are refused."""
+    data = bytearray(_data("quad_color"))
+    for bit in (105, 16419 % (8 * len(data))):
+        data[bit // 8] ^= 0x80 >> (bit % 8)
+    lines = disassemble(bytes(data))
+    empty = [i for i, line in enumerate(lines) if line.startswith("vertex") and "color tag=- d=-32768," in line]
+    assert empty
+    assert assemble(lines) == bytes(data)
+    lines[empty[0]] = lines[empty[0]].replace("color tag=- d=-32768,", "color tag=- d=0,")
+    with pytest.raises(FormatError) as e:
+        assemble(lines)
+    assert e.value.code == "HW-E-CG-LISTING" and "selects another table entry" in str(e.value)
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.binary(max_size=300), st.integers(0, 2))
 def test_random_bytes(data, buffer_type):
