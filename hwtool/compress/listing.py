@@ -20,7 +20,10 @@ embeds the listing.  Grammar (one command per line, `key=value` fields):
     tail 0x01                               the last header, never executed
 
 `spare=bits` on a normal or color keeps header bits a subcommand under 6 bits leaves
-unused (a short position's free header bits hold rep/mbp instead).
+unused (a short position's free header bits hold rep/mbp instead).  A subcommand's tag
+names the table entry that its header's 6 bits (the tag and the data after it) select, as
+the decoder looks it up: where a longer tag set later took some slots of a shorter tag's
+range, the shorter tag's data must select one of the slots it still holds.
 Errors in a listing are FormatError with line:column.
 """
 
