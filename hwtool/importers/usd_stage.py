@@ -216,14 +216,12 @@ def read(path: Path, options, diag: Diagnostics):
         return usd.read(path, options, diag, guard=guard)
 
 
-def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard | None = None):
+def open_stage(path: Path, options, diag: Diagnostics, guard: CrateGuard):
     """The composed stage of `path` (all payloads loaded), after the external-layer check.
 
-    `guard` is the path's CrateGuard when the caller started it earlier; else one runs here.
+    `guard` is the path's CrateGuard, whose verdict this waits for; the caller opens and reads
+    the stage inside `guard.reading()`, as the guard's child did (`usd.read`).
     """
-    if guard is None:
-        with CrateGuard(path, options.limits) as own:
-            return open_stage(path, options, diag, own)
     from pxr import Usd
 
     path = Path(path)

@@ -17,7 +17,7 @@ import pytest
 from hwtool.diagnostics import Diagnostics
 from hwtool.errors import FormatError, HwError
 from hwtool.importers.usd import _UsdReader
-from hwtool.importers.usd_stage import open_stage, pxr_diagnostics
+from hwtool.importers.usd_stage import CrateGuard, open_stage, pxr_diagnostics
 from hwtool.options import ConvertOptions
 
 USD = Path(__file__).resolve().parents[2] / "fixtures" / "usd"
@@ -54,9 +54,10 @@ CATALOG_TRIANGLES = {
 def load(path: Path, **options):
     diag = Diagnostics(echo=False)
     opts = ConvertOptions(**options)
-    stage = open_stage(Path(path), opts, diag)
-    with pxr_diagnostics(diag):
-        src = _UsdReader(stage, Path(path), opts, diag).build()
+    with CrateGuard(Path(path), opts.limits) as guard, guard.reading():
+        stage = open_stage(Path(path), opts, diag, guard)
+        with pxr_diagnostics(diag):
+            src = _UsdReader(stage, Path(path), opts, diag).build()
     return src, diag
 
 
